@@ -1,0 +1,28 @@
+//! Files in and out: Matrix Market matrices, VTK meshes and mode shapes, atomic writes.
+
+pub mod mtx;
+pub mod vtk;
+
+use crate::{FemError, Result};
+use std::io::Write;
+use std::path::Path;
+
+/// Writes a file atomically: the bytes go to a temporary file beside the target, which is
+/// flushed, synced and renamed over it, so a reader never sees a half-written file.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir).map_err(|e| FemError::io(dir, e))?;
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(FemError::io(path, e));
+    }
+    Ok(())
+}
