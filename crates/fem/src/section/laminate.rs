@@ -5,7 +5,8 @@ use super::Orthotropic;
 /// One layer between heights `z0 < z1` (measured from the reference surface).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Lamina {
-    pub material: Orthotropic,
+    /// `None` for a layer that adds mass but no in-plane stiffness (a honeycomb core).
+    pub material: Option<Orthotropic>,
     pub density: f64,
     pub z0: f64,
     pub z1: f64,
@@ -48,7 +49,7 @@ impl ShellSection {
         };
         let (mut zmin, mut zmax) = (f64::INFINITY, f64::NEG_INFINITY);
         for l in layers {
-            let q = l.material.reduced_stiffness();
+            let q = l.material.map_or([[0.0; 3]; 3], |m| m.reduced_stiffness());
             let (z0, z1) = (l.z0, l.z1);
             let (d1, d2, d3) = (z1 - z0, (z1 * z1 - z0 * z0) / 2.0, (z1.powi(3) - z0.powi(3)) / 3.0);
             for i in 0..3 {
@@ -70,7 +71,7 @@ impl ShellSection {
 
     /// A single homogeneous orthotropic layer of thickness `t`, shear `k G t`, k = 5/6.
     pub fn homogeneous(mat: Orthotropic, density: f64, t: f64, angle: f64) -> Self {
-        let layer = Lamina { material: mat, density, z0: -t / 2.0, z1: t / 2.0 };
+        let layer = Lamina { material: Some(mat), density, z0: -t / 2.0, z1: t / 2.0 };
         let k = SHEAR_CORRECTION * t;
         Self::from_layers(&[layer], [[k * mat.g13, 0.0], [0.0, k * mat.g23]], angle)
     }
@@ -90,19 +91,10 @@ impl ShellSection {
         angle: f64,
     ) -> Self {
         let half = tc / 2.0;
-        // A core without in-plane stiffness still contributes mass: a zero-stiffness layer.
-        let core_mat = core_in_plane.unwrap_or(Orthotropic {
-            e1: 0.0,
-            e2: 0.0,
-            nu12: 0.0,
-            g12: 0.0,
-            g13: core_shear.0,
-            g23: core_shear.1,
-        });
         let layers = [
-            Lamina { material: skin, density: skin_density, z0: -half - ts, z1: -half },
-            Lamina { material: core_mat, density: core_density, z0: -half, z1: half },
-            Lamina { material: skin, density: skin_density, z0: half, z1: half + ts },
+            Lamina { material: Some(skin), density: skin_density, z0: -half - ts, z1: -half },
+            Lamina { material: core_in_plane, density: core_density, z0: -half, z1: half },
+            Lamina { material: Some(skin), density: skin_density, z0: half, z1: half + ts },
         ];
         let d = tc + ts;
         let h = [[core_shear.0 * d * d / tc, 0.0], [0.0, core_shear.1 * d * d / tc]];
