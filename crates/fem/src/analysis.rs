@@ -31,6 +31,7 @@ pub struct ModeReport {
     pub frequency_hz: f64,
     pub residual: f64,
     pub eigenvalue: f64,
+    pub backward_error: f64,
 }
 
 /// Phase times, seconds (`assembly` is zero for external matrices).
@@ -79,7 +80,12 @@ impl EigenReport {
         Self {
             dofs,
             modes: (0..f.len())
-                .map(|i| ModeReport { frequency_hz: f[i], residual: sol.residuals[i], eigenvalue: sol.eigenvalues[i] })
+                .map(|i| ModeReport {
+                    frequency_hz: f[i],
+                    residual: sol.residuals[i],
+                    eigenvalue: sol.eigenvalues[i],
+                    backward_error: sol.backward_errors[i],
+                })
                 .collect(),
             timing_s: TimingReport {
                 assembly: assembly_s,

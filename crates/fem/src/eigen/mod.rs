@@ -68,6 +68,10 @@ pub struct EigenSolution {
     /// denominator is `||K phi||` for every mode with lambda > |sigma| and stays
     /// meaningful for rigid-body modes, whose `K phi` is roundoff.
     pub residuals: Vec<f64>,
+    /// Normwise backward error `||K phi - lambda M phi|| / ((||K||_1 + |lambda| ||M||_1) ||phi||)`
+    /// (Higham & Tisseur): the meaningful accuracy measure of rigid-body modes, whose
+    /// residual above is the roundoff of `K phi` over a tiny `||K phi||`.
+    pub backward_errors: Vec<f64>,
     pub sturm: Option<SturmCheck>,
     pub timing: EigenTiming,
     /// Stored values of the Cholesky factor.
@@ -170,6 +174,8 @@ pub fn solve(k: &SparseColMat<usize, f64>, m: &SparseColMat<usize, f64>, opts: &
     sparse_dense_matmul(mphi.as_mut(), Accum::Replace, m.as_ref(), phi.as_ref(), 1.0, Par::Seq);
     let mut pairs: Vec<(f64, usize)> = Vec::with_capacity(nev);
     let mut residuals_by_col = vec![0.0; nev];
+    let mut backward_by_col = vec![0.0; nev];
+    let (knorm, mnorm) = (norm_1(k), norm_1(m));
     for c in 0..nev {
         let mass = phi.as_ref().col(c).transpose() * mphi.as_ref().col(c);
         let scale = 1.0 / mass.abs().sqrt();
@@ -185,6 +191,8 @@ pub fn solve(k: &SparseColMat<usize, f64>, m: &SparseColMat<usize, f64>, opts: &
             phi[(i, c)] *= scale;
         }
         residuals_by_col[c] = rr.sqrt() / kk.sqrt().max(sigma.abs() * mm.sqrt()).max(f64::MIN_POSITIVE);
+        let phinorm = phi.as_ref().col(c).norm_l2();
+        backward_by_col[c] = rr.sqrt() / ((knorm + lambda.abs() * mnorm) * phinorm).max(f64::MIN_POSITIVE);
         pairs.push((lambda, c));
     }
     pairs.sort_by(|x, y| x.0.total_cmp(&y.0));
@@ -194,6 +202,7 @@ pub fn solve(k: &SparseColMat<usize, f64>, m: &SparseColMat<usize, f64>, opts: &
         vectors.as_mut().col_mut(new).copy_from(phi.as_ref().col(old));
     }
     let residuals = pairs.iter().map(|p| residuals_by_col[p.1]).collect();
+    let backward_errors = pairs.iter().map(|p| backward_by_col[p.1]).collect();
     timing.eigensolve = t.elapsed().as_secs_f64();
 
     let sturm = if opts.sturm_check {
@@ -219,6 +228,7 @@ pub fn solve(k: &SparseColMat<usize, f64>, m: &SparseColMat<usize, f64>, opts: &
         eigenvalues,
         vectors,
         residuals,
+        backward_errors,
         sturm,
         timing,
         factor_len: symbolic.factor_len(),
@@ -226,6 +236,12 @@ pub fn solve(k: &SparseColMat<usize, f64>, m: &SparseColMat<usize, f64>, opts: &
         operator_applications: applications,
         shift: sigma,
     })
+}
+
+/// Maximum absolute column sum.
+fn norm_1(a: &SparseColMat<usize, f64>) -> f64 {
+    let ar = a.as_ref();
+    (0..a.ncols()).map(|j| ar.val_of_col(j).iter().map(|v| v.abs()).sum::<f64>()).fold(0.0, f64::max)
 }
 
 /// Small problems: form C column by column and take its dense eigen decomposition.

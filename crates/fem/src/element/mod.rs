@@ -61,8 +61,22 @@ pub(crate) fn jacobian(xy: &[[f64; 2]; 4], dxi: &[f64; 4], deta: &[f64; 4]) -> [
     j
 }
 
-/// Rotates an element matrix from element axes to global axes: `T^T K T`.
+/// Rotates an element matrix from element axes to global axes: `T^T K T`, and makes it
+/// exactly symmetric (the products above differ in the last bit between `ij` and `ji`; a
+/// bitwise symmetric K is what the Cholesky factor, which reads one triangle, solves).
 pub(crate) fn to_global(k: &ElementMatrix, r: &[[f64; 3]; 3]) -> ElementMatrix {
+    let mut g = rotate(k, r);
+    for i in 0..ELEMENT_DOFS {
+        for j in i + 1..ELEMENT_DOFS {
+            let v = 0.5 * (g[i][j] + g[j][i]);
+            g[i][j] = v;
+            g[j][i] = v;
+        }
+    }
+    g
+}
+
+fn rotate(k: &ElementMatrix, r: &[[f64; 3]; 3]) -> ElementMatrix {
     let mut out = [[0.0; ELEMENT_DOFS]; ELEMENT_DOFS];
     for bi in 0..8 {
         for bj in 0..8 {

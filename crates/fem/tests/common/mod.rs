@@ -104,8 +104,12 @@ pub fn omegas(model: &Model, n: usize, shift: f64) -> Vec<f64> {
     let r = fem::analysis::modal_analysis(model, &opts).unwrap();
     let s = r.solution.sturm.expect("Sturm check ran");
     assert!(s.ok, "Sturm check failed: {s:?}");
-    for (i, res) in r.solution.residuals.iter().enumerate() {
-        assert!(*res < 1e-8, "mode {i} residual {res}");
+    // Normwise backward error ||K phi - lambda M phi|| / ((||K|| + |lambda| ||M||) ||phi||)
+    // <= 1e-12 for every mode: a backward-stable solver reaches ~1e-15. (The relative
+    // residual ||.|| / ||K phi|| has a floor of eps ||K|| / lambda, ~1e-8 for the lowest
+    // mode of a stiff strip, and is meaningless for rigid modes.)
+    for (i, be) in r.solution.backward_errors.iter().enumerate() {
+        assert!(*be < 1e-12, "mode {i} backward error {be} (residual {})", r.solution.residuals[i]);
     }
     r.solution.eigenvalues.iter().map(|l| l.max(0.0).sqrt()).collect()
 }
