@@ -1,1 +1,43 @@
-fn main(){}
+//! `cargo xtask`: the flexmb command line. Every command writes its outputs atomically;
+//! with `--json` stdout carries one JSON object and nothing else (logs go to stderr).
+
+mod bench;
+mod eigen_cmd;
+mod pipeline;
+mod static_cmd;
+mod util;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "xtask", about = "flexmb: flexible multibody dynamics by component mode synthesis", version)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Lowest modes of a shell model (MODEL.toml) or of external K and M matrices.
+    Eigen(eigen_cmd::EigenArgs),
+    /// Linear static solve K u = f of a model's loads.
+    Static(static_cmd::StaticArgs),
+    /// The main job: mesh -> modes -> (simulation, as the crates grow) -> report.
+    Pipeline(pipeline::PipelineArgs),
+    /// Benchmarks with tables (eigen: flexmb vs scipy/ARPACK on the same matrices).
+    Bench(bench::BenchArgs),
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Eigen(a) => eigen_cmd::run(a),
+        Command::Static(a) => static_cmd::run(a),
+        Command::Pipeline(a) => pipeline::run(a),
+        Command::Bench(a) => bench::run(a),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e}");
+        std::process::exit(1);
+    }
+}

@@ -27,6 +27,8 @@ struct ModelFile {
     #[serde(default)]
     section: Vec<SectionSpec>,
     #[serde(default)]
+    node_set: Vec<NodeSetSpec>,
+    #[serde(default)]
     fix: Vec<FixSpec>,
     #[serde(default)]
     load: Vec<LoadSpec>,
@@ -43,6 +45,47 @@ struct ModelFile {
 pub struct MeshSpec {
     pub rect: Option<Rect>,
     pub file: Option<PathBuf>,
+}
+
+/// `[[node_set]]`: a named node set defined by geometry: the node nearest a point, or
+/// every node inside an axis-aligned box (bounds inclusive, with a relative tolerance of
+/// 1e-9 of the model size).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct NodeSetSpec {
+    pub name: String,
+    pub near: Option<[f64; 3]>,
+    #[serde(rename = "box")]
+    pub bounds: Option<[[f64; 3]; 2]>,
+}
+
+impl NodeSetSpec {
+    /// Adds the set to the mesh.
+    pub fn apply(&self, mesh: &mut Mesh, context: &str) -> Result<()> {
+        let nodes: Vec<usize> = match (self.near, self.bounds) {
+            (Some(p), None) => {
+                if p.iter().any(|v| !v.is_finite()) {
+                    return Err(FemError::input(context, "near must be a finite point [x, y, z]"));
+                }
+                let d2 = |x: &[f64; 3]| (0..3).map(|k| (x[k] - p[k]).powi(2)).sum::<f64>();
+                let best = (0..mesh.nodes.len()).min_by(|&a, &b| d2(&mesh.nodes[a]).total_cmp(&d2(&mesh.nodes[b])));
+                best.into_iter().collect()
+            }
+            (None, Some([lo, hi])) => {
+                let size = mesh.nodes.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs())).max(1.0);
+                let tol = 1e-9 * size;
+                (0..mesh.nodes.len())
+                    .filter(|&n| (0..3).all(|k| mesh.nodes[n][k] >= lo[k] - tol && mesh.nodes[n][k] <= hi[k] + tol))
+                    .collect()
+            }
+            _ => return Err(FemError::input(context, "give exactly one of near = [x, y, z] or box = [[xmin, ymin, zmin], [xmax, ymax, zmax]]")),
+        };
+        if nodes.is_empty() {
+            return Err(FemError::input(context, format!("node set \"{}\" selects no node", self.name)));
+        }
+        mesh.node_sets.insert(self.name.clone(), nodes);
+        Ok(())
+    }
 }
 
 /// `[[fix]]`: the listed DOFs (1-3 translations, 4-6 rotations) of a node set are held.
@@ -106,7 +149,7 @@ impl Model {
             message: e.to_string().trim_end().to_string(),
         })?;
         let ctx = |k: &str| format!("{}: {k}", path.display());
-        let mesh = match (&file.mesh.rect, &file.mesh.file) {
+        let mut mesh = match (&file.mesh.rect, &file.mesh.file) {
             (Some(r), None) => r.mesh().map_err(|e| FemError::input(ctx("mesh.rect"), e.to_string()))?,
             (None, Some(f)) => {
                 let p = path.parent().unwrap_or(Path::new(".")).join(f);
@@ -116,6 +159,9 @@ impl Model {
                 return Err(FemError::input(ctx("mesh"), "give exactly one of rect = { lx, ly, nx, ny } or file = \"mesh.msh\""))
             }
         };
+        for (i, ns) in file.node_set.iter().enumerate() {
+            ns.apply(&mut mesh, &ctx(&format!("node_set[{i}]")))?;
+        }
         let mut model = Self::new(mesh, &file.section, &file.fix, path.display().to_string())?;
         if let Some(u) = file.units {
             model.units = u;

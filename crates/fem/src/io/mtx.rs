@@ -2,10 +2,8 @@
 //! NASTRAN (via DMAP) or scipy. Symmetric files store one triangle; in memory the full
 //! matrix is kept.
 
-use super::write_atomic;
 use crate::{FemError, Result};
 use faer::sparse::{SparseColMat, Triplet};
-use std::fmt::Write as _;
 use std::path::Path;
 
 /// Reads a real Matrix Market coordinate matrix.
@@ -116,7 +114,8 @@ pub fn on_common_pattern(
     Ok((SparseColMat::new(sym.clone(), av), SparseColMat::new(sym, bv)))
 }
 
-/// Writes a symmetric matrix (lower triangle, 1-based, 17 significant digits) atomically.
+/// Writes a symmetric matrix (lower triangle, 1-based, 17 significant digits) atomically,
+/// streaming through a buffered temporary file (no copy of the text in memory).
 pub fn write_symmetric(path: &Path, a: &SparseColMat<usize, f64>, comment: &str) -> Result<()> {
     let ar = a.as_ref();
     let n = a.nrows();
@@ -124,18 +123,19 @@ pub fn write_symmetric(path: &Path, a: &SparseColMat<usize, f64>, comment: &str)
     for j in 0..n {
         lower += ar.row_idx_of_col(j).filter(|&i| i >= j).count();
     }
-    let mut s = String::with_capacity(lower * 40 + 200);
-    s.push_str("%%MatrixMarket matrix coordinate real symmetric\n");
-    for line in comment.lines() {
-        let _ = writeln!(s, "% {line}");
-    }
-    let _ = writeln!(s, "{n} {n} {lower}");
-    for j in 0..n {
-        for (i, v) in ar.row_idx_of_col(j).zip(ar.val_of_col(j)) {
-            if i >= j {
-                let _ = writeln!(s, "{} {} {:.17e}", i + 1, j + 1, v);
+    super::write_atomic_with(path, |w| {
+        writeln!(w, "%%MatrixMarket matrix coordinate real symmetric")?;
+        for line in comment.lines() {
+            writeln!(w, "% {line}")?;
+        }
+        writeln!(w, "{n} {n} {lower}")?;
+        for j in 0..n {
+            for (i, v) in ar.row_idx_of_col(j).zip(ar.val_of_col(j)) {
+                if i >= j {
+                    writeln!(w, "{} {} {:.17e}", i + 1, j + 1, v)?;
+                }
             }
         }
-    }
-    write_atomic(path, s.as_bytes())
+        Ok(())
+    })
 }

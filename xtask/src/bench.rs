@@ -1,0 +1,262 @@
+//! `cargo xtask bench eigen`: flexmb's modal analysis against scipy's `eigsh` (ARPACK,
+//! shift-invert) on the same matrices in the same run, at several sizes, with the fitted
+//! growth exponent of each phase. Results: a Markdown table on stdout and in
+//! `OUT/eigen.md`, raw numbers in `OUT/eigen.json`.
+
+use crate::util::{write_text, AnyResult};
+use clap::Args;
+use fem::io::mtx;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Which benchmark: `eigen`.
+    #[arg(default_value = "eigen")]
+    pub name: String,
+    /// Target free-DOF counts (comma separated).
+    #[arg(long, value_delimiter = ',', default_values_t = [25_000usize, 100_000, 400_000])]
+    pub sizes: Vec<usize>,
+    /// Modes per solve.
+    #[arg(long, default_value_t = 30)]
+    pub modes: usize,
+    /// Skip the scipy column.
+    #[arg(long)]
+    pub no_scipy: bool,
+    /// Output folder.
+    #[arg(long, default_value = "target/bench")]
+    pub out: PathBuf,
+}
+
+/// The benchmark panel: a sandwich panel 2.2 m x 1.2 m clamped along x = 0, SI units.
+fn panel_model(nx: usize, ny: usize) -> String {
+    format!(
+        r#"units = "SI"
+[mesh]
+rect = {{ lx = 2.2, ly = 1.2, nx = {nx}, ny = {ny} }}
+[[section]]
+elements = "all"
+kind = "sandwich"
+skin = {{ E1 = 7.0e10, E2 = 7.0e10, nu12 = 0.3, G12 = 2.69e10, density = 2700.0, thickness = 0.0003 }}
+core = {{ G13 = 1.5e8, G23 = 1.0e8, density = 32.0, thickness = 0.015 }}
+[[fix]]
+nodes = "x0"
+dofs = [1, 2, 3, 4, 5, 6]
+"#
+    )
+}
+
+/// Mesh divisions for about `dofs` free DOFs: 6 nx (ny + 1), nx / ny = 2.2 / 1.2.
+fn divisions(dofs: usize) -> (usize, usize) {
+    let r = 2.2 / 1.2;
+    let ny = (((dofs as f64) / (6.0 * r)).sqrt()).round().max(1.0) as usize;
+    let nx = ((dofs as f64) / (6.0 * (ny as f64 + 1.0))).round().max(1.0) as usize;
+    (nx, ny)
+}
+
+pub fn run(a: BenchArgs) -> AnyResult<()> {
+    if a.name != "eigen" {
+        return Err(format!("unknown benchmark \"{}\"; available: eigen", a.name).into());
+    }
+    std::fs::create_dir_all(&a.out)?;
+    let python = if a.no_scipy { Err("skipped (--no-scipy)".to_string()) } else { find_scipy(&a.out) };
+    if let Err(why) = &python {
+        eprintln!("scipy column: {why}");
+    }
+    let exe = std::env::current_exe()?;
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("bench/eigsh.py");
+    let mut rows = Vec::new();
+    for &target in &a.sizes {
+        let (nx, ny) = divisions(target);
+        let dir = a.out.join(format!("panel-{target}"));
+        std::fs::create_dir_all(&dir)?;
+        let model_path = dir.join("panel.toml");
+        write_text(&model_path, &panel_model(nx, ny))?;
+        eprintln!("== {target} DOF target: mesh {nx} x {ny}");
+        // Matrices for the peer, written before timing anything.
+        let model = fem::Model::from_file(&model_path)?;
+        let sys = fem::assembly::assemble(&model);
+        mtx::write_symmetric(&dir.join("K.mtx"), &sys.k, "flexmb bench panel")?;
+        mtx::write_symmetric(&dir.join("M.mtx"), &sys.m, "flexmb bench panel")?;
+        drop(sys);
+        drop(model);
+        // flexmb in its own process, so peak memory is its own.
+        let out = Command::new(&exe)
+            .args(["eigen", model_path.to_str().unwrap(), "--modes", &a.modes.to_string(), "--json"])
+            .output()?;
+        if !out.status.success() {
+            return Err(format!("flexmb eigen failed: {}", String::from_utf8_lossy(&out.stderr)).into());
+        }
+        let ours: Value = serde_json::from_slice(&out.stdout)?;
+        let peer = match &python {
+            Ok(py) => {
+                eprintln!("   scipy eigsh ...");
+                let out = Command::new(py)
+                    .arg(&script)
+                    .args([dir.join("K.mtx"), dir.join("M.mtx")])
+                    .args([a.modes.to_string(), "0.0".to_string()])
+                    .output()?;
+                if out.status.success() {
+                    Some(serde_json::from_slice::<Value>(&out.stdout)?)
+                } else {
+                    eprintln!("   scipy failed: {}", String::from_utf8_lossy(&out.stderr));
+                    None
+                }
+            }
+            Err(_) => None,
+        };
+        let _ = std::fs::remove_file(dir.join("K.mtx"));
+        let _ = std::fs::remove_file(dir.join("M.mtx"));
+        rows.push(Row::new(&ours, peer.as_ref()));
+        eprintln!("   {}", rows.last().unwrap().line());
+    }
+    let table = render(&rows, python.as_ref().err());
+    println!("{table}");
+    write_text(&a.out.join("eigen.md"), &table)?;
+    let raw: Vec<Value> = rows.iter().map(|r| r.raw.clone()).collect();
+    write_text(&a.out.join("eigen.json"), &serde_json::to_string_pretty(&raw)?)?;
+    Ok(())
+}
+
+struct Row {
+    dofs: f64,
+    factor_nnz: f64,
+    assembly: f64,
+    factor: f64,
+    lanczos: f64,
+    sturm: f64,
+    ours_solve: f64,
+    max_residual: f64,
+    peak: f64,
+    peer_time: Option<f64>,
+    peer_peak: Option<f64>,
+    freq_diff: Option<f64>,
+    sturm_ok: bool,
+    raw: Value,
+}
+
+impl Row {
+    fn new(ours: &Value, peer: Option<&Value>) -> Self {
+        let t = &ours["timing_s"];
+        let f = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
+        let modes = ours["modes"].as_array().cloned().unwrap_or_default();
+        let our_f: Vec<f64> = modes.iter().map(|m| f(&m["frequency_hz"])).collect();
+        let max_residual = modes.iter().map(|m| f(&m["residual"])).fold(0.0, f64::max);
+        let (factor, lanczos) = (f(&t["factorization"]), f(&t["eigensolve"]));
+        let freq_diff = peer.map(|p| {
+            let pf: Vec<f64> = p["frequencies_hz"].as_array().unwrap().iter().map(f).collect();
+            our_f.iter().zip(&pf).map(|(a, b)| ((a - b) / b).abs()).fold(0.0, f64::max)
+        });
+        Self {
+            dofs: f(&ours["dofs"]),
+            factor_nnz: f(&ours["factor_nnz"]),
+            assembly: f(&t["assembly"]),
+            factor,
+            lanczos,
+            sturm: f(&t["sturm"]),
+            ours_solve: factor + lanczos,
+            max_residual,
+            peak: f(&ours["peak_rss_mib"]),
+            peer_time: peer.map(|p| f(&p["time_s"])),
+            peer_peak: peer.map(|p| f(&p["peak_rss_mib"])),
+            freq_diff,
+            sturm_ok: ours["sturm"]["ok"].as_bool().unwrap_or(false),
+            raw: serde_json::json!({ "flexmb": ours, "scipy": peer }),
+        }
+    }
+    fn line(&self) -> String {
+        format!(
+            "dofs {} factor+lanczos {:.3}s scipy {}",
+            self.dofs,
+            self.ours_solve,
+            self.peer_time.map_or("-".into(), |t| format!("{t:.3}s"))
+        )
+    }
+}
+
+fn fmt_opt(v: Option<f64>, p: usize) -> String {
+    v.map_or("n/a".into(), |x| format!("{x:.p$}"))
+}
+
+/// Least-squares slope of log(y) against log(x).
+fn growth(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len() as f64;
+    let lx: Vec<f64> = x.iter().map(|v| v.ln()).collect();
+    let ly: Vec<f64> = y.iter().map(|v| v.ln()).collect();
+    let (mx, my) = (lx.iter().sum::<f64>() / n, ly.iter().sum::<f64>() / n);
+    let sxy: f64 = lx.iter().zip(&ly).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = lx.iter().map(|a| (a - mx).powi(2)).sum();
+    sxy / sxx
+}
+
+fn render(rows: &[Row], scipy_missing: Option<&String>) -> String {
+    let mut s = String::new();
+    s.push_str("| DOF | nnz(L) | assembly s | factor s | Lanczos s | Sturm s | flexmb factor+Lanczos s | scipy eigsh s | scipy / flexmb | assembly share | max rel. freq. diff | max residual | Sturm | peak MiB flexmb | peak MiB scipy |\n");
+    s.push_str("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:--:|---:|---:|\n");
+    for r in rows {
+        let total = r.assembly + r.ours_solve + r.sturm;
+        s.push_str(&format!(
+            "| {} | {:.3e} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {:.1}% | {} | {:.1e} | {} | {:.0} | {} |\n",
+            r.dofs,
+            r.factor_nnz,
+            r.assembly,
+            r.factor,
+            r.lanczos,
+            r.sturm,
+            r.ours_solve,
+            fmt_opt(r.peer_time, 3),
+            fmt_opt(r.peer_time.map(|p| p / r.ours_solve), 2),
+            100.0 * r.assembly / total,
+            r.freq_diff.map_or("n/a".into(), |d| format!("{d:.1e}")),
+            r.max_residual,
+            if r.sturm_ok { "ok" } else { "FAIL" },
+            r.peak,
+            fmt_opt(r.peer_peak, 0),
+        ));
+    }
+    if rows.len() >= 2 {
+        let x: Vec<f64> = rows.iter().map(|r| r.dofs).collect();
+        let col = |f: &dyn Fn(&Row) -> f64| growth(&x, &rows.iter().map(f).collect::<Vec<_>>());
+        s.push_str(&format!(
+            "\nGrowth exponent p (time ~ DOF^p): assembly {:.2}, factorization {:.2}, Lanczos {:.2}, Sturm {:.2}, flexmb {:.2}",
+            col(&|r| r.assembly),
+            col(&|r| r.factor),
+            col(&|r| r.lanczos),
+            col(&|r| r.sturm),
+            col(&|r| r.ours_solve)
+        ));
+        if rows.iter().all(|r| r.peer_time.is_some()) {
+            s.push_str(&format!(", scipy {:.2}", col(&|r| r.peer_time.unwrap())));
+        }
+        s.push_str(&format!(", nnz(L) {:.2}\n", col(&|r| r.factor_nnz)));
+    }
+    if let Some(why) = scipy_missing {
+        s.push_str(&format!("\nscipy column: {why}\n"));
+    }
+    s.push_str("\nflexmb time = supernodal Cholesky (symbolic + numeric) + block Lanczos incl. eigenvectors and residuals; the Sturm check is an extra LDL^T scipy does not do. scipy time = the eigsh call (SuperLU factorisation + ARPACK), matrices already in memory. Same matrices (exported by flexmb), sigma = 0.\n");
+    s
+}
+
+/// A Python with scipy: the system one, or a venv under OUT installed with pip.
+fn find_scipy(out: &Path) -> Result<PathBuf, String> {
+    let has_scipy = |py: &Path| Command::new(py).args(["-c", "import scipy"]).output().map(|o| o.status.success()).unwrap_or(false);
+    for py in ["python3", "python"] {
+        if has_scipy(Path::new(py)) {
+            return Ok(PathBuf::from(py));
+        }
+    }
+    let venv = std::path::absolute(out.join("venv")).map_err(|e| e.to_string())?;
+    let py = venv.join("bin/python");
+    if has_scipy(&py) {
+        return Ok(py);
+    }
+    eprintln!("installing scipy into {} with pip ...", venv.display());
+    let ok = Command::new("python3").args(["-m", "venv"]).arg(&venv).status().map(|s| s.success()).unwrap_or(false)
+        && Command::new(&py).args(["-m", "pip", "install", "-q", "scipy", "numpy"]).status().map(|s| s.success()).unwrap_or(false);
+    if ok && has_scipy(&py) {
+        Ok(py)
+    } else {
+        Err("scipy is not installed and pip could not install it".into())
+    }
+}
