@@ -60,7 +60,11 @@ pub fn run(a: BenchArgs) -> AnyResult<()> {
         return Err(format!("unknown benchmark \"{}\"; available: eigen", a.name).into());
     }
     std::fs::create_dir_all(&a.out)?;
-    let python = if a.no_scipy { Err("skipped (--no-scipy)".to_string()) } else { find_scipy(&a.out) };
+    let python = if a.no_scipy {
+        Err("skipped (--no-scipy)".to_string())
+    } else {
+        find_scipy(&a.out)
+    };
     if let Err(why) = &python {
         eprintln!("scipy column: {why}");
     }
@@ -83,10 +87,20 @@ pub fn run(a: BenchArgs) -> AnyResult<()> {
         drop(model);
         // flexmb in its own process, so peak memory is its own.
         let out = Command::new(&exe)
-            .args(["eigen", model_path.to_str().unwrap(), "--modes", &a.modes.to_string(), "--json"])
+            .args([
+                "eigen",
+                model_path.to_str().unwrap(),
+                "--modes",
+                &a.modes.to_string(),
+                "--json",
+            ])
             .output()?;
         if !out.status.success() {
-            return Err(format!("flexmb eigen failed: {}", String::from_utf8_lossy(&out.stderr)).into());
+            return Err(format!(
+                "flexmb eigen failed: {}",
+                String::from_utf8_lossy(&out.stderr)
+            )
+            .into());
         }
         let ours: Value = serde_json::from_slice(&out.stdout)?;
         let peer = match &python {
@@ -115,7 +129,10 @@ pub fn run(a: BenchArgs) -> AnyResult<()> {
     println!("{table}");
     write_text(&a.out.join("eigen.md"), &table)?;
     let raw: Vec<Value> = rows.iter().map(|r| r.raw.clone()).collect();
-    write_text(&a.out.join("eigen.json"), &serde_json::to_string_pretty(&raw)?)?;
+    write_text(
+        &a.out.join("eigen.json"),
+        &serde_json::to_string_pretty(&raw)?,
+    )?;
     Ok(())
 }
 
@@ -145,8 +162,17 @@ impl Row {
         let max_residual = modes.iter().map(|m| f(&m["residual"])).fold(0.0, f64::max);
         let (factor, lanczos) = (f(&t["factorization"]), f(&t["eigensolve"]));
         let freq_diff = peer.map(|p| {
-            let pf: Vec<f64> = p["frequencies_hz"].as_array().unwrap().iter().map(f).collect();
-            our_f.iter().zip(&pf).map(|(a, b)| ((a - b) / b).abs()).fold(0.0, f64::max)
+            let pf: Vec<f64> = p["frequencies_hz"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(f)
+                .collect();
+            our_f
+                .iter()
+                .zip(&pf)
+                .map(|(a, b)| ((a - b) / b).abs())
+                .fold(0.0, f64::max)
         });
         Self {
             dofs: f(&ours["dofs"]),
@@ -240,7 +266,13 @@ fn render(rows: &[Row], scipy_missing: Option<&String>) -> String {
 
 /// A Python with scipy: the system one, or a venv under OUT installed with pip.
 fn find_scipy(out: &Path) -> Result<PathBuf, String> {
-    let has_scipy = |py: &Path| Command::new(py).args(["-c", "import scipy"]).output().map(|o| o.status.success()).unwrap_or(false);
+    let has_scipy = |py: &Path| {
+        Command::new(py)
+            .args(["-c", "import scipy"])
+            .output()
+            .map(|o| o.status.success())
+            .unwrap_or(false)
+    };
     for py in ["python3", "python"] {
         if has_scipy(Path::new(py)) {
             return Ok(PathBuf::from(py));
@@ -252,8 +284,17 @@ fn find_scipy(out: &Path) -> Result<PathBuf, String> {
         return Ok(py);
     }
     eprintln!("installing scipy into {} with pip ...", venv.display());
-    let ok = Command::new("python3").args(["-m", "venv"]).arg(&venv).status().map(|s| s.success()).unwrap_or(false)
-        && Command::new(&py).args(["-m", "pip", "install", "-q", "scipy", "numpy"]).status().map(|s| s.success()).unwrap_or(false);
+    let ok = Command::new("python3")
+        .args(["-m", "venv"])
+        .arg(&venv)
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false)
+        && Command::new(&py)
+            .args(["-m", "pip", "install", "-q", "scipy", "numpy"])
+            .status()
+            .map(|s| s.success())
+            .unwrap_or(false);
     if ok && has_scipy(&py) {
         Ok(py)
     } else {

@@ -48,14 +48,24 @@ pub fn run(a: EigenArgs) -> AnyResult<()> {
     let opts = EigenOptions {
         modes: a.modes,
         shift: a.shift,
-        lanczos: LanczosSettings { block: a.block, max_basis: a.max_basis, tol: a.tol, ..Default::default() },
+        lanczos: LanczosSettings {
+            block: a.block,
+            max_basis: a.max_basis,
+            tol: a.tol,
+            ..Default::default()
+        },
         ..Default::default()
     };
     let t0 = Instant::now();
     let (mut report, model, vectors, dofs) = match (&a.model, &a.matrices) {
         (Some(path), None) => {
             let model = fem::Model::from_file(path)?;
-            eprintln!("model {}: {} nodes, {} elements", path.display(), model.mesh.nodes.len(), model.mesh.elements.len());
+            eprintln!(
+                "model {}: {} nodes, {} elements",
+                path.display(),
+                model.mesh.nodes.len(),
+                model.mesh.elements.len()
+            );
             let r = modal_analysis(&model, &opts)?;
             if let Some(dir) = &a.export_mm {
                 let note = format!("flexmb export of {} (free DOFs only)", path.display());
@@ -63,22 +73,48 @@ pub fn run(a: EigenArgs) -> AnyResult<()> {
                 mtx::write_symmetric(&dir.join("M.mtx"), &r.system.m, &note)?;
                 eprintln!("wrote {}/K.mtx and M.mtx", dir.display());
             }
-            let rep = EigenReport::new(&r.solution, r.system.dofs.free, r.assembly_s, t0.elapsed().as_secs_f64(), &model.units);
-            (rep, Some(model), Some(r.solution.vectors), Some(r.system.dofs))
+            let rep = EigenReport::new(
+                &r.solution,
+                r.system.dofs.free,
+                r.assembly_s,
+                t0.elapsed().as_secs_f64(),
+                &model.units,
+            );
+            (
+                rep,
+                Some(model),
+                Some(r.solution.vectors),
+                Some(r.system.dofs),
+            )
         }
         (None, Some(m)) => {
             let k = mtx::read(&m[0])?;
             let mm = mtx::read(&m[1])?;
             let (k, mm) = mtx::on_common_pattern(&k, &mm)?;
             let sol = fem::eigen::solve(&k, &mm, &opts)?;
-            (EigenReport::new(&sol, k.nrows(), 0.0, t0.elapsed().as_secs_f64(), "as in the matrix files"), None, None, None)
+            (
+                EigenReport::new(
+                    &sol,
+                    k.nrows(),
+                    0.0,
+                    t0.elapsed().as_secs_f64(),
+                    "as in the matrix files",
+                ),
+                None,
+                None,
+                None,
+            )
         }
         _ => return Err("give either MODEL.toml or --matrices K.mtx M.mtx".into()),
     };
     report.timing_s.total = t0.elapsed().as_secs_f64();
     if let (Some(dir), Some(model), Some(v), Some(dofs)) = (&a.vtk, &model, &vectors, &dofs) {
         write_modes_vtk(dir, model, v, dofs, &report)?;
-        eprintln!("wrote {} mode shapes to {}", report.modes.len(), dir.display());
+        eprintln!(
+            "wrote {} mode shapes to {}",
+            report.modes.len(),
+            dir.display()
+        );
     }
     if let Some(csv) = &a.csv {
         write_text(csv, &report.to_csv())?;
@@ -92,20 +128,41 @@ pub fn run(a: EigenArgs) -> AnyResult<()> {
     }
     if let Some(s) = &report.sturm {
         if !s.ok {
-            eprintln!("warning: Sturm check found {} eigenvalues below {:e} but {} were returned", s.below, s.tau, s.returned);
+            eprintln!(
+                "warning: Sturm check found {} eigenvalues below {:e} but {} were returned",
+                s.below, s.tau, s.returned
+            );
         }
     }
     Ok(())
 }
 
 fn print_table(r: &EigenReport) {
-    println!("{} free DOFs, shift {:e}, units {}", r.dofs, r.shift, r.units);
-    println!("{:>5} {:>16} {:>11} {:>11}", "mode", "frequency [Hz]", "residual", "backward");
+    println!(
+        "{} free DOFs, shift {:e}, units {}",
+        r.dofs, r.shift, r.units
+    );
+    println!(
+        "{:>5} {:>16} {:>11} {:>11}",
+        "mode", "frequency [Hz]", "residual", "backward"
+    );
     for (i, m) in r.modes.iter().enumerate() {
-        println!("{:>5} {:>16.6} {:>11.2e} {:>11.2e}", i + 1, m.frequency_hz, m.residual, m.backward_error);
+        println!(
+            "{:>5} {:>16.6} {:>11.2e} {:>11.2e}",
+            i + 1,
+            m.frequency_hz,
+            m.residual,
+            m.backward_error
+        );
     }
     if let Some(s) = &r.sturm {
-        println!("Sturm check: {} eigenvalues below tau = {:.6e}, {} returned: {}", s.below, s.tau, s.returned, if s.ok { "complete" } else { "MISMATCH" });
+        println!(
+            "Sturm check: {} eigenvalues below tau = {:.6e}, {} returned: {}",
+            s.below,
+            s.tau,
+            s.returned,
+            if s.ok { "complete" } else { "MISMATCH" }
+        );
     }
     let t = &r.timing_s;
     println!(
@@ -114,13 +171,22 @@ fn print_table(r: &EigenReport) {
     );
 }
 
-fn write_modes_vtk(dir: &Path, model: &fem::Model, v: &faer::Mat<f64>, dofs: &fem::assembly::DofMap, r: &EigenReport) -> AnyResult<()> {
+fn write_modes_vtk(
+    dir: &Path,
+    model: &fem::Model,
+    v: &faer::Mat<f64>,
+    dofs: &fem::assembly::DofMap,
+    r: &EigenReport,
+) -> AnyResult<()> {
     let mut entries = Vec::new();
     for c in 0..v.ncols() {
         let col: Vec<f64> = (0..v.nrows()).map(|i| v[(i, c)]).collect();
         let full = dofs.expand(&col);
         let name = format!("mode_{:03}.vtu", c + 1);
-        let field = vtk::NodalField { name: format!("mode_{:03}_{:.4}Hz", c + 1, r.modes[c].frequency_hz), values: &full };
+        let field = vtk::NodalField {
+            name: format!("mode_{:03}_{:.4}Hz", c + 1, r.modes[c].frequency_hz),
+            values: &full,
+        };
         vtk::write_vtu(&dir.join(&name), &model.mesh, &[field])?;
         entries.push(((c + 1) as f64, name));
     }

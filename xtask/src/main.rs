@@ -10,7 +10,11 @@ mod util;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "xtask", about = "flexmb: flexible multibody dynamics by component mode synthesis", version)]
+#[command(
+    name = "xtask",
+    about = "flexmb: flexible multibody dynamics by component mode synthesis",
+    version
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -20,7 +20,11 @@ pub struct StaticArgs {
 pub fn run(a: StaticArgs) -> AnyResult<()> {
     let model = fem::Model::from_file(&a.model)?;
     if model.nodal_loads.is_empty() && model.pressures.is_empty() {
-        return Err(format!("{}: no [[load]] or [[pressure]] table: nothing to solve", a.model.display()).into());
+        return Err(format!(
+            "{}: no [[load]] or [[pressure]] table: nothing to solve",
+            a.model.display()
+        )
+        .into());
     }
     let t = std::time::Instant::now();
     let sol = fem::static_solve::solve_static(&model)?;
@@ -33,7 +37,14 @@ pub fn run(a: StaticArgs) -> AnyResult<()> {
         }
     }
     if let Some(dir) = &a.vtk {
-        vtk::write_vtu(&dir.join("static.vtu"), &model.mesh, &[vtk::NodalField { name: "displacement".into(), values: &sol.displacements }])?;
+        vtk::write_vtu(
+            &dir.join("static.vtu"),
+            &model.mesh,
+            &[vtk::NodalField {
+                name: "displacement".into(),
+                values: &sol.displacements,
+            }],
+        )?;
     }
     if a.json {
         let v = serde_json::json!({

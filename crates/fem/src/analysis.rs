@@ -22,7 +22,12 @@ pub fn modal_analysis(model: &Model, opts: &EigenOptions) -> Result<ModalAnalysi
     let system = assemble(model);
     let assembly_s = t0.elapsed().as_secs_f64();
     let solution = eigen::solve(&system.k, &system.m, opts)?;
-    Ok(ModalAnalysis { system, solution, assembly_s, total_s: t0.elapsed().as_secs_f64() })
+    Ok(ModalAnalysis {
+        system,
+        solution,
+        assembly_s,
+        total_s: t0.elapsed().as_secs_f64(),
+    })
 }
 
 /// One mode in the report.
@@ -70,12 +75,23 @@ pub struct SturmReport {
 
 impl From<SturmCheck> for SturmReport {
     fn from(s: SturmCheck) -> Self {
-        Self { below: s.below, returned: s.returned, ok: s.ok, tau: s.tau }
+        Self {
+            below: s.below,
+            returned: s.returned,
+            ok: s.ok,
+            tau: s.tau,
+        }
     }
 }
 
 impl EigenReport {
-    pub fn new(sol: &EigenSolution, dofs: usize, assembly_s: f64, total_s: f64, units: &str) -> Self {
+    pub fn new(
+        sol: &EigenSolution,
+        dofs: usize,
+        assembly_s: f64,
+        total_s: f64,
+        units: &str,
+    ) -> Self {
         let f = sol.frequencies_hz();
         Self {
             dofs,
@@ -108,7 +124,13 @@ impl EigenReport {
     pub fn to_csv(&self) -> String {
         let mut s = String::from("mode,frequency_hz,eigenvalue,residual\n");
         for (i, m) in self.modes.iter().enumerate() {
-            s.push_str(&format!("{},{:.12e},{:.12e},{:.3e}\n", i + 1, m.frequency_hz, m.eigenvalue, m.residual));
+            s.push_str(&format!(
+                "{},{:.12e},{:.12e},{:.3e}\n",
+                i + 1,
+                m.frequency_hz,
+                m.eigenvalue,
+                m.residual
+            ));
         }
         s
     }

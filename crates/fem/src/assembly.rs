@@ -34,7 +34,10 @@ impl DofMap {
 
     /// Expands a free-DOF vector to all nodal DOFs (held DOFs are zero).
     pub fn expand(&self, x: &[f64]) -> Vec<f64> {
-        self.equation.iter().map(|e| e.map_or(0.0, |i| x[i])).collect()
+        self.equation
+            .iter()
+            .map(|e| e.map_or(0.0, |i| x[i]))
+            .collect()
     }
 }
 
@@ -53,9 +56,22 @@ impl SystemMatrices {
 }
 
 /// `K - sigma M` for two matrices with the same pattern.
-pub fn shifted(k: &SparseColMat<usize, f64>, m: &SparseColMat<usize, f64>, sigma: f64) -> SparseColMat<usize, f64> {
-    assert_eq!(k.symbolic().row_idx(), m.symbolic().row_idx(), "K and M must share a pattern");
-    let vals: Vec<f64> = k.val().iter().zip(m.val()).map(|(a, b)| a - sigma * b).collect();
+pub fn shifted(
+    k: &SparseColMat<usize, f64>,
+    m: &SparseColMat<usize, f64>,
+    sigma: f64,
+) -> SparseColMat<usize, f64> {
+    assert_eq!(
+        k.symbolic().row_idx(),
+        m.symbolic().row_idx(),
+        "K and M must share a pattern"
+    );
+    let vals: Vec<f64> = k
+        .val()
+        .iter()
+        .zip(m.val())
+        .map(|(a, b)| a - sigma * b)
+        .collect();
     SparseColMat::new(k.symbolic().to_owned().expect("pattern copy"), vals)
 }
 
@@ -69,7 +85,10 @@ pub fn element_matrices(model: &Model, e: usize) -> (ElementMatrix, ElementMatri
         MassKind::Consistent => consistent_mass(&f.xy, s.m0, s.m1, s.m2),
         MassKind::Lumped => lumped_mass(&f.xy, s.m0, s.m1, s.m2),
     };
-    (element::to_global(&k, &f.r_ew), element::to_global(&m, &f.r_ew))
+    (
+        element::to_global(&k, &f.r_ew),
+        element::to_global(&m, &f.r_ew),
+    )
 }
 
 /// Node adjacency in block-CSC form: `nbr[ptr[b]..ptr[b + 1]]` are the nodes coupled to
@@ -142,7 +161,12 @@ pub fn assemble(model: &Model) -> SystemMatrices {
     SystemMatrices { k, m, dofs }
 }
 
-fn compress(p: &BlockPattern, kb: &[f64], mb: &[f64], dofs: &DofMap) -> (SparseColMat<usize, f64>, SparseColMat<usize, f64>) {
+fn compress(
+    p: &BlockPattern,
+    kb: &[f64],
+    mb: &[f64],
+    dofs: &DofMap,
+) -> (SparseColMat<usize, f64>, SparseColMat<usize, f64>) {
     let n = dofs.free;
     let mut col_ptr = Vec::with_capacity(n + 1);
     let mut row_idx = Vec::new();
@@ -169,7 +193,10 @@ fn compress(p: &BlockPattern, kb: &[f64], mb: &[f64], dofs: &DofMap) -> (SparseC
         }
     }
     let sym = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
-    (SparseColMat::new(sym.clone(), kv), SparseColMat::new(sym, mv))
+    (
+        SparseColMat::new(sym.clone(), kv),
+        SparseColMat::new(sym, mv),
+    )
 }
 
 /// The load vector on the free DOFs: nodal loads plus consistent nodal forces of the

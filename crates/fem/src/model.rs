@@ -81,7 +81,10 @@ impl NodeSetSpec {
             _ => return Err(FemError::input(context, "give exactly one of near = [x, y, z] or box = [[xmin, ymin, zmin], [xmax, ymax, zmax]]")),
         };
         if nodes.is_empty() {
-            return Err(FemError::input(context, format!("node set \"{}\" selects no node", self.name)));
+            return Err(FemError::input(
+                context,
+                format!("node set \"{}\" selects no node", self.name),
+            ));
         }
         mesh.node_sets.insert(self.name.clone(), nodes);
         Ok(())
@@ -150,13 +153,18 @@ impl Model {
         })?;
         let ctx = |k: &str| format!("{}: {k}", path.display());
         let mut mesh = match (&file.mesh.rect, &file.mesh.file) {
-            (Some(r), None) => r.mesh().map_err(|e| FemError::input(ctx("mesh.rect"), e.to_string()))?,
+            (Some(r), None) => r
+                .mesh()
+                .map_err(|e| FemError::input(ctx("mesh.rect"), e.to_string()))?,
             (None, Some(f)) => {
                 let p = path.parent().unwrap_or(Path::new(".")).join(f);
                 gmsh::read(&p)?
             }
             _ => {
-                return Err(FemError::input(ctx("mesh"), "give exactly one of rect = { lx, ly, nx, ny } or file = \"mesh.msh\""))
+                return Err(FemError::input(
+                    ctx("mesh"),
+                    "give exactly one of rect = { lx, ly, nx, ny } or file = \"mesh.msh\"",
+                ))
             }
         };
         for (i, ns) in file.node_set.iter().enumerate() {
@@ -169,7 +177,10 @@ impl Model {
         model.mass = file.mass;
         if let Some(d) = file.drilling {
             if !(d.is_finite() && d > 0.0) {
-                return Err(FemError::input(ctx("drilling"), format!("must be positive, got {d}")));
+                return Err(FemError::input(
+                    ctx("drilling"),
+                    format!("must be positive, got {d}"),
+                ));
             }
             model.drilling = d;
         }
@@ -195,10 +206,18 @@ impl Model {
     }
 
     /// Builds a model from a mesh, sections and fixes (the programmatic path).
-    pub fn new(mesh: Mesh, sections: &[SectionSpec], fixes: &[FixSpec], source: String) -> Result<Self> {
+    pub fn new(
+        mesh: Mesh,
+        sections: &[SectionSpec],
+        fixes: &[FixSpec],
+        source: String,
+    ) -> Result<Self> {
         let ctx = |k: &str| format!("{source}: {k}");
         if sections.is_empty() {
-            return Err(FemError::input(ctx("section"), "the model needs at least one [[section]]"));
+            return Err(FemError::input(
+                ctx("section"),
+                "the model needs at least one [[section]]",
+            ));
         }
         let mut built = Vec::with_capacity(sections.len());
         let mut element_section = vec![usize::MAX; mesh.elements.len()];
@@ -234,7 +253,13 @@ impl Model {
         for (i, f) in fixes.iter().enumerate() {
             let c = ctx(&format!("fix[{i}]"));
             if f.dofs.is_empty() || f.dofs.iter().any(|&d| !(1..=6).contains(&d)) {
-                return Err(FemError::input(c, format!("dofs must list numbers 1 to 6 (1-3 translations, 4-6 rotations), got {:?}", f.dofs)));
+                return Err(FemError::input(
+                    c,
+                    format!(
+                        "dofs must list numbers 1 to 6 (1-3 translations, 4-6 rotations), got {:?}",
+                        f.dofs
+                    ),
+                ));
             }
             for &n in mesh.node_set(&f.nodes, &c)? {
                 for &d in &f.dofs {
@@ -260,10 +285,14 @@ impl Model {
     /// The section of element `e` in its element axes: A, B, D, H. The material 1-axis
     /// is the projection of the global X axis on the element plane (global Y if X is
     /// nearly normal to it), turned by the section angle about the normal.
-    pub fn element_section(&self, e: usize) -> ([[f64; 3]; 3], [[f64; 3]; 3], [[f64; 3]; 3], [[f64; 2]; 2]) {
+    pub fn element_section(&self, e: usize) -> crate::section::SectionMatrices {
         let s = &self.sections[self.element_section[e]];
         let r = &self.frames[e].r_ew;
-        let reference = if r[2][0].abs() < 0.99 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
+        let reference = if r[2][0].abs() < 0.99 {
+            [1.0, 0.0, 0.0]
+        } else {
+            [0.0, 1.0, 0.0]
+        };
         let rx = reference[0] * r[0][0] + reference[1] * r[0][1] + reference[2] * r[0][2];
         let ry = reference[0] * r[1][0] + reference[1] * r[1][1] + reference[2] * r[1][2];
         let phi = ry.atan2(rx);

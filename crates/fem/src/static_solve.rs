@@ -44,7 +44,9 @@ pub fn solve_static(model: &Model) -> Result<StaticSolution> {
     let rnorm = r.iter().map(|x| x * x).sum::<f64>().sqrt();
     let unorm = u.iter().map(|x| x * x).sum::<f64>().sqrt();
     let kr = sys.k.as_ref();
-    let knorm = (0..u.len()).map(|j| kr.val_of_col(j).iter().map(|v| v.abs()).sum::<f64>()).fold(0.0, f64::max);
+    let knorm = (0..u.len())
+        .map(|j| kr.val_of_col(j).iter().map(|v| v.abs()).sum::<f64>())
+        .fold(0.0, f64::max);
     Ok(StaticSolution {
         displacements: sys.dofs.expand(&u),
         residual: if fnorm > 0.0 { rnorm / fnorm } else { rnorm },

@@ -11,10 +11,23 @@ use fem::static_solve::solve_static;
 fn strip(nx: usize, fix_in_plane: bool) -> (Model, f64, f64, f64) {
     // Steel strip L x b x h with nu = 0, so plate and beam bending stiffness agree.
     let (l, b, h, e, rho) = (1.0, 0.05, 0.005, 2.1e11, 7850.0);
-    let mesh = Rect { lx: l, ly: b, nx, ny: 2 }.mesh().unwrap();
-    let mut fixes = vec![FixSpec { nodes: "x0".into(), dofs: vec![1, 2, 3, 4, 5, 6] }];
+    let mesh = Rect {
+        lx: l,
+        ly: b,
+        nx,
+        ny: 2,
+    }
+    .mesh()
+    .unwrap();
+    let mut fixes = vec![FixSpec {
+        nodes: "x0".into(),
+        dofs: vec![1, 2, 3, 4, 5, 6],
+    }];
     if fix_in_plane {
-        fixes.push(FixSpec { nodes: "all".into(), dofs: vec![1, 2, 6] });
+        fixes.push(FixSpec {
+            nodes: "all".into(),
+            dofs: vec![1, 2, 6],
+        });
     }
     let m = Model::new(mesh, &[isotropic(e, 0.0, rho, h)], &fixes, "strip".into()).unwrap();
     let ei = e * b * h.powi(3) / 12.0;
@@ -42,13 +55,23 @@ fn cantilever_tip_load_matches_beam_deflection() {
     let p = -37.0;
     let tip = model.mesh.node_sets["x1"].clone();
     for &n in &tip {
-        model.nodal_loads.push((n, [0.0, 0.0, p / tip.len() as f64, 0.0, 0.0, 0.0]));
+        model
+            .nodal_loads
+            .push((n, [0.0, 0.0, p / tip.len() as f64, 0.0, 0.0, 0.0]));
     }
     let u = solve_static(&model).unwrap();
-    assert!(u.backward_error < 1e-14, "static backward error {} (residual {})", u.backward_error, u.residual);
+    assert!(
+        u.backward_error < 1e-14,
+        "static backward error {} (residual {})",
+        u.backward_error,
+        u.residual
+    );
     let w: f64 = tip.iter().map(|&n| u.displacements[6 * n + 2]).sum::<f64>() / tip.len() as f64;
     let reference = p * l.powi(3) / (3.0 * ei);
-    assert!((w - reference).abs() / reference.abs() < 5e-3, "tip {w:e} vs {reference:e}");
+    assert!(
+        (w - reference).abs() / reference.abs() < 5e-3,
+        "tip {w:e} vs {reference:e}"
+    );
 }
 
 #[test]
@@ -65,7 +88,10 @@ fn ss_square_plate_under_pressure_matches_timoshenko() {
     let reference = 0.00406 * q * a.powi(4) / d;
     let centre = 16 + 16 * 33;
     let w = u.displacements[6 * centre + 2];
-    assert!((w - reference).abs() / reference < 0.01, "centre deflection {w:e} vs {reference:e}");
+    assert!(
+        (w - reference).abs() / reference < 0.01,
+        "centre deflection {w:e} vs {reference:e}"
+    );
 }
 
 #[test]
@@ -73,25 +99,63 @@ fn free_free_plate_has_six_rigid_modes_then_leissa() {
     // Free square plate, nu = 0.3: first elastic mode omega a^2 sqrt(rho h / D) = 13.468
     // (Leissa, *Vibration of Plates*, NASA SP-160, table 4.60). h/a = 0.01; tolerance 1%.
     let (a, e, nu, rho, h) = (1.0, 7.0e10, 0.3, 2700.0, 0.01);
-    let mesh = Rect { lx: a, ly: a, nx: 24, ny: 24 }.mesh().unwrap();
+    let mesh = Rect {
+        lx: a,
+        ly: a,
+        nx: 24,
+        ny: 24,
+    }
+    .mesh()
+    .unwrap();
     let model = Model::new(mesh, &[isotropic(e, nu, rho, h)], &[], "free".into()).unwrap();
     let w = omegas(&model, 8, -10.0);
     let d = e * h * h * h / (12.0 * (1.0 - nu * nu));
     let scale = (d / (rho * h)).sqrt() / (a * a);
     for (i, wi) in w.iter().take(6).enumerate() {
-        assert!(*wi < 1e-3 * w[6], "mode {} should be rigid: {wi} vs {}", i + 1, w[6]);
+        assert!(
+            *wi < 1e-3 * w[6],
+            "mode {} should be rigid: {wi} vs {}",
+            i + 1,
+            w[6]
+        );
     }
     assert!(w[6] > 1.0, "seventh mode must be elastic");
-    assert!((w[6] / scale - 13.468).abs() / 13.468 < 0.01, "Leissa coefficient {}", w[6] / scale);
+    assert!(
+        (w[6] / scale - 13.468).abs() / 13.468 < 0.01,
+        "Leissa coefficient {}",
+        w[6] / scale
+    );
 }
 
 #[test]
 fn free_free_without_negative_shift_is_a_clear_error() {
-    let mesh = Rect { lx: 1.0, ly: 1.0, nx: 4, ny: 4 }.mesh().unwrap();
-    let model = Model::new(mesh, &[isotropic(7e10, 0.3, 2700.0, 0.01)], &[], "free".into()).unwrap();
-    let opts = fem::eigen::EigenOptions { modes: 3, ..Default::default() };
-    let e = fem::analysis::modal_analysis(&model, &opts).err().expect("singular K must be refused").to_string();
-    assert!(e.contains("not positive definite") && e.contains("mechanism") && e.contains("--shift"), "{e}");
+    let mesh = Rect {
+        lx: 1.0,
+        ly: 1.0,
+        nx: 4,
+        ny: 4,
+    }
+    .mesh()
+    .unwrap();
+    let model = Model::new(
+        mesh,
+        &[isotropic(7e10, 0.3, 2700.0, 0.01)],
+        &[],
+        "free".into(),
+    )
+    .unwrap();
+    let opts = fem::eigen::EigenOptions {
+        modes: 3,
+        ..Default::default()
+    };
+    let e = fem::analysis::modal_analysis(&model, &opts)
+        .err()
+        .expect("singular K must be refused")
+        .to_string();
+    assert!(
+        e.contains("not positive definite") && e.contains("mechanism") && e.contains("--shift"),
+        "{e}"
+    );
 }
 
 /// MacNeal & Harder's distorted 5-element patch (0.24 x 0.12, *Finite Elements Anal.
@@ -107,10 +171,18 @@ fn patch() -> Mesh {
         [0.16, 0.08, 0.0],
         [0.08, 0.08, 0.0],
     ];
-    let q = |a, b, c, d| ShellElement { nodes: [a, b, c, d] };
+    let q = |a, b, c, d| ShellElement {
+        nodes: [a, b, c, d],
+    };
     let mut m = Mesh {
         nodes,
-        elements: vec![q(0, 1, 5, 4), q(1, 2, 6, 5), q(2, 3, 7, 6), q(3, 0, 4, 7), q(4, 5, 6, 7)],
+        elements: vec![
+            q(0, 1, 5, 4),
+            q(1, 2, 6, 5),
+            q(2, 3, 7, 6),
+            q(3, 0, 4, 7),
+            q(4, 5, 6, 7),
+        ],
         ..Default::default()
     };
     m.compact();
@@ -119,7 +191,13 @@ fn patch() -> Mesh {
 
 fn patch_residual(field: impl Fn([f64; 3]) -> [f64; 6]) -> (f64, f64) {
     let mesh = patch();
-    let model = Model::new(mesh.clone(), &[isotropic(1e6, 0.25, 1.0, 0.001)], &[], "patch".into()).unwrap();
+    let model = Model::new(
+        mesh.clone(),
+        &[isotropic(1e6, 0.25, 1.0, 0.001)],
+        &[],
+        "patch".into(),
+    )
+    .unwrap();
     let sys = assemble(&model);
     let u: Vec<f64> = mesh.nodes.iter().flat_map(|&x| field(x)).collect();
     let k = sys.k.as_ref();
@@ -146,10 +224,20 @@ fn membrane_patch_test_passes_on_distorted_patch() {
     // Linear displacement field with rigid rotation omega = (v,x - u,y)/2 = 1e-3 carried
     // by theta_z: the interior nodal forces must vanish (patch test, Irons & Razzaque 1972).
     let (interior, scale) = patch_residual(|x| {
-        [1e-3 * (2.0 * x[0] + x[1]), 1e-3 * (3.0 * x[0] + x[1]), 0.0, 0.0, 0.0, 1e-3]
+        [
+            1e-3 * (2.0 * x[0] + x[1]),
+            1e-3 * (3.0 * x[0] + x[1]),
+            0.0,
+            0.0,
+            0.0,
+            1e-3,
+        ]
     });
     // Interior nodal forces must vanish to roundoff of the rows' own terms.
-    assert!(interior < 1e-12 * scale, "interior force {interior:e} vs row scale {scale:e}");
+    assert!(
+        interior < 1e-12 * scale,
+        "interior force {interior:e} vs row scale {scale:e}"
+    );
 }
 
 #[test]
@@ -164,7 +252,10 @@ fn bending_patch_test_passes_on_distorted_patch() {
         [0.0, 0.0, w, wy, -wx, 0.0]
     });
     // Interior nodal forces must vanish to roundoff of the rows' own terms.
-    assert!(interior < 1e-12 * scale, "interior force {interior:e} vs row scale {scale:e}");
+    assert!(
+        interior < 1e-12 * scale,
+        "interior force {interior:e} vs row scale {scale:e}"
+    );
 }
 
 #[test]
@@ -175,20 +266,33 @@ fn lumped_and_consistent_mass_agree_on_total_mass_and_converge_together() {
     model.mass = fem::model::MassKind::Lumped;
     let lumped = omegas(&model, 1, 0.0)[0];
     // Consistent mass bounds from above; both within 1% of Euler-Bernoulli.
-    assert!((consistent - reference) / reference < 0.01 && (lumped - reference).abs() / reference < 0.01);
+    assert!(
+        (consistent - reference) / reference < 0.01
+            && (lumped - reference).abs() / reference < 0.01
+    );
     // Total translational mass: sum of a rigid translation through M.
     let sys = assemble(&model);
     let m = sys.m.as_ref();
-    let ones: Vec<f64> = (0..sys.dofs.equation.len()).map(|g| if g % 6 == 2 { 1.0 } else { 0.0 }).collect();
+    let ones: Vec<f64> = (0..sys.dofs.equation.len())
+        .map(|g| if g % 6 == 2 { 1.0 } else { 0.0 })
+        .collect();
     let mut total = 0.0;
     for (g, e) in sys.dofs.equation.iter().enumerate() {
         let Some(j) = e else { continue };
         for (i, v) in m.row_idx_of_col(*j).zip(m.val_of_col(*j)) {
-            let gi = sys.dofs.equation.iter().position(|x| *x == Some(i)).unwrap();
+            let gi = sys
+                .dofs
+                .equation
+                .iter()
+                .position(|x| *x == Some(i))
+                .unwrap();
             total += ones[gi] * v * ones[g];
         }
     }
     let free_nodes = model.mesh.nodes.len() - 3; // the 3 clamped nodes are eliminated
     let expected = rho_a * l * (free_nodes as f64) / (model.mesh.nodes.len() as f64);
-    assert!((total - expected).abs() / expected < 0.05, "mass {total} vs about {expected}");
+    assert!(
+        (total - expected).abs() / expected < 0.05,
+        "mass {total} vs about {expected}"
+    );
 }

@@ -43,7 +43,12 @@ fn ss_isotropic_thick_plate_matches_navier_mindlin() {
     let reference = check_against_navier(s.clone(), "isotropic h/a = 0.1");
     let c = constants_of(&s);
     let thin = kirchhoff_ss(A, B, c.d11, c.m0, 6);
-    assert!(reference[5] < 0.95 * thin[5], "shear effect should be visible: {} vs {}", reference[5], thin[5]);
+    assert!(
+        reference[5] < 0.95 * thin[5],
+        "shear effect should be visible: {} vs {}",
+        reference[5],
+        thin[5]
+    );
 }
 
 #[test]
@@ -80,7 +85,13 @@ fn ss_orthotropic_rotated_material_is_the_transposed_plate() {
         angle,
     };
     let c = constants_of(&mk(0.0));
-    let swapped = PlateConstants { d11: c.d22, d22: c.d11, s_xz: c.s_yz, s_yz: c.s_xz, ..c };
+    let swapped = PlateConstants {
+        d11: c.d22,
+        d22: c.d11,
+        s_xz: c.s_yz,
+        s_yz: c.s_xz,
+        ..c
+    };
     let reference = navier_mindlin(A, B, &swapped, 6);
     let got = omegas(&ss_plate(A, B, 48, 40, mk(90.0)), 6, 0.0);
     assert_close_rel(&got, &reference, 0.01, "orthotropic at 90 degrees");
@@ -89,7 +100,14 @@ fn ss_orthotropic_rotated_material_is_the_transposed_plate() {
 fn sandwich() -> SectionSpec {
     SectionSpec::Sandwich {
         elements: "all".into(),
-        skin: SkinSpec { e1: 7.0e10, e2: 7.0e10, nu12: 0.3, g12: 2.69e10, density: 2700.0, thickness: 0.5e-3 },
+        skin: SkinSpec {
+            e1: 7.0e10,
+            e2: 7.0e10,
+            nu12: 0.3,
+            g12: 2.69e10,
+            density: 2700.0,
+            thickness: 0.5e-3,
+        },
         core: CoreSpec {
             g13: 4.0e7,
             g23: 2.5e7,
@@ -110,9 +128,18 @@ fn ss_sandwich_plate_matches_navier_and_core_shear_lowers_frequencies() {
     let reference = check_against_navier(s.clone(), "sandwich");
     // Without core shear flexibility (Kirchhoff) the sixth mode is clearly higher.
     let c = constants_of(&s);
-    let rigid_core = PlateConstants { s_xz: c.s_xz * 1e6, s_yz: c.s_yz * 1e6, ..c };
+    let rigid_core = PlateConstants {
+        s_xz: c.s_xz * 1e6,
+        s_yz: c.s_yz * 1e6,
+        ..c
+    };
     let stiff = navier_mindlin(A, B, &rigid_core, 6);
-    assert!(reference[5] < 0.9 * stiff[5], "core shear lowers mode 6: {} vs {}", reference[5], stiff[5]);
+    assert!(
+        reference[5] < 0.9 * stiff[5],
+        "core shear lowers mode 6: {} vs {}",
+        reference[5],
+        stiff[5]
+    );
 }
 
 #[test]
@@ -133,10 +160,15 @@ fn mesh_convergence_rate_is_quadratic() {
     let reference = navier_mindlin(A, A, &constants_of(&s), 1)[0];
     let err: Vec<f64> = [8usize, 16, 32]
         .iter()
-        .map(|&n| (omegas(&ss_plate(A, A, n, n, s.clone()), 1, 0.0)[0] - reference).abs() / reference)
+        .map(|&n| {
+            (omegas(&ss_plate(A, A, n, n, s.clone()), 1, 0.0)[0] - reference).abs() / reference
+        })
         .collect();
     for w in err.windows(2) {
         let rate = (w[0] / w[1]).log2();
-        assert!((1.7..2.4).contains(&rate), "observed rate {rate:.2} (errors {err:?})");
+        assert!(
+            (1.7..2.4).contains(&rate),
+            "observed rate {rate:.2} (errors {err:?})"
+        );
     }
 }

@@ -8,8 +8,9 @@ use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, supernodal::SupernodalLltRef, supernodal::SymbolicSupernodalCholesky,
-    CholeskySymbolicParams, SymbolicCholesky, SymbolicCholeskyRaw, SymmetricOrdering,
+    factorize_symbolic_cholesky, supernodal::SupernodalLltRef,
+    supernodal::SymbolicSupernodalCholesky, CholeskySymbolicParams, SymbolicCholesky,
+    SymbolicCholeskyRaw, SymmetricOrdering,
 };
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMat, SparseColMatRef};
@@ -29,8 +30,9 @@ impl SymbolicFactor {
             supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
             ..Default::default()
         };
-        let symbolic = factorize_symbolic_cholesky(a.symbolic(), Side::Lower, SymmetricOrdering::Amd, params)
-            .map_err(|e| FemError::Numeric(format!("symbolic Cholesky: {e:?}")))?;
+        let symbolic =
+            factorize_symbolic_cholesky(a.symbolic(), Side::Lower, SymmetricOrdering::Amd, params)
+                .map_err(|e| FemError::Numeric(format!("symbolic Cholesky: {e:?}")))?;
         Ok(Self { symbolic })
     }
 
@@ -42,7 +44,9 @@ impl SymbolicFactor {
     fn supernodal(&self) -> &SymbolicSupernodalCholesky<usize> {
         match self.symbolic.raw() {
             SymbolicCholeskyRaw::Supernodal(s) => s,
-            SymbolicCholeskyRaw::Simplicial(_) => unreachable!("supernodal factorisation was forced"),
+            SymbolicCholeskyRaw::Simplicial(_) => {
+                unreachable!("supernodal factorisation was forced")
+            }
         }
     }
 
@@ -59,14 +63,35 @@ impl SymbolicFactor {
     /// singular matrix), is reported as not positive definite.
     pub fn llt(&self, a: SparseColMatRef<'_, usize, f64>, par: Par) -> Result<LltFactor<'_>> {
         let mut values = vec![0.0; self.symbolic.len_val()];
-        let req = self.symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default());
-        let mut buf = MemBuffer::try_new(req).map_err(|_| FemError::Numeric("out of memory for the factorisation workspace".into()))?;
+        let req = self
+            .symbolic
+            .factorize_numeric_llt_scratch::<f64>(par, Default::default());
+        let mut buf = MemBuffer::try_new(req).map_err(|_| {
+            FemError::Numeric("out of memory for the factorisation workspace".into())
+        })?;
         self.symbolic
-            .factorize_numeric_llt(&mut values, a, Side::Lower, LltRegularization::default(), par, MemStack::new(&mut buf), Default::default())
-            .map_err(|_| FemError::NotPositiveDefinite("a pivot of the Cholesky factorisation is not positive".into()))?;
+            .factorize_numeric_llt(
+                &mut values,
+                a,
+                Side::Lower,
+                LltRegularization::default(),
+                par,
+                MemStack::new(&mut buf),
+                Default::default(),
+            )
+            .map_err(|_| {
+                FemError::NotPositiveDefinite(
+                    "a pivot of the Cholesky factorisation is not positive".into(),
+                )
+            })?;
         let fwd = self.fwd();
         let diag = diagonal(a);
-        let f = LltFactor { sym: self, values, fwd, par };
+        let f = LltFactor {
+            sym: self,
+            values,
+            fwd,
+            par,
+        };
         let (worst, at) = f.min_pivot_ratio(&diag);
         if worst < 1e-13 {
             return Err(FemError::NotPositiveDefinite(format!(
@@ -79,10 +104,18 @@ impl SymbolicFactor {
     /// Inertia count of a symmetric (possibly indefinite) A with this pattern: the number
     /// of negative pivots of `L D L^T`, which by Sylvester's law of inertia equals the
     /// number of negative eigenvalues of A. `None` if a pivot is exactly zero.
-    pub fn negative_pivots(&self, a: SparseColMatRef<'_, usize, f64>, par: Par) -> Result<Option<usize>> {
+    pub fn negative_pivots(
+        &self,
+        a: SparseColMatRef<'_, usize, f64>,
+        par: Par,
+    ) -> Result<Option<usize>> {
         let mut values = vec![0.0; self.symbolic.len_val()];
-        let req = self.symbolic.factorize_numeric_ldlt_scratch::<f64>(par, Default::default());
-        let mut buf = MemBuffer::try_new(req).map_err(|_| FemError::Numeric("out of memory for the factorisation workspace".into()))?;
+        let req = self
+            .symbolic
+            .factorize_numeric_ldlt_scratch::<f64>(par, Default::default());
+        let mut buf = MemBuffer::try_new(req).map_err(|_| {
+            FemError::Numeric("out of memory for the factorisation workspace".into())
+        })?;
         let r = self.symbolic.factorize_numeric_ldlt(
             &mut values,
             a,
@@ -161,17 +194,23 @@ impl LltFactor<'_> {
 
     /// Workspace for triangular solves with `ncols` right-hand sides.
     pub fn workspace(&self, ncols: usize) -> MemBuffer {
-        MemBuffer::new(self.sym.supernodal().solve_in_place_scratch::<f64>(ncols, self.par))
+        MemBuffer::new(
+            self.sym
+                .supernodal()
+                .solve_in_place_scratch::<f64>(ncols, self.par),
+        )
     }
 
     /// `x <- L^-1 x` (permuted space).
     pub fn forward(&self, x: MatMut<'_, f64>, work: &mut MemBuffer) {
-        self.l().l_solve_with_conj(Conj::No, x, self.par, MemStack::new(work));
+        self.l()
+            .l_solve_with_conj(Conj::No, x, self.par, MemStack::new(work));
     }
 
     /// `x <- L^-T x` (permuted space).
     pub fn backward(&self, x: MatMut<'_, f64>, work: &mut MemBuffer) {
-        self.l().l_transpose_solve_with_conj(Conj::No, x, self.par, MemStack::new(work));
+        self.l()
+            .l_transpose_solve_with_conj(Conj::No, x, self.par, MemStack::new(work));
     }
 
     /// Solves `A x = b` in the original ordering, in place.
@@ -191,7 +230,10 @@ impl LltFactor<'_> {
 }
 
 /// `P M P^T` as a sparse matrix in the factor's ordering (full symmetric storage).
-pub fn permute_symmetric(m: &SparseColMat<usize, f64>, fwd: &[usize]) -> Result<SparseColMat<usize, f64>> {
+pub fn permute_symmetric(
+    m: &SparseColMat<usize, f64>,
+    fwd: &[usize],
+) -> Result<SparseColMat<usize, f64>> {
     let n = m.nrows();
     let mut inv = vec![0usize; n];
     for (i, &f) in fwd.iter().enumerate() {
@@ -206,5 +248,6 @@ pub fn permute_symmetric(m: &SparseColMat<usize, f64>, fwd: &[usize]) -> Result<
             }
         }
     }
-    SparseColMat::try_new_from_triplets(n, n, &trip).map_err(|e| FemError::Numeric(format!("permuting M: {e:?}")))
+    SparseColMat::try_new_from_triplets(n, n, &trip)
+        .map_err(|e| FemError::Numeric(format!("permuting M: {e:?}")))
 }

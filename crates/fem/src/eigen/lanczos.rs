@@ -43,7 +43,13 @@ pub struct LanczosSettings {
 
 impl Default for LanczosSettings {
     fn default() -> Self {
-        Self { block: 8, max_basis: 0, tol: 1e-11, max_restarts: 200, seed: 0x5eed_f1e7 }
+        Self {
+            block: 8,
+            max_basis: 0,
+            tol: 1e-11,
+            max_restarts: 200,
+            seed: 0x5eed_f1e7,
+        }
     }
 }
 
@@ -67,12 +73,23 @@ pub struct NotConverged {
 }
 
 /// The `nev` largest eigenpairs of `op` by thick-restart block Lanczos.
-pub fn largest(op: &mut dyn BlockOperator, nev: usize, s: &LanczosSettings) -> Result<LanczosResult, NotConverged> {
+pub fn largest(
+    op: &mut dyn BlockOperator,
+    nev: usize,
+    s: &LanczosSettings,
+) -> Result<LanczosResult, NotConverged> {
     let n = op.dim();
     let b = s.block.max(1).min(n);
-    let mut m = if s.max_basis == 0 { (2 * nev).max(nev + 3 * b) } else { s.max_basis };
+    let mut m = if s.max_basis == 0 {
+        (2 * nev).max(nev + 3 * b)
+    } else {
+        s.max_basis
+    };
     m = m.max(nev + 2 * b).min(n.saturating_sub(b));
-    assert!(m >= nev + b, "problem too small for Lanczos; use the dense path");
+    assert!(
+        m >= nev + b,
+        "problem too small for Lanczos; use the dense path"
+    );
     let mut rng = XorShift(s.seed | 1);
     let mut v = Mat::<f64>::zeros(n, m + b);
     let mut h = Mat::<f64>::zeros(m, m);
@@ -99,10 +116,38 @@ pub fn largest(op: &mut dyn BlockOperator, nev: usize, s: &LanczosSettings) -> R
             applications += 1;
             // Project out the basis twice; accumulate H's column block.
             let basis = v.as_ref().subcols(0, j);
-            matmul(coef.as_mut().subrows_mut(0, j), Accum::Replace, basis.transpose(), w.as_ref(), 1.0, Par::Seq);
-            matmul(w.as_mut(), Accum::Add, basis, coef.as_ref().subrows(0, j), -1.0, Par::Seq);
-            matmul(coef2.as_mut().subrows_mut(0, j), Accum::Replace, basis.transpose(), w.as_ref(), 1.0, Par::Seq);
-            matmul(w.as_mut(), Accum::Add, basis, coef2.as_ref().subrows(0, j), -1.0, Par::Seq);
+            matmul(
+                coef.as_mut().subrows_mut(0, j),
+                Accum::Replace,
+                basis.transpose(),
+                w.as_ref(),
+                1.0,
+                Par::Seq,
+            );
+            matmul(
+                w.as_mut(),
+                Accum::Add,
+                basis,
+                coef.as_ref().subrows(0, j),
+                -1.0,
+                Par::Seq,
+            );
+            matmul(
+                coef2.as_mut().subrows_mut(0, j),
+                Accum::Replace,
+                basis.transpose(),
+                w.as_ref(),
+                1.0,
+                Par::Seq,
+            );
+            matmul(
+                w.as_mut(),
+                Accum::Add,
+                basis,
+                coef2.as_ref().subrows(0, j),
+                -1.0,
+                Par::Seq,
+            );
             for c in 0..b {
                 for i in 0..j {
                     let val = coef[(i, c)] + coef2[(i, c)];
@@ -138,7 +183,9 @@ pub fn largest(op: &mut dyn BlockOperator, nev: usize, s: &LanczosSettings) -> R
         }
         // Rayleigh-Ritz on the basis.
         let hj = h.as_ref().submatrix(0, 0, j, j).to_owned();
-        let evd = hj.self_adjoint_eigen(Side::Lower).expect("dense symmetric eigen of the projected matrix");
+        let evd = hj
+            .self_adjoint_eigen(Side::Lower)
+            .expect("dense symmetric eigen of the projected matrix");
         let vals = evd.S().column_vector();
         let mut order: Vec<usize> = (0..j).collect();
         order.sort_by(|&x, &y| vals[y].total_cmp(&vals[x]));
@@ -157,11 +204,17 @@ pub fn largest(op: &mut dyn BlockOperator, nev: usize, s: &LanczosSettings) -> R
             res[rank] = sq.sqrt();
         }
         let theta_max = vals[order[0]].abs().max(f64::MIN_POSITIVE);
-        let converged = (0..nev).take_while(|&k| res[k] <= s.tol * vals[order[k]].abs().max(1e-3 * theta_max)).count();
+        let converged = (0..nev)
+            .take_while(|&k| res[k] <= s.tol * vals[order[k]].abs().max(1e-3 * theta_max))
+            .count();
         let done = converged >= nev;
         if done || restarts >= s.max_restarts {
             if !done {
-                return Err(NotConverged { converged, wanted: nev, restarts });
+                return Err(NotConverged {
+                    converged,
+                    wanted: nev,
+                    restarts,
+                });
             }
             let mut sel = Mat::<f64>::zeros(j, nev);
             for (c, &col) in order.iter().take(nev).enumerate() {
@@ -170,7 +223,14 @@ pub fn largest(op: &mut dyn BlockOperator, nev: usize, s: &LanczosSettings) -> R
                 }
             }
             let mut y = Mat::<f64>::zeros(n, nev);
-            matmul(y.as_mut(), Accum::Replace, v.as_ref().subcols(0, j), sel.as_ref(), 1.0, Par::Seq);
+            matmul(
+                y.as_mut(),
+                Accum::Replace,
+                v.as_ref().subcols(0, j),
+                sel.as_ref(),
+                1.0,
+                Par::Seq,
+            );
             return Ok(LanczosResult {
                 theta: order.iter().take(nev).map(|&c| vals[c]).collect(),
                 vectors: y,
@@ -189,7 +249,14 @@ pub fn largest(op: &mut dyn BlockOperator, nev: usize, s: &LanczosSettings) -> R
             }
         }
         let mut y = Mat::<f64>::zeros(n, k);
-        matmul(y.as_mut(), Accum::Replace, v.as_ref().subcols(0, j), sel.as_ref(), 1.0, Par::Seq);
+        matmul(
+            y.as_mut(),
+            Accum::Replace,
+            v.as_ref().subcols(0, j),
+            sel.as_ref(),
+            1.0,
+            Par::Seq,
+        );
         let resid = v.as_ref().subcols(j, b).to_owned();
         v.as_mut().subcols_mut(0, k).copy_from(y.as_ref());
         v.as_mut().subcols_mut(k, b).copy_from(resid.as_ref());
@@ -207,7 +274,13 @@ pub fn largest(op: &mut dyn BlockOperator, nev: usize, s: &LanczosSettings) -> R
 /// `r` (`W = Q R` restricted to the part outside the basis). A column that is (nearly) in
 /// the span of the others is replaced by a random orthogonal one with a zero R column:
 /// the Krylov space is then invariant in that direction.
-fn orthonormalise_block(v: &mut Mat<f64>, start: usize, b: usize, r: &mut Mat<f64>, rng: &mut XorShift) {
+fn orthonormalise_block(
+    v: &mut Mat<f64>,
+    start: usize,
+    b: usize,
+    r: &mut Mat<f64>,
+    rng: &mut XorShift,
+) {
     let n = v.nrows();
     r.fill(0.0);
     for c in 0..b {
@@ -253,7 +326,10 @@ fn orthonormalise_block(v: &mut Mat<f64>, start: usize, b: usize, r: &mut Mat<f6
             for i in 0..n {
                 v[(i, col)] /= nn;
             }
-            assert!(tries < 10, "cannot extend an orthonormal basis: the space is exhausted");
+            assert!(
+                tries < 10,
+                "cannot extend an orthonormal basis: the space is exhausted"
+            );
         }
     }
 }

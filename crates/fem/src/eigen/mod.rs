@@ -38,7 +38,13 @@ pub struct EigenOptions {
 
 impl Default for EigenOptions {
     fn default() -> Self {
-        Self { modes: 10, shift: 0.0, lanczos: LanczosSettings::default(), dense_below: 400, sturm_check: true }
+        Self {
+            modes: 10,
+            shift: 0.0,
+            lanczos: LanczosSettings::default(),
+            dense_below: 400,
+            sturm_check: true,
+        }
     }
 }
 
@@ -84,7 +90,10 @@ pub struct EigenSolution {
 impl EigenSolution {
     /// `f = sign(lambda) sqrt(|lambda|) / 2 pi`, so rigid modes show as tiny +-f.
     pub fn frequencies_hz(&self) -> Vec<f64> {
-        self.eigenvalues.iter().map(|&l| l.signum() * l.abs().sqrt() / (2.0 * std::f64::consts::PI)).collect()
+        self.eigenvalues
+            .iter()
+            .map(|&l| l.signum() * l.abs().sqrt() / (2.0 * std::f64::consts::PI))
+            .collect()
     }
 }
 
@@ -105,7 +114,14 @@ impl BlockOperator for ShiftInvert<'_> {
         let mut z = self.z.as_mut().subcols_mut(0, b);
         z.copy_from(x);
         self.factor.backward(z.rb_mut(), &mut self.work);
-        sparse_dense_matmul(y.rb_mut(), Accum::Replace, self.mp.as_ref(), z.rb(), 1.0, Par::Seq);
+        sparse_dense_matmul(
+            y.rb_mut(),
+            Accum::Replace,
+            self.mp.as_ref(),
+            z.rb(),
+            1.0,
+            Par::Seq,
+        );
         self.factor.forward(y, &mut self.work);
     }
 }
@@ -113,10 +129,20 @@ impl BlockOperator for ShiftInvert<'_> {
 use faer::reborrow::*;
 
 /// Lowest `opts.modes` eigenpairs of `(K, M)` above `opts.shift`.
-pub fn solve(k: &SparseColMat<usize, f64>, m: &SparseColMat<usize, f64>, opts: &EigenOptions) -> Result<EigenSolution> {
+pub fn solve(
+    k: &SparseColMat<usize, f64>,
+    m: &SparseColMat<usize, f64>,
+    opts: &EigenOptions,
+) -> Result<EigenSolution> {
     let n = k.nrows();
     if opts.modes == 0 || opts.modes > n {
-        return Err(FemError::input("eigen", format!("--modes must lie in 1..={n} (the free DOF count), got {}", opts.modes)));
+        return Err(FemError::input(
+            "eigen",
+            format!(
+                "--modes must lie in 1..={n} (the free DOF count), got {}",
+                opts.modes
+            ),
+        ));
     }
     if !opts.shift.is_finite() {
         return Err(FemError::input("eigen", "the shift must be finite"));
@@ -143,7 +169,12 @@ pub fn solve(k: &SparseColMat<usize, f64>, m: &SparseColMat<usize, f64>, opts: &
     let nev = opts.modes;
     let dense = n <= opts.dense_below || n < nev + 4 * b + 1;
     let zcols = if dense { n.min(256) } else { b };
-    let mut op = ShiftInvert { factor: &factor, work: factor.workspace(zcols), z: Mat::zeros(n, zcols), mp };
+    let mut op = ShiftInvert {
+        factor: &factor,
+        work: factor.workspace(zcols),
+        z: Mat::zeros(n, zcols),
+        mp,
+    };
     let (theta, y, next_theta, restarts, applications) = if dense {
         let (theta, y) = dense_largest(&mut op, nev);
         (theta.clone(), y, vec![], 0, 1)
@@ -154,7 +185,13 @@ pub fn solve(k: &SparseColMat<usize, f64>, m: &SparseColMat<usize, f64>, opts: &
                 e.converged, e.wanted, e.restarts
             ))
         })?;
-        (r.theta, r.vectors, r.next_theta, r.restarts, r.operator_applications)
+        (
+            r.theta,
+            r.vectors,
+            r.next_theta,
+            r.restarts,
+            r.operator_applications,
+        )
     };
     let _ = next_theta;
     // phi = P^T L^-T y, then mass-normalise.
@@ -170,8 +207,22 @@ pub fn solve(k: &SparseColMat<usize, f64>, m: &SparseColMat<usize, f64>, opts: &
     drop(phi_p);
     let mut kphi = Mat::<f64>::zeros(n, nev);
     let mut mphi = Mat::<f64>::zeros(n, nev);
-    sparse_dense_matmul(kphi.as_mut(), Accum::Replace, k.as_ref(), phi.as_ref(), 1.0, Par::Seq);
-    sparse_dense_matmul(mphi.as_mut(), Accum::Replace, m.as_ref(), phi.as_ref(), 1.0, Par::Seq);
+    sparse_dense_matmul(
+        kphi.as_mut(),
+        Accum::Replace,
+        k.as_ref(),
+        phi.as_ref(),
+        1.0,
+        Par::Seq,
+    );
+    sparse_dense_matmul(
+        mphi.as_mut(),
+        Accum::Replace,
+        m.as_ref(),
+        phi.as_ref(),
+        1.0,
+        Par::Seq,
+    );
     let mut pairs: Vec<(f64, usize)> = Vec::with_capacity(nev);
     let mut residuals_by_col = vec![0.0; nev];
     let mut backward_by_col = vec![0.0; nev];
@@ -190,16 +241,23 @@ pub fn solve(k: &SparseColMat<usize, f64>, m: &SparseColMat<usize, f64>, opts: &
             mm += mv * mv;
             phi[(i, c)] *= scale;
         }
-        residuals_by_col[c] = rr.sqrt() / kk.sqrt().max(sigma.abs() * mm.sqrt()).max(f64::MIN_POSITIVE);
+        residuals_by_col[c] = rr.sqrt()
+            / kk.sqrt()
+                .max(sigma.abs() * mm.sqrt())
+                .max(f64::MIN_POSITIVE);
         let phinorm = phi.as_ref().col(c).norm_l2();
-        backward_by_col[c] = rr.sqrt() / ((knorm + lambda.abs() * mnorm) * phinorm).max(f64::MIN_POSITIVE);
+        backward_by_col[c] =
+            rr.sqrt() / ((knorm + lambda.abs() * mnorm) * phinorm).max(f64::MIN_POSITIVE);
         pairs.push((lambda, c));
     }
     pairs.sort_by(|x, y| x.0.total_cmp(&y.0));
     let eigenvalues: Vec<f64> = pairs.iter().map(|p| p.0).collect();
     let mut vectors = Mat::<f64>::zeros(n, nev);
     for (new, &(_, old)) in pairs.iter().enumerate() {
-        vectors.as_mut().col_mut(new).copy_from(phi.as_ref().col(old));
+        vectors
+            .as_mut()
+            .col_mut(new)
+            .copy_from(phi.as_ref().col(old));
     }
     let residuals = pairs.iter().map(|p| residuals_by_col[p.1]).collect();
     let backward_errors = pairs.iter().map(|p| backward_by_col[p.1]).collect();
@@ -220,7 +278,12 @@ pub fn solve(k: &SparseColMat<usize, f64>, m: &SparseColMat<usize, f64>, opts: &
             tau += 1e-7 * scale; // an exactly zero pivot: move tau a little
         }
         timing.sturm = t.elapsed().as_secs_f64();
-        below.map(|below| SturmCheck { tau, below, returned: nev, ok: below == nev })
+        below.map(|below| SturmCheck {
+            tau,
+            below,
+            returned: nev,
+            ok: below == nev,
+        })
     } else {
         None
     };
@@ -241,7 +304,9 @@ pub fn solve(k: &SparseColMat<usize, f64>, m: &SparseColMat<usize, f64>, opts: &
 /// Maximum absolute column sum.
 fn norm_1(a: &SparseColMat<usize, f64>) -> f64 {
     let ar = a.as_ref();
-    (0..a.ncols()).map(|j| ar.val_of_col(j).iter().map(|v| v.abs()).sum::<f64>()).fold(0.0, f64::max)
+    (0..a.ncols())
+        .map(|j| ar.val_of_col(j).iter().map(|v| v.abs()).sum::<f64>())
+        .fold(0.0, f64::max)
 }
 
 /// Small problems: form C column by column and take its dense eigen decomposition.
@@ -253,11 +318,16 @@ fn dense_largest(op: &mut ShiftInvert<'_>, nev: usize) -> (Vec<f64>, Mat<f64>) {
     let mut start = 0;
     while start < n {
         let w = step.min(n - start);
-        op.apply(id.as_ref().subcols(start, w), c.as_mut().subcols_mut(start, w));
+        op.apply(
+            id.as_ref().subcols(start, w),
+            c.as_mut().subcols_mut(start, w),
+        );
         start += w;
     }
     let sym = Mat::<f64>::from_fn(n, n, |i, j| 0.5 * (c[(i, j)] + c[(j, i)]));
-    let evd = sym.self_adjoint_eigen(Side::Lower).expect("dense symmetric eigen");
+    let evd = sym
+        .self_adjoint_eigen(Side::Lower)
+        .expect("dense symmetric eigen");
     let vals = evd.S().column_vector();
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&x, &y| vals[y].total_cmp(&vals[x]));

@@ -32,7 +32,7 @@ impl ElementFrame {
         let mut n = cross(d13, d24);
         let area2 = norm(n);
         let scale = norm(d13).max(norm(d24));
-        if !(area2 > 1e-12 * scale * scale) {
+        if area2.is_nan() || area2 <= 1e-12 * scale * scale {
             return Err(FrameError::Degenerate);
         }
         n = scaled(n, 1.0 / area2);
@@ -44,7 +44,7 @@ impl ElementFrame {
         let vn = dot(v, n);
         let mut e1 = [v[0] - vn * n[0], v[1] - vn * n[1], v[2] - vn * n[2]];
         let l1 = norm(e1);
-        if !(l1 > 1e-12 * scale) {
+        if l1.is_nan() || l1 <= 1e-12 * scale {
             return Err(FrameError::Degenerate);
         }
         e1 = scaled(e1, 1.0 / l1);
@@ -68,13 +68,21 @@ impl ElementFrame {
                 return Err(FrameError::Inverted);
             }
         }
-        Ok(Self { r_ew: [e1, e2, n], xy, warp })
+        Ok(Self {
+            r_ew: [e1, e2, n],
+            xy,
+            warp,
+        })
     }
 }
 
 #[inline]
 pub(crate) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 #[inline]
 pub(crate) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {

@@ -54,7 +54,10 @@ pub fn stiffness(
         let j = jacobian(xy, &dxi, &deta);
         let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
         area += det;
-        let inv = [[j[1][1] / det, -j[0][1] / det], [-j[1][0] / det, j[0][0] / det]];
+        let inv = [
+            [j[1][1] / det, -j[0][1] / det],
+            [-j[1][0] / det, j[0][0] / det],
+        ];
         let mut nx = [0.0; 4];
         let mut ny = [0.0; 4];
         for i in 0..4 {
@@ -126,7 +129,10 @@ pub fn stiffness(
     let (_, dxi, deta) = shape(0.0, 0.0);
     let j = jacobian(xy, &dxi, &deta);
     let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
-    let inv = [[j[1][1] / det, -j[0][1] / det], [-j[1][0] / det, j[0][0] / det]];
+    let inv = [
+        [j[1][1] / det, -j[0][1] / det],
+        [-j[1][0] / det, j[0][0] / det],
+    ];
     let mut omega = [0.0; ELEMENT_DOFS];
     for i in 0..4 {
         let nx = inv[0][0] * dxi[i] + inv[0][1] * deta[i];

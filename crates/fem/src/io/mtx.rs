@@ -9,20 +9,40 @@ use std::path::Path;
 /// Reads a real Matrix Market coordinate matrix.
 pub fn read(path: &Path) -> Result<SparseColMat<usize, f64>> {
     let text = std::fs::read_to_string(path).map_err(|e| FemError::io(path, e))?;
-    let err = |line: usize, message: String| FemError::Parse { path: path.to_path_buf(), line, message };
+    let err = |line: usize, message: String| FemError::Parse {
+        path: path.to_path_buf(),
+        line,
+        message,
+    };
     let mut lines = text.lines().enumerate();
-    let (_, header) = lines.next().ok_or_else(|| err(1, "empty file; expected a %%MatrixMarket header".into()))?;
-    let h: Vec<String> = header.split_whitespace().map(|s| s.to_ascii_lowercase()).collect();
+    let (_, header) = lines
+        .next()
+        .ok_or_else(|| err(1, "empty file; expected a %%MatrixMarket header".into()))?;
+    let h: Vec<String> = header
+        .split_whitespace()
+        .map(|s| s.to_ascii_lowercase())
+        .collect();
     if h.len() < 5 || h[0] != "%%matrixmarket" || h[1] != "matrix" || h[2] != "coordinate" {
-        return Err(err(1, "expected \"%%MatrixMarket matrix coordinate real symmetric|general\"".into()));
+        return Err(err(
+            1,
+            "expected \"%%MatrixMarket matrix coordinate real symmetric|general\"".into(),
+        ));
     }
     if h[3] != "real" && h[3] != "integer" {
-        return Err(err(1, format!("field \"{}\" is not supported; expected real", h[3])));
+        return Err(err(
+            1,
+            format!("field \"{}\" is not supported; expected real", h[3]),
+        ));
     }
     let symmetric = match h[4].as_str() {
         "symmetric" => true,
         "general" => false,
-        s => return Err(err(1, format!("symmetry \"{s}\" is not supported; expected symmetric or general"))),
+        s => {
+            return Err(err(
+                1,
+                format!("symmetry \"{s}\" is not supported; expected symmetric or general"),
+            ))
+        }
     };
     let mut size = None;
     let mut trip = Vec::new();
@@ -37,12 +57,21 @@ pub fn read(path: &Path) -> Result<SparseColMat<usize, f64>> {
         match size {
             None => {
                 if f.len() != 3 {
-                    return Err(err(ln, "expected the size line \"ROWS COLS ENTRIES\"".into()));
+                    return Err(err(
+                        ln,
+                        "expected the size line \"ROWS COLS ENTRIES\"".into(),
+                    ));
                 }
-                let p = |s: &str| s.parse::<usize>().map_err(|_| err(ln, format!("invalid count \"{s}\"")));
+                let p = |s: &str| {
+                    s.parse::<usize>()
+                        .map_err(|_| err(ln, format!("invalid count \"{s}\"")))
+                };
                 let (r, c, nnz) = (p(f[0])?, p(f[1])?, p(f[2])?);
                 if r != c || r == 0 {
-                    return Err(err(ln, format!("matrix must be square and non-empty, got {r} x {c}")));
+                    return Err(err(
+                        ln,
+                        format!("matrix must be square and non-empty, got {r} x {c}"),
+                    ));
                 }
                 size = Some(r);
                 expected = nnz;
@@ -53,14 +82,18 @@ pub fn read(path: &Path) -> Result<SparseColMat<usize, f64>> {
                     return Err(err(ln, "expected an entry \"ROW COL VALUE\"".into()));
                 }
                 let idx = |s: &str| -> Result<usize> {
-                    let v = s.parse::<usize>().map_err(|_| err(ln, format!("invalid index \"{s}\"")))?;
+                    let v = s
+                        .parse::<usize>()
+                        .map_err(|_| err(ln, format!("invalid index \"{s}\"")))?;
                     if v == 0 || v > n {
                         return Err(err(ln, format!("index {v} out of range 1..={n}")));
                     }
                     Ok(v - 1)
                 };
                 let (r, c) = (idx(f[0])?, idx(f[1])?);
-                let v: f64 = f[2].parse().map_err(|_| err(ln, format!("invalid value \"{}\"", f[2])))?;
+                let v: f64 = f[2]
+                    .parse()
+                    .map_err(|_| err(ln, format!("invalid value \"{}\"", f[2])))?;
                 if !v.is_finite() {
                     return Err(err(ln, format!("value must be finite, got {v}")));
                 }
@@ -72,11 +105,19 @@ pub fn read(path: &Path) -> Result<SparseColMat<usize, f64>> {
         }
     }
     let n = size.ok_or_else(|| err(text.lines().count().max(1), "missing the size line".into()))?;
-    let entries = if symmetric { trip.iter().filter(|t| t.row >= t.col).count() } else { trip.len() };
+    let entries = if symmetric {
+        trip.iter().filter(|t| t.row >= t.col).count()
+    } else {
+        trip.len()
+    };
     if entries != expected {
-        return Err(err(text.lines().count(), format!("the size line announces {expected} entries, the file has {entries}")));
+        return Err(err(
+            text.lines().count(),
+            format!("the size line announces {expected} entries, the file has {entries}"),
+        ));
     }
-    SparseColMat::try_new_from_triplets(n, n, &trip).map_err(|e| FemError::Numeric(format!("{}: {e:?}", path.display())))
+    SparseColMat::try_new_from_triplets(n, n, &trip)
+        .map_err(|e| FemError::Numeric(format!("{}: {e:?}", path.display())))
 }
 
 /// Rebuilds two matrices of equal size on the union of their patterns (explicit zeros),
@@ -87,7 +128,10 @@ pub fn on_common_pattern(
 ) -> Result<(SparseColMat<usize, f64>, SparseColMat<usize, f64>)> {
     let n = a.nrows();
     if b.nrows() != n {
-        return Err(FemError::input("matrices", format!("K is {n} x {n} but M is {} x {}", b.nrows(), b.ncols())));
+        return Err(FemError::input(
+            "matrices",
+            format!("K is {n} x {n} but M is {} x {}", b.nrows(), b.ncols()),
+        ));
     }
     let mut col_ptr = vec![0usize];
     let mut rows = Vec::new();
@@ -95,8 +139,16 @@ pub fn on_common_pattern(
     let mut bv = Vec::new();
     let (ar, br) = (a.as_ref(), b.as_ref());
     for j in 0..n {
-        let mut x: Vec<(usize, f64, f64)> = ar.row_idx_of_col(j).zip(ar.val_of_col(j)).map(|(i, v)| (i, *v, 0.0)).collect();
-        x.extend(br.row_idx_of_col(j).zip(br.val_of_col(j)).map(|(i, v)| (i, 0.0, *v)));
+        let mut x: Vec<(usize, f64, f64)> = ar
+            .row_idx_of_col(j)
+            .zip(ar.val_of_col(j))
+            .map(|(i, v)| (i, *v, 0.0))
+            .collect();
+        x.extend(
+            br.row_idx_of_col(j)
+                .zip(br.val_of_col(j))
+                .map(|(i, v)| (i, 0.0, *v)),
+        );
         x.sort_by_key(|e| e.0);
         for e in x {
             if rows.len() > col_ptr[j] && *rows.last().unwrap() == e.0 {
@@ -111,7 +163,10 @@ pub fn on_common_pattern(
         col_ptr.push(rows.len());
     }
     let sym = faer::sparse::SymbolicSparseColMat::new_checked(n, n, col_ptr, None, rows);
-    Ok((SparseColMat::new(sym.clone(), av), SparseColMat::new(sym, bv)))
+    Ok((
+        SparseColMat::new(sym.clone(), av),
+        SparseColMat::new(sym, bv),
+    ))
 }
 
 /// Writes a symmetric matrix (lower triangle, 1-based, 17 significant digits) atomically,

@@ -21,7 +21,9 @@ pub fn write_vtu(path: &Path, mesh: &Mesh, fields: &[NodalField<'_>]) -> Result<
     let mut s = String::new();
     s.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"0.1\" byte_order=\"LittleEndian\">\n<UnstructuredGrid>\n");
     let _ = writeln!(s, "<Piece NumberOfPoints=\"{np}\" NumberOfCells=\"{nc}\">");
-    s.push_str("<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n");
+    s.push_str(
+        "<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n",
+    );
     for x in &mesh.nodes {
         let _ = writeln!(s, "{:e} {:e} {:e}", x[0], x[1], x[2]);
     }
@@ -30,7 +32,11 @@ pub fn write_vtu(path: &Path, mesh: &Mesh, fields: &[NodalField<'_>]) -> Result<
         if e.is_triangle() {
             let _ = writeln!(s, "{} {} {}", e.nodes[0], e.nodes[1], e.nodes[2]);
         } else {
-            let _ = writeln!(s, "{} {} {} {}", e.nodes[0], e.nodes[1], e.nodes[2], e.nodes[3]);
+            let _ = writeln!(
+                s,
+                "{} {} {} {}",
+                e.nodes[0], e.nodes[1], e.nodes[2], e.nodes[3]
+            );
         }
     }
     s.push_str("</DataArray>\n<DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n");
@@ -60,7 +66,9 @@ pub fn write_vtu(path: &Path, mesh: &Mesh, fields: &[NodalField<'_>]) -> Result<
 
 /// Writes a ParaView collection listing `(time, file name)` entries.
 pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> Result<()> {
-    let mut s = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n<Collection>\n");
+    let mut s = String::from(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n<Collection>\n",
+    );
     for (t, f) in entries {
         let _ = writeln!(s, "<DataSet timestep=\"{t}\" file=\"{f}\"/>");
     }

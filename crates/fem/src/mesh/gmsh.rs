@@ -39,7 +39,12 @@ pub fn parse(text: &str, path: &Path) -> Result<Mesh> {
                 version = Some(match v {
                     "2.2" => 2,
                     "4.1" => 4,
-                    _ => return Err(c.err_at(c.line, format!("unsupported mesh format version \"{v}\"; expected 2.2 or 4.1"))),
+                    _ => {
+                        return Err(c.err_at(
+                            c.line,
+                            format!("unsupported mesh format version \"{v}\"; expected 2.2 or 4.1"),
+                        ))
+                    }
                 });
                 if ft != "0" {
                     return Err(c.err_at(c.line, "binary .msh files are not supported; save as ASCII (gmsh -format msh41 or msh22)"));
@@ -78,13 +83,23 @@ pub fn parse(text: &str, path: &Path) -> Result<Mesh> {
                         // point: tag x y z nphys phys...; others: tag 6 bbox values nphys phys...
                         let skip = if dim == 0 { 4 } else { 7 };
                         let tag = parse_num::<i64>(v.first().copied(), &c, ln, "entity tag")?;
-                        let nphys = parse_num::<usize>(v.get(skip).copied(), &c, ln, "number of physical tags")?;
+                        let nphys = parse_num::<usize>(
+                            v.get(skip).copied(),
+                            &c,
+                            ln,
+                            "number of physical tags",
+                        )?;
                         if v.len() < skip + 1 + nphys {
                             return Err(c.err_at(ln, format!("entity line lists {nphys} physical tags but has only {} fields", v.len())));
                         }
                         let mut phys = Vec::with_capacity(nphys);
                         for k in 0..nphys {
-                            phys.push(parse_num::<i64>(v.get(skip + 1 + k).copied(), &c, ln, "physical tag")?);
+                            phys.push(parse_num::<i64>(
+                                v.get(skip + 1 + k).copied(),
+                                &c,
+                                ln,
+                                "physical tag",
+                            )?);
                         }
                         entity_groups.insert((dim as i64, tag), phys);
                     }
@@ -111,15 +126,31 @@ pub fn parse(text: &str, path: &Path) -> Result<Mesh> {
                     match c.next_line() {
                         Some((_, l)) if l.trim() == end => break,
                         Some(_) => {}
-                        None => return Err(c.err_at(c.line, format!("file ends inside section {s}; expected {end}"))),
+                        None => {
+                            return Err(c.err_at(
+                                c.line,
+                                format!("file ends inside section {s}; expected {end}"),
+                            ))
+                        }
                     }
                 }
             }
-            s => return Err(c.err_at(line_no, format!("expected a section header such as $Nodes, found \"{}\"", truncate(s)))),
+            s => {
+                return Err(c.err_at(
+                    line_no,
+                    format!(
+                        "expected a section header such as $Nodes, found \"{}\"",
+                        truncate(s)
+                    ),
+                ))
+            }
         }
     }
     if version.is_none() {
-        return Err(c.err_at(c.line.max(1), "no $MeshFormat section: not a gmsh .msh file"));
+        return Err(c.err_at(
+            c.line.max(1),
+            "no $MeshFormat section: not a gmsh .msh file",
+        ));
     }
     raw.finish(&names, path)
 }
@@ -254,12 +285,16 @@ fn read_nodes_v4(c: &mut Cursor, raw: &mut Raw) -> Result<()> {
         let parametric: u8 = parse_num(v.get(2).copied(), c, ln, "parametric flag")?;
         let count: usize = parse_num(v.get(3).copied(), c, ln, "number of nodes in block")?;
         if parametric != 0 {
-            return Err(c.err_at(ln, "parametric node coordinates are not supported; save without them"));
+            return Err(c.err_at(
+                ln,
+                "parametric node coordinates are not supported; save without them",
+            ));
         }
         let first = raw.node_tag.len();
         for _ in 0..count {
             let (ln, l) = c.need_line("a node tag")?;
-            raw.node_tag.push(parse_num::<i64>(Some(l.trim()), c, ln, "node tag")?);
+            raw.node_tag
+                .push(parse_num::<i64>(Some(l.trim()), c, ln, "node tag")?);
         }
         for k in 0..count {
             let (ln, l) = c.need_line("node coordinates \"X Y Z\"")?;
@@ -285,24 +320,44 @@ fn read_elements_v2(c: &mut Cursor, raw: &mut Raw) -> Result<()> {
             continue; // other element kinds carry nothing a shell model uses
         };
         if v.len() != 3 + ntags + nn {
-            return Err(c.err_at(ln, format!("element of type {etype} needs {} fields, found {}", 3 + ntags + nn, v.len())));
+            return Err(c.err_at(
+                ln,
+                format!(
+                    "element of type {etype} needs {} fields, found {}",
+                    3 + ntags + nn,
+                    v.len()
+                ),
+            ));
         }
         let phys = if ntags > 0 {
             let p: i64 = parse_num(v.get(3).copied(), c, ln, "physical tag")?;
-            if p != 0 { vec![p] } else { vec![] }
+            if p != 0 {
+                vec![p]
+            } else {
+                vec![]
+            }
         } else {
             vec![]
         };
         let mut nodes = Vec::with_capacity(nn);
         for k in 0..nn {
-            nodes.push(parse_num::<i64>(v.get(3 + ntags + k).copied(), c, ln, "element node tag")?);
+            nodes.push(parse_num::<i64>(
+                v.get(3 + ntags + k).copied(),
+                c,
+                ln,
+                "element node tag",
+            )?);
         }
         raw.elements.push((etype, nodes, phys, ln));
     }
     c.expect_end("$EndElements")
 }
 
-fn read_elements_v4(c: &mut Cursor, raw: &mut Raw, groups: &HashMap<(i64, i64), Vec<i64>>) -> Result<()> {
+fn read_elements_v4(
+    c: &mut Cursor,
+    raw: &mut Raw,
+    groups: &HashMap<(i64, i64), Vec<i64>>,
+) -> Result<()> {
     let t = c.tokens("element counts \"BLOCKS ELEMENTS MIN-TAG MAX-TAG\"")?;
     let blocks: usize = parse_num(t.first().copied(), c, c.line, "number of element blocks")?;
     for _ in 0..blocks {
@@ -319,11 +374,23 @@ fn read_elements_v4(c: &mut Cursor, raw: &mut Raw, groups: &HashMap<(i64, i64), 
             let Some(nn) = nn else { continue };
             let v: Vec<&str> = l.split_whitespace().collect();
             if v.len() != 1 + nn {
-                return Err(c.err_at(ln, format!("element of type {etype} needs {} fields, found {}", 1 + nn, v.len())));
+                return Err(c.err_at(
+                    ln,
+                    format!(
+                        "element of type {etype} needs {} fields, found {}",
+                        1 + nn,
+                        v.len()
+                    ),
+                ));
             }
             let mut nodes = Vec::with_capacity(nn);
             for k in 0..nn {
-                nodes.push(parse_num::<i64>(v.get(1 + k).copied(), c, ln, "element node tag")?);
+                nodes.push(parse_num::<i64>(
+                    v.get(1 + k).copied(),
+                    c,
+                    ln,
+                    "element node tag",
+                )?);
             }
             raw.elements.push((etype, nodes, phys.clone(), ln));
         }
@@ -331,7 +398,12 @@ fn read_elements_v4(c: &mut Cursor, raw: &mut Raw, groups: &HashMap<(i64, i64), 
     c.expect_end("$EndElements")
 }
 
-fn parse_num<T: std::str::FromStr>(s: Option<&str>, c: &Cursor, line: usize, what: &str) -> Result<T> {
+fn parse_num<T: std::str::FromStr>(
+    s: Option<&str>,
+    c: &Cursor,
+    line: usize,
+    what: &str,
+) -> Result<T> {
     match s {
         None => Err(c.err_at(line, format!("missing {what}"))),
         Some(s) => s
@@ -372,9 +444,9 @@ impl<'a> Cursor<'a> {
         Some((self.line, l))
     }
     fn need_line(&mut self, what: &str) -> Result<(usize, &'a str)> {
-        let (ln, l) = self
-            .next_line()
-            .ok_or_else(|| self.err_at(self.line + 1, format!("file ends early: expected {what}")))?;
+        let (ln, l) = self.next_line().ok_or_else(|| {
+            self.err_at(self.line + 1, format!("file ends early: expected {what}"))
+        })?;
         Ok((ln, l))
     }
     fn tokens(&mut self, what: &str) -> Result<Vec<&'a str>> {
@@ -383,14 +455,23 @@ impl<'a> Cursor<'a> {
     }
     fn count(&mut self, what: &str) -> Result<usize> {
         let (ln, l) = self.need_line(what)?;
-        l.trim()
-            .parse::<usize>()
-            .map_err(|_| self.err_at(ln, format!("expected {what}, found \"{}\"", truncate(l.trim()))))
+        l.trim().parse::<usize>().map_err(|_| {
+            self.err_at(
+                ln,
+                format!("expected {what}, found \"{}\"", truncate(l.trim())),
+            )
+        })
     }
     fn expect_end(&mut self, end: &str) -> Result<()> {
         let (ln, l) = self.need_line(end)?;
         if l.trim() != end {
-            return Err(self.err_at(ln, format!("expected \"{end}\", found \"{}\" (is the count above it right?)", truncate(l.trim()))));
+            return Err(self.err_at(
+                ln,
+                format!(
+                    "expected \"{end}\", found \"{}\" (is the count above it right?)",
+                    truncate(l.trim())
+                ),
+            ));
         }
         Ok(())
     }
@@ -431,7 +512,10 @@ mod tests {
     fn malformed_number_names_the_line() {
         let bad = V22.replace("2 1 0 0", "2 1 zero 0");
         let e = parse(&bad, Path::new("bad.msh")).unwrap_err().to_string();
-        assert!(e.starts_with("bad.msh:12:") && e.contains("invalid node coordinate"), "{e}");
+        assert!(
+            e.starts_with("bad.msh:12:") && e.contains("invalid node coordinate"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -23,7 +23,10 @@ impl Rect {
         if !(self.lx.is_finite() && self.lx > 0.0 && self.ly.is_finite() && self.ly > 0.0) {
             return Err(FemError::input(
                 ctx,
-                format!("lx and ly must be positive, got lx = {}, ly = {}", self.lx, self.ly),
+                format!(
+                    "lx and ly must be positive, got lx = {}, ly = {}",
+                    self.lx, self.ly
+                ),
             ));
         }
         const MAX_CELLS: usize = 50_000_000;
@@ -79,7 +82,14 @@ mod tests {
 
     #[test]
     fn sets_and_counts() {
-        let m = Rect { lx: 2.0, ly: 1.0, nx: 4, ny: 3 }.mesh().unwrap();
+        let m = Rect {
+            lx: 2.0,
+            ly: 1.0,
+            nx: 4,
+            ny: 3,
+        }
+        .mesh()
+        .unwrap();
         assert_eq!(m.nodes.len(), 20);
         assert_eq!(m.elements.len(), 12);
         assert_eq!(m.node_sets["x1"], vec![4, 9, 14, 19]);
@@ -94,9 +104,23 @@ mod tests {
 
     #[test]
     fn rejects_bad_sizes() {
-        let e = Rect { lx: -1.0, ly: 1.0, nx: 2, ny: 2 }.mesh().unwrap_err();
+        let e = Rect {
+            lx: -1.0,
+            ly: 1.0,
+            nx: 2,
+            ny: 2,
+        }
+        .mesh()
+        .unwrap_err();
         assert!(e.to_string().contains("lx and ly must be positive"), "{e}");
-        let e = Rect { lx: 1.0, ly: 1.0, nx: 0, ny: 2 }.mesh().unwrap_err();
+        let e = Rect {
+            lx: 1.0,
+            ly: 1.0,
+            nx: 0,
+            ny: 2,
+        }
+        .mesh()
+        .unwrap_err();
         assert!(e.to_string().contains("nx and ny"), "{e}");
     }
 }

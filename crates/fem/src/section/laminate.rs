@@ -29,6 +29,9 @@ pub struct ShellSection {
     pub angle: f64,
 }
 
+/// Section matrices A, B, D (3x3) and H (2x2) in some axes.
+pub type SectionMatrices = ([[f64; 3]; 3], [[f64; 3]; 3], [[f64; 3]; 3], [[f64; 2]; 2]);
+
 /// Shear correction factor for homogeneous sections (Reissner/Mindlin, 5/6).
 pub const SHEAR_CORRECTION: f64 = 5.0 / 6.0;
 
@@ -51,7 +54,11 @@ impl ShellSection {
         for l in layers {
             let q = l.material.map_or([[0.0; 3]; 3], |m| m.reduced_stiffness());
             let (z0, z1) = (l.z0, l.z1);
-            let (d1, d2, d3) = (z1 - z0, (z1 * z1 - z0 * z0) / 2.0, (z1.powi(3) - z0.powi(3)) / 3.0);
+            let (d1, d2, d3) = (
+                z1 - z0,
+                (z1 * z1 - z0 * z0) / 2.0,
+                (z1.powi(3) - z0.powi(3)) / 3.0,
+            );
             for i in 0..3 {
                 for j in 0..3 {
                     s.a[i][j] += q[i][j] * d1;
@@ -71,7 +78,12 @@ impl ShellSection {
 
     /// A single homogeneous orthotropic layer of thickness `t`, shear `k G t`, k = 5/6.
     pub fn homogeneous(mat: Orthotropic, density: f64, t: f64, angle: f64) -> Self {
-        let layer = Lamina { material: Some(mat), density, z0: -t / 2.0, z1: t / 2.0 };
+        let layer = Lamina {
+            material: Some(mat),
+            density,
+            z0: -t / 2.0,
+            z1: t / 2.0,
+        };
         let k = SHEAR_CORRECTION * t;
         Self::from_layers(&[layer], [[k * mat.g13, 0.0], [0.0, k * mat.g23]], angle)
     }
@@ -92,19 +104,37 @@ impl ShellSection {
     ) -> Self {
         let half = tc / 2.0;
         let layers = [
-            Lamina { material: Some(skin), density: skin_density, z0: -half - ts, z1: -half },
-            Lamina { material: core_in_plane, density: core_density, z0: -half, z1: half },
-            Lamina { material: Some(skin), density: skin_density, z0: half, z1: half + ts },
+            Lamina {
+                material: Some(skin),
+                density: skin_density,
+                z0: -half - ts,
+                z1: -half,
+            },
+            Lamina {
+                material: core_in_plane,
+                density: core_density,
+                z0: -half,
+                z1: half,
+            },
+            Lamina {
+                material: Some(skin),
+                density: skin_density,
+                z0: half,
+                z1: half + ts,
+            },
         ];
         let d = tc + ts;
-        let h = [[core_shear.0 * d * d / tc, 0.0], [0.0, core_shear.1 * d * d / tc]];
+        let h = [
+            [core_shear.0 * d * d / tc, 0.0],
+            [0.0, core_shear.1 * d * d / tc],
+        ];
         Self::from_layers(&layers, h, angle)
     }
 
     /// The section matrices in axes whose x-axis lies at angle `-psi` from the material
     /// 1-axis, i.e. `psi` is the angle from the element x-axis to the material 1-axis.
     /// `Abar = T^T A T` with the engineering-strain transformation T(psi) (Jones eq. 2.83).
-    pub fn in_axes(&self, psi: f64) -> ([[f64; 3]; 3], [[f64; 3]; 3], [[f64; 3]; 3], [[f64; 2]; 2]) {
+    pub fn in_axes(&self, psi: f64) -> SectionMatrices {
         let (s, c) = psi.sin_cos();
         let t = [
             [c * c, s * s, c * s],
@@ -112,7 +142,12 @@ impl ShellSection {
             [-2.0 * c * s, 2.0 * c * s, c * c - s * s],
         ];
         let r = [[c, s], [-s, c]];
-        (congruence3(&self.a, &t), congruence3(&self.b, &t), congruence3(&self.d, &t), congruence2(&self.h, &r))
+        (
+            congruence3(&self.a, &t),
+            congruence3(&self.b, &t),
+            congruence3(&self.d, &t),
+            congruence2(&self.h, &r),
+        )
     }
 }
 
@@ -183,7 +218,14 @@ mod tests {
 
     #[test]
     fn rotation_by_90_degrees_swaps_axes() {
-        let m = Orthotropic { e1: 10.0, e2: 2.0, nu12: 0.3, g12: 1.0, g13: 0.8, g23: 0.5 };
+        let m = Orthotropic {
+            e1: 10.0,
+            e2: 2.0,
+            nu12: 0.3,
+            g12: 1.0,
+            g13: 0.8,
+            g23: 0.5,
+        };
         let s = ShellSection::homogeneous(m, 1.0, 1.0, 0.0);
         let (a, _, _, h) = s.in_axes(std::f64::consts::FRAC_PI_2);
         assert_relative_eq!(a[0][0], s.a[1][1], max_relative = 1e-12);
@@ -194,7 +236,14 @@ mod tests {
     #[test]
     fn sandwich_parallel_axis_bending() {
         // Thin-skin sandwich: D11 ~ E' ts d^2 / 2 plus the skins' own bending (Allen 1969).
-        let skin = Orthotropic { e1: 7e10, e2: 7e10, nu12: 0.3, g12: 2.7e10, g13: 2.7e10, g23: 2.7e10 };
+        let skin = Orthotropic {
+            e1: 7e10,
+            e2: 7e10,
+            nu12: 0.3,
+            g12: 2.7e10,
+            g13: 2.7e10,
+            g23: 2.7e10,
+        };
         let (ts, tc) = (0.5e-3, 20e-3);
         let s = ShellSection::sandwich(skin, 2700.0, ts, (1e8, 5e7), None, 50.0, tc, 0.0);
         let q11 = 7e10 / (1.0 - 0.09);

@@ -12,7 +12,7 @@
 
 mod laminate;
 
-pub use laminate::{Lamina, ShellSection};
+pub use laminate::{Lamina, SectionMatrices, ShellSection};
 
 use crate::{FemError, Result};
 use serde::Deserialize;
@@ -32,15 +32,31 @@ pub struct Orthotropic {
 impl Orthotropic {
     pub fn isotropic(e: f64, nu: f64) -> Self {
         let g = e / (2.0 * (1.0 + nu));
-        Self { e1: e, e2: e, nu12: nu, g12: g, g13: g, g23: g }
+        Self {
+            e1: e,
+            e2: e,
+            nu12: nu,
+            g12: g,
+            g13: g,
+            g23: g,
+        }
     }
 
     /// Checks that the plane-stress stiffness is positive definite:
     /// E1, E2, G12 > 0 and nu12^2 < E1/E2 (so that 1 - nu12 nu21 > 0).
     pub fn validate(&self, context: &str) -> Result<()> {
-        for (name, v) in [("E1", self.e1), ("E2", self.e2), ("G12", self.g12), ("G13", self.g13), ("G23", self.g23)] {
+        for (name, v) in [
+            ("E1", self.e1),
+            ("E2", self.e2),
+            ("G12", self.g12),
+            ("G13", self.g13),
+            ("G23", self.g23),
+        ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(FemError::input(context, format!("{name} must be positive and finite, got {v}")));
+                return Err(FemError::input(
+                    context,
+                    format!("{name} must be positive and finite, got {v}"),
+                ));
             }
         }
         if !self.nu12.is_finite() || self.nu12 * self.nu12 >= self.e1 / self.e2 {
@@ -155,27 +171,67 @@ impl SectionSpec {
     /// Validates the values and builds the section. `context` names the table in errors.
     pub fn build(&self, context: &str) -> Result<ShellSection> {
         match *self {
-            Self::Isotropic { e, nu, density, thickness, .. } => {
+            Self::Isotropic {
+                e,
+                nu,
+                density,
+                thickness,
+                ..
+            } => {
                 if !(e.is_finite() && e > 0.0) {
-                    return Err(FemError::input(context, format!("E must be positive, got {e}")));
+                    return Err(FemError::input(
+                        context,
+                        format!("E must be positive, got {e}"),
+                    ));
                 }
                 if !(nu.is_finite() && nu > -1.0 && nu < 0.5) {
-                    return Err(FemError::input(context, format!("nu must lie in (-1, 0.5), got {nu}")));
+                    return Err(FemError::input(
+                        context,
+                        format!("nu must lie in (-1, 0.5), got {nu}"),
+                    ));
                 }
                 positive(context, "thickness", thickness)?;
                 non_negative(context, "density", density)?;
                 let mat = Orthotropic::isotropic(e, nu);
                 Ok(ShellSection::homogeneous(mat, density, thickness, 0.0))
             }
-            Self::Orthotropic { e1, e2, nu12, g12, g13, g23, density, thickness, angle, .. } => {
-                let mat = Orthotropic { e1, e2, nu12, g12, g13, g23 };
+            Self::Orthotropic {
+                e1,
+                e2,
+                nu12,
+                g12,
+                g13,
+                g23,
+                density,
+                thickness,
+                angle,
+                ..
+            } => {
+                let mat = Orthotropic {
+                    e1,
+                    e2,
+                    nu12,
+                    g12,
+                    g13,
+                    g23,
+                };
                 mat.validate(context)?;
                 positive(context, "thickness", thickness)?;
                 non_negative(context, "density", density)?;
                 finite(context, "angle", angle)?;
-                Ok(ShellSection::homogeneous(mat, density, thickness, angle.to_radians()))
+                Ok(ShellSection::homogeneous(
+                    mat,
+                    density,
+                    thickness,
+                    angle.to_radians(),
+                ))
             }
-            Self::Sandwich { ref skin, ref core, angle, .. } => {
+            Self::Sandwich {
+                ref skin,
+                ref core,
+                angle,
+                ..
+            } => {
                 let skin_ctx = format!("{context}.skin");
                 let core_ctx = format!("{context}.core");
                 // Skin transverse shear does not enter (the core carries it); any positive
@@ -199,7 +255,14 @@ impl SectionSpec {
                 let core_in_plane = match (core.e1, core.e2, core.nu12, core.g12) {
                     (None, None, None, None) => None,
                     (Some(e1), Some(e2), Some(nu12), Some(g12)) => {
-                        let m = Orthotropic { e1, e2, nu12, g12, g13: core.g13, g23: core.g23 };
+                        let m = Orthotropic {
+                            e1,
+                            e2,
+                            nu12,
+                            g12,
+                            g13: core.g13,
+                            g23: core.g23,
+                        };
                         m.validate(&core_ctx)?;
                         Some(m)
                     }
@@ -229,20 +292,29 @@ fn finite(ctx: &str, key: &str, v: f64) -> Result<()> {
     if v.is_finite() {
         Ok(())
     } else {
-        Err(FemError::input(ctx, format!("{key} must be finite, got {v}")))
+        Err(FemError::input(
+            ctx,
+            format!("{key} must be finite, got {v}"),
+        ))
     }
 }
 fn positive(ctx: &str, key: &str, v: f64) -> Result<()> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(FemError::input(ctx, format!("{key} must be positive, got {v}")))
+        Err(FemError::input(
+            ctx,
+            format!("{key} must be positive, got {v}"),
+        ))
     }
 }
 fn non_negative(ctx: &str, key: &str, v: f64) -> Result<()> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
-        Err(FemError::input(ctx, format!("{key} must be zero or positive, got {v}")))
+        Err(FemError::input(
+            ctx,
+            format!("{key} must be zero or positive, got {v}"),
+        ))
     }
 }

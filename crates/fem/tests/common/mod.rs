@@ -32,9 +32,21 @@ pub fn navier_mindlin(a: f64, b: f64, c: &PlateConstants, count: usize) -> Vec<f
             let al = m as f64 * std::f64::consts::PI / a;
             let be = n as f64 * std::f64::consts::PI / b;
             let k = [
-                [c.s_xz * al * al + c.s_yz * be * be, c.s_xz * al, c.s_yz * be],
-                [c.s_xz * al, c.d11 * al * al + c.d66 * be * be + c.s_xz, (c.d12 + c.d66) * al * be],
-                [c.s_yz * be, (c.d12 + c.d66) * al * be, c.d22 * be * be + c.d66 * al * al + c.s_yz],
+                [
+                    c.s_xz * al * al + c.s_yz * be * be,
+                    c.s_xz * al,
+                    c.s_yz * be,
+                ],
+                [
+                    c.s_xz * al,
+                    c.d11 * al * al + c.d66 * be * be + c.s_xz,
+                    (c.d12 + c.d66) * al * be,
+                ],
+                [
+                    c.s_yz * be,
+                    (c.d12 + c.d66) * al * be,
+                    c.d22 * be * be + c.d66 * al * al + c.s_yz,
+                ],
             ];
             let mass = [c.m0, c.i2, c.i2];
             out.push(lowest_generalized_3x3(&k, &mass).sqrt());
@@ -72,8 +84,10 @@ fn lowest_generalized_3x3(k: &[[f64; 3]; 3], m: &[f64; 3]) -> f64 {
     let p2 = (a11 - q).powi(2) + (a22 - q).powi(2) + (a33 - q).powi(2) + 2.0 * p1;
     let p = (p2 / 6.0).sqrt();
     let b = |x: f64, d: f64| (x - d) / p;
-    let (b11, b22, b33, b12, b13, b23) = (b(a11, q), b(a22, q), b(a33, q), a12 / p, a13 / p, a23 / p);
-    let det = b11 * (b22 * b33 - b23 * b23) - b12 * (b12 * b33 - b23 * b13) + b13 * (b12 * b23 - b22 * b13);
+    let (b11, b22, b33, b12, b13, b23) =
+        (b(a11, q), b(a22, q), b(a33, q), a12 / p, a13 / p, a23 / p);
+    let det = b11 * (b22 * b33 - b23 * b23) - b12 * (b12 * b33 - b23 * b13)
+        + b13 * (b12 * b23 - b22 * b13);
     let r = (det / 2.0).clamp(-1.0, 1.0);
     let phi = r.acos() / 3.0;
     q + 2.0 * p * (phi + 2.0 * std::f64::consts::PI / 3.0).cos()
@@ -83,24 +97,56 @@ fn lowest_generalized_3x3(k: &[[f64; 3]; 3], m: &[f64; 3]) -> f64 {
 /// every edge; in-plane DOFs (1, 2, 6) held everywhere (they decouple from bending for a
 /// symmetric section).
 pub fn ss_plate(a: f64, b: f64, nx: usize, ny: usize, section: SectionSpec) -> Model {
-    let mesh = Rect { lx: a, ly: b, nx, ny }.mesh().unwrap();
+    let mesh = Rect {
+        lx: a,
+        ly: b,
+        nx,
+        ny,
+    }
+    .mesh()
+    .unwrap();
     let fixes = [
-        FixSpec { nodes: "x0".into(), dofs: vec![3, 4] },
-        FixSpec { nodes: "x1".into(), dofs: vec![3, 4] },
-        FixSpec { nodes: "y0".into(), dofs: vec![3, 5] },
-        FixSpec { nodes: "y1".into(), dofs: vec![3, 5] },
-        FixSpec { nodes: "all".into(), dofs: vec![1, 2, 6] },
+        FixSpec {
+            nodes: "x0".into(),
+            dofs: vec![3, 4],
+        },
+        FixSpec {
+            nodes: "x1".into(),
+            dofs: vec![3, 4],
+        },
+        FixSpec {
+            nodes: "y0".into(),
+            dofs: vec![3, 5],
+        },
+        FixSpec {
+            nodes: "y1".into(),
+            dofs: vec![3, 5],
+        },
+        FixSpec {
+            nodes: "all".into(),
+            dofs: vec![1, 2, 6],
+        },
     ];
     Model::new(mesh, &[section], &fixes, "test".into()).unwrap()
 }
 
 pub fn isotropic(e: f64, nu: f64, density: f64, thickness: f64) -> SectionSpec {
-    SectionSpec::Isotropic { elements: "all".into(), e, nu, density, thickness }
+    SectionSpec::Isotropic {
+        elements: "all".into(),
+        e,
+        nu,
+        density,
+        thickness,
+    }
 }
 
 /// Lowest `n` angular frequencies (rad/s) of a model, asserting the Sturm check passed.
 pub fn omegas(model: &Model, n: usize, shift: f64) -> Vec<f64> {
-    let opts = EigenOptions { modes: n, shift, ..Default::default() };
+    let opts = EigenOptions {
+        modes: n,
+        shift,
+        ..Default::default()
+    };
     let r = fem::analysis::modal_analysis(model, &opts).unwrap();
     let s = r.solution.sturm.expect("Sturm check ran");
     assert!(s.ok, "Sturm check failed: {s:?}");
@@ -109,14 +155,26 @@ pub fn omegas(model: &Model, n: usize, shift: f64) -> Vec<f64> {
     // residual ||.|| / ||K phi|| has a floor of eps ||K|| / lambda, ~1e-8 for the lowest
     // mode of a stiff strip, and is meaningless for rigid modes.)
     for (i, be) in r.solution.backward_errors.iter().enumerate() {
-        assert!(*be < 1e-12, "mode {i} backward error {be} (residual {})", r.solution.residuals[i]);
+        assert!(
+            *be < 1e-12,
+            "mode {i} backward error {be} (residual {})",
+            r.solution.residuals[i]
+        );
     }
-    r.solution.eigenvalues.iter().map(|l| l.max(0.0).sqrt()).collect()
+    r.solution
+        .eigenvalues
+        .iter()
+        .map(|l| l.max(0.0).sqrt())
+        .collect()
 }
 
 pub fn assert_close_rel(got: &[f64], want: &[f64], tol: f64, what: &str) {
     for (i, (g, w)) in got.iter().zip(want).enumerate() {
         let e = (g - w).abs() / w.abs();
-        assert!(e < tol, "{what}: mode {} got {g:.6e}, reference {w:.6e}, error {e:.3e} > {tol:e}", i + 1);
+        assert!(
+            e < tol,
+            "{what}: mode {} got {g:.6e}, reference {w:.6e}, error {e:.3e} > {tol:e}",
+            i + 1
+        );
     }
 }
