@@ -27,6 +27,9 @@ pub struct BenchArgs {
     /// Output folder.
     #[arg(long, default_value = "target/bench")]
     pub out: PathBuf,
+    /// Stop the scipy run after this many seconds (its column then says so).
+    #[arg(long, default_value_t = 900)]
+    pub peer_timeout: u64,
 }
 
 /// The benchmark panel: a sandwich panel 2.2 m x 1.2 m clamped along x = 0, SI units.
@@ -106,13 +109,18 @@ pub fn run(a: BenchArgs) -> AnyResult<()> {
         let peer = match &python {
             Ok(py) => {
                 eprintln!("   scipy eigsh ...");
-                let out = Command::new(py)
+                let out = Command::new("timeout")
+                    .arg(a.peer_timeout.to_string())
+                    .arg(py)
                     .arg(&script)
                     .args([dir.join("K.mtx"), dir.join("M.mtx")])
                     .args([a.modes.to_string(), "0.0".to_string()])
                     .output()?;
                 if out.status.success() {
                     Some(serde_json::from_slice::<Value>(&out.stdout)?)
+                } else if out.status.code() == Some(124) {
+                    eprintln!("   scipy stopped after {} s", a.peer_timeout);
+                    Some(serde_json::json!({ "timeout_s": a.peer_timeout }))
                 } else {
                     eprintln!("   scipy failed: {}", String::from_utf8_lossy(&out.stderr));
                     None
@@ -150,6 +158,8 @@ struct Row {
     peer_peak: Option<f64>,
     freq_diff: Option<f64>,
     sturm_ok: bool,
+    /// The peer was stopped after this many seconds.
+    peer_timeout: Option<f64>,
     raw: Value,
 }
 
@@ -161,6 +171,8 @@ impl Row {
         let our_f: Vec<f64> = modes.iter().map(|m| f(&m["frequency_hz"])).collect();
         let max_residual = modes.iter().map(|m| f(&m["residual"])).fold(0.0, f64::max);
         let (factor, lanczos) = (f(&t["factorization"]), f(&t["eigensolve"]));
+        let timed_out = peer.and_then(|p| p["timeout_s"].as_f64());
+        let peer = peer.filter(|p| p.get("timeout_s").is_none());
         let freq_diff = peer.map(|p| {
             let pf: Vec<f64> = p["frequencies_hz"]
                 .as_array()
@@ -188,6 +200,7 @@ impl Row {
             peer_peak: peer.map(|p| f(&p["peak_rss_mib"])),
             freq_diff,
             sturm_ok: ours["sturm"]["ok"].as_bool().unwrap_or(false),
+            peer_timeout: timed_out,
             raw: serde_json::json!({ "flexmb": ours, "scipy": peer }),
         }
     }
@@ -231,8 +244,8 @@ fn render(rows: &[Row], scipy_missing: Option<&String>) -> String {
             r.lanczos,
             r.sturm,
             r.ours_solve,
-            fmt_opt(r.peer_time, 3),
-            fmt_opt(r.peer_time.map(|p| p / r.ours_solve), 2),
+            r.peer_timeout.map_or(fmt_opt(r.peer_time, 3), |t| format!("> {t:.0} (stopped)")),
+            r.peer_timeout.map_or(fmt_opt(r.peer_time.map(|p| p / r.ours_solve), 2), |t| format!("> {:.0}", t / r.ours_solve)),
             100.0 * r.assembly / total,
             r.freq_diff.map_or("n/a".into(), |d| format!("{d:.1e}")),
             r.max_residual,

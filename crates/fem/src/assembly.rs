@@ -80,11 +80,15 @@ pub fn element_matrices(model: &Model, e: usize) -> (ElementMatrix, ElementMatri
     let f = &model.frames[e];
     let (a, b, d, h) = model.element_section(e);
     let s = &model.sections[model.element_section[e]];
-    let k = element::stiffness(&f.xy, &a, &b, &d, &h, model.drilling);
-    let m = match model.mass {
+    let mut k = element::stiffness(&f.xy, &a, &b, &d, &h, model.drilling);
+    let mut m = match model.mass {
         MassKind::Consistent => consistent_mass(&f.xy, s.m0, s.m1, s.m2),
         MassKind::Lumped => lumped_mass(&f.xy, s.m0, s.m1, s.m2),
     };
+    if f.warp.iter().any(|&h| h != 0.0) {
+        k = element::warp_correction(&k, &f.warp);
+        m = element::warp_correction(&m, &f.warp);
+    }
     (
         element::to_global(&k, &f.r_ew),
         element::to_global(&m, &f.r_ew),

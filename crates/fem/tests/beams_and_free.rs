@@ -296,3 +296,118 @@ fn lumped_and_consistent_mass_agree_on_total_mass_and_converge_together() {
         "mass {total} vs about {expected}"
     );
 }
+
+/// A twisted (warped) mesh: z = c x y, so every element is a hyperbolic-paraboloid patch.
+fn twisted_mesh(c: f64) -> Mesh {
+    let mut mesh = Rect {
+        lx: 1.0,
+        ly: 1.0,
+        nx: 6,
+        ny: 6,
+    }
+    .mesh()
+    .unwrap();
+    for x in &mut mesh.nodes {
+        x[2] = c * x[0] * x[1];
+    }
+    mesh
+}
+
+#[test]
+fn warped_elements_keep_rigid_body_motions_strain_free() {
+    // K times any rigid motion u = u0 + theta x X (rotations theta) must vanish; without
+    // the rigid-link warping correction a warped element strains under rigid rotation.
+    let mesh = twisted_mesh(0.3);
+    let model = Model::new(
+        mesh.clone(),
+        &[isotropic(7e10, 0.3, 2700.0, 0.01)],
+        &[],
+        "twist".into(),
+    )
+    .unwrap();
+    let sys = assemble(&model);
+    let k = sys.k.as_ref();
+    let (u0, th) = ([1e-3, -2e-3, 0.5e-3], [0.7e-3, -1.1e-3, 1.3e-3]);
+    let u: Vec<f64> = mesh
+        .nodes
+        .iter()
+        .flat_map(|x| {
+            let r = [
+                th[1] * x[2] - th[2] * x[1],
+                th[2] * x[0] - th[0] * x[2],
+                th[0] * x[1] - th[1] * x[0],
+            ];
+            [
+                u0[0] + r[0],
+                u0[1] + r[1],
+                u0[2] + r[2],
+                th[0],
+                th[1],
+                th[2],
+            ]
+        })
+        .collect();
+    let mut f = vec![0.0; u.len()];
+    let mut scale = 0.0f64;
+    for j in 0..u.len() {
+        for (i, v) in k.row_idx_of_col(j).zip(k.val_of_col(j)) {
+            f[i] += v * u[j];
+            scale = scale.max((v * u[j]).abs());
+        }
+    }
+    let worst = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(
+        worst < 1e-12 * scale,
+        "rigid motion force {worst:e} vs term scale {scale:e}"
+    );
+}
+
+#[test]
+fn drilling_stiffness_neither_locks_nor_adds_modes() {
+    // In-plane cantilever (beam bending in its own plane): the drilling penalty must not
+    // stiffen it (frequency change < 0.1% between alpha = 1e-3 and 1e-6) and a free plate
+    // keeps exactly six zero modes for every alpha (tested above with the default).
+    let mesh = Rect {
+        lx: 1.0,
+        ly: 0.1,
+        nx: 40,
+        ny: 4,
+    }
+    .mesh()
+    .unwrap();
+    let fixes = vec![
+        FixSpec {
+            nodes: "x0".into(),
+            dofs: vec![1, 2, 3, 4, 5, 6],
+        },
+        FixSpec {
+            nodes: "all".into(),
+            dofs: vec![3, 4, 5],
+        },
+    ];
+    let mut model = Model::new(
+        mesh,
+        &[isotropic(2.1e11, 0.0, 7850.0, 0.01)],
+        &fixes,
+        "in-plane".into(),
+    )
+    .unwrap();
+    let stiff = omegas(&model, 2, 0.0);
+    model.drilling = 1e-6;
+    let soft = omegas(&model, 2, 0.0);
+    for (a, b) in stiff.iter().zip(&soft) {
+        assert!(
+            (a - b).abs() / b < 1e-3,
+            "drilling changes in-plane bending: {a} vs {b}"
+        );
+    }
+    // Euler-Bernoulli in-plane (I = t b^3 / 12): bilinear membranes are stiff in bending,
+    // within 2% at 4 elements through the depth.
+    let (e, t, b, rho): (f64, f64, f64, f64) = (2.1e11, 0.01, 0.1, 7850.0);
+    let reference = 1.875_104_07f64.powi(2) * (e * t * b.powi(3) / 12.0 / (rho * t * b)).sqrt();
+    assert!(
+        (stiff[0] - reference).abs() / reference < 0.02,
+        "{} vs {reference}",
+        stiff[0]
+    );
+}

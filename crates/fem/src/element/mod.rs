@@ -61,6 +61,32 @@ pub(crate) fn jacobian(xy: &[[f64; 2]; 4], dxi: &[f64; 4], deta: &[f64; 4]) -> [
     j
 }
 
+/// Warped quadrilaterals: the flat element lives on the mean plane and each node sits a
+/// height `h_i` above it. Rigid links carry the node's motion to the plane,
+/// `u_flat = u - h theta_y`, `v_flat = v + h theta_x` (element axes), so that rigid-body
+/// motions of the warped nodes stay strain-free (MacNeal, *Nucl. Eng. Des.* 70, 1982;
+/// Taylor's projection). Returns `W^T K W`.
+pub fn warp_correction(k: &ElementMatrix, warp: &[f64; 4]) -> ElementMatrix {
+    // W = I + sum_i h_i (e_{u_i} (x) -e_{theta_y,i} + e_{v_i} (x) e_{theta_x,i}).
+    let mut kw = *k; // K W: column theta_y_i gets -h_i * column u_i, theta_x_i gets +h_i * column v_i
+    for i in 0..4 {
+        let h = warp[i];
+        for r in 0..ELEMENT_DOFS {
+            kw[r][6 * i + 4] -= h * k[r][6 * i];
+            kw[r][6 * i + 3] += h * k[r][6 * i + 1];
+        }
+    }
+    let mut out = kw; // W^T (K W): same on rows
+    for i in 0..4 {
+        let h = warp[i];
+        for c in 0..ELEMENT_DOFS {
+            out[6 * i + 4][c] -= h * kw[6 * i][c];
+            out[6 * i + 3][c] += h * kw[6 * i + 1][c];
+        }
+    }
+    out
+}
+
 /// Rotates an element matrix from element axes to global axes: `T^T K T`, and makes it
 /// exactly symmetric (the products above differ in the last bit between `ij` and `ji`; a
 /// bitwise symmetric K is what the Cholesky factor, which reads one triangle, solves).
@@ -103,4 +129,67 @@ fn rotate(k: &ElementMatrix, r: &[[f64; 3]; 3]) -> ElementMatrix {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rigid(x: &[[f64; 3]; 4], u0: [f64; 3], th: [f64; 3]) -> [f64; 24] {
+        let mut u = [0.0; 24];
+        for i in 0..4 {
+            let p = x[i];
+            let r = [
+                th[1] * p[2] - th[2] * p[1],
+                th[2] * p[0] - th[0] * p[2],
+                th[0] * p[1] - th[1] * p[0],
+            ];
+            for k in 0..3 {
+                u[6 * i + k] = u0[k] + r[k];
+                u[6 * i + 3 + k] = th[k];
+            }
+        }
+        u
+    }
+
+    #[test]
+    fn rigid_motions_cost_nothing_on_a_warped_element() {
+        let c = 0.3;
+        let z = |p: [f64; 2]| [p[0], p[1], c * p[0] * p[1]];
+        for x in [
+            [
+                [0.0, 0.0, 0.0],
+                [1.0, 0.1, 0.05],
+                [1.1, 0.9, -0.04],
+                [-0.1, 1.0, 0.06],
+            ],
+            [
+                z([0.5, 0.5]),
+                z([0.66, 0.5]),
+                z([0.66, 0.66]),
+                z([0.5, 0.66]),
+            ],
+        ] {
+            let f = ElementFrame::new(&x).unwrap();
+            let a = [[7.7e8, 2.3e8, 0.0], [2.3e8, 7.7e8, 0.0], [0.0, 0.0, 2.7e8]];
+            let d = [[6.4e3, 1.9e3, 0.0], [1.9e3, 6.4e3, 0.0], [0.0, 0.0, 2.2e3]];
+            let h = [[2.2e8, 0.0], [0.0, 2.2e8]];
+            let k = to_global(
+                &warp_correction(&stiffness(&f.xy, &a, &[[0.0; 3]; 3], &d, &h, 1e-3), &f.warp),
+                &f.r_ew,
+            );
+            for (u0, th) in [
+                ([1.0, 0.0, 0.0], [0.0; 3]),
+                ([0.0; 3], [1.0, 0.0, 0.0]),
+                ([0.0; 3], [0.0, 1.0, 0.0]),
+                ([0.0; 3], [0.0, 0.0, 1.0]),
+            ] {
+                let u = rigid(&x, u0, th);
+                let worst = (0..24)
+                    .map(|r| (0..24).map(|c| k[r][c] * u[c]).sum::<f64>().abs())
+                    .fold(0.0, f64::max);
+                assert!(worst < 1e-6, "u0 {u0:?} theta {th:?}: force {worst:e}");
+            }
+        }
+    }
 }

@@ -1,0 +1,199 @@
+//! The command-line contract of `cargo xtask eigen | static | pipeline`, as other tools
+//! and users' scripts rely on it (issue 2).
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn xtask() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_xtask"))
+}
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("flexmb-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+const PLATE: &str = r#"units = "SI"
+[mesh]
+rect = { lx = 1.0, ly = 0.8, nx = 12, ny = 10 }
+[[section]]
+elements = "all"
+kind = "isotropic"
+E = 7.0e10
+nu = 0.3
+density = 2700.0
+thickness = 0.005
+[[fix]]
+nodes = "x0"
+dofs = [1, 2, 3, 4, 5, 6]
+[[load]]
+nodes = "x1y1"
+force = [0.0, 0.0, -10.0, 0.0, 0.0, 0.0]
+"#;
+
+fn json_of(out: &std::process::Output) -> Value {
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("stdout is exactly one JSON object")
+}
+
+#[test]
+fn eigen_json_contract_export_and_external_matrices_agree() {
+    let dir = temp_dir("eigen");
+    let model = dir.join("plate.toml");
+    std::fs::write(&model, PLATE).unwrap();
+    let mm = dir.join("mm");
+    let vtk = dir.join("vtk");
+    let out = xtask()
+        .args([
+            "eigen",
+            model.to_str().unwrap(),
+            "--modes",
+            "6",
+            "--json",
+            "--export-mm",
+            mm.to_str().unwrap(),
+            "--vtk",
+            vtk.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let v = json_of(&out);
+    assert_eq!(v["dofs"].as_u64().unwrap(), 6 * 12 * 11);
+    let modes = v["modes"].as_array().unwrap();
+    assert_eq!(modes.len(), 6);
+    let f: Vec<f64> = modes
+        .iter()
+        .map(|m| m["frequency_hz"].as_f64().unwrap())
+        .collect();
+    assert!(f.windows(2).all(|w| w[0] <= w[1]), "ascending: {f:?}");
+    assert!(modes.iter().all(|m| m["residual"].as_f64().unwrap() < 1e-6));
+    for key in ["assembly", "factorization", "eigensolve", "total"] {
+        assert!(
+            v["timing_s"][key].as_f64().unwrap() >= 0.0,
+            "timing_s.{key}"
+        );
+    }
+    assert_eq!(v["sturm"]["below"].as_u64(), Some(6));
+    assert_eq!(v["sturm"]["returned"].as_u64(), Some(6));
+    assert_eq!(v["sturm"]["ok"].as_bool(), Some(true));
+    assert!(vtk.join("modes.pvd").exists() && vtk.join("mode_006.vtu").exists());
+
+    // The exported matrices, solved as external matrices, give the same frequencies.
+    let out = xtask()
+        .args([
+            "eigen",
+            "--matrices",
+            mm.join("K.mtx").to_str().unwrap(),
+            mm.join("M.mtx").to_str().unwrap(),
+            "--modes",
+            "6",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    let w = json_of(&out);
+    for (a, b) in w["modes"].as_array().unwrap().iter().zip(&f) {
+        let a = a["frequency_hz"].as_f64().unwrap();
+        assert!((a - b).abs() / b < 1e-12, "{a} vs {b}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn eigen_of_the_rotor_matrices_from_another_code() {
+    let k = root().join("fixtures/rotor/K.mtx");
+    let m = root().join("fixtures/rotor/M.mtx");
+    let out = xtask()
+        .args([
+            "eigen",
+            "--matrices",
+            k.to_str().unwrap(),
+            m.to_str().unwrap(),
+            "--modes",
+            "7",
+            "--shift",
+            "-1e6",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    let v = json_of(&out);
+    let f7 = v["modes"][6]["frequency_hz"].as_f64().unwrap();
+    assert!((f7 - 1046.370133).abs() / 1046.370133 < 1e-8, "{f7}");
+}
+
+#[test]
+fn static_json_and_errors() {
+    let dir = temp_dir("static");
+    let model = dir.join("plate.toml");
+    std::fs::write(&model, PLATE).unwrap();
+    let v = json_of(
+        &xtask()
+            .args(["static", model.to_str().unwrap(), "--json"])
+            .output()
+            .unwrap(),
+    );
+    assert!(v["max_displacement"].as_f64().unwrap() > 0.0);
+    assert!(v["backward_error"].as_f64().unwrap() < 1e-14);
+
+    // A missing file: non-zero exit, the path and the reason on stderr, nothing on stdout.
+    let out = xtask()
+        .args(["eigen", "/no/such/model.toml", "--modes", "3", "--json"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(out.stdout.is_empty());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("/no/such/model.toml"), "{err}");
+
+    // A mechanism: no [[fix]] and sigma = 0.
+    let free = dir.join("free.toml");
+    std::fs::write(
+        &free,
+        PLATE.replace("[[fix]]\nnodes = \"x0\"\ndofs = [1, 2, 3, 4, 5, 6]\n", ""),
+    )
+    .unwrap();
+    let out = xtask()
+        .args(["eigen", free.to_str().unwrap(), "--modes", "3"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("mechanism") && err.contains("--shift"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn pipeline_writes_its_report() {
+    let dir = temp_dir("pipeline");
+    let out = xtask()
+        .args(["pipeline", "--out", dir.to_str().unwrap(), "--modes", "6"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(report.contains("53.0 Hz") && report.contains("Sturm check"));
+    let modes: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("panel_modes.json")).unwrap())
+            .unwrap();
+    assert_eq!(modes["modes"].as_array().unwrap().len(), 6);
+    std::fs::remove_dir_all(&dir).ok();
+}
