@@ -213,6 +213,25 @@ impl LltFactor<'_> {
             .l_transpose_solve_with_conj(Conj::No, x, self.par, MemStack::new(work));
     }
 
+    /// Solves `A X = B` for a block of right-hand sides in the original ordering, in place.
+    pub fn solve_block(&self, mut b: MatMut<'_, f64>) {
+        let (n, k) = (b.nrows(), b.ncols());
+        let mut x = faer::Mat::<f64>::zeros(n, k);
+        for c in 0..k {
+            for i in 0..n {
+                x[(i, c)] = b[(self.fwd[i], c)];
+            }
+        }
+        let mut work = self.workspace(k);
+        self.forward(x.as_mut(), &mut work);
+        self.backward(x.as_mut(), &mut work);
+        for c in 0..k {
+            for i in 0..n {
+                b[(self.fwd[i], c)] = x[(i, c)];
+            }
+        }
+    }
+
     /// Solves `A x = b` in the original ordering, in place.
     pub fn solve(&self, b: &mut [f64]) {
         let n = b.len();

@@ -163,6 +163,24 @@ pub fn solve(
         other => other,
     })?;
     timing.factorization = t.elapsed().as_secs_f64();
+    solve_with_factor(k, m, opts, &symbolic, &factor, timing)
+}
+
+/// The eigen solve with an existing factorisation of `K - opts.shift M` (for callers that
+/// reuse the factor, such as the static modes of `modes`, which need `K_II^-1` at sigma 0).
+pub fn solve_with_factor(
+    k: &SparseColMat<usize, f64>,
+    m: &SparseColMat<usize, f64>,
+    opts: &EigenOptions,
+    symbolic: &SymbolicFactor,
+    factor: &LltFactor<'_>,
+    mut timing: EigenTiming,
+) -> Result<EigenSolution> {
+    let n = k.nrows();
+    let sigma = opts.shift;
+    if opts.modes == 0 || opts.modes > n {
+        return Err(FemError::input("eigen", format!("--modes must lie in 1..={n} (the free DOF count), got {}", opts.modes)));
+    }
     let t = Instant::now();
     let mp = permute_symmetric(m, &factor.fwd)?;
     let b = opts.lanczos.block.max(1).min(n);
@@ -170,7 +188,7 @@ pub fn solve(
     let dense = n <= opts.dense_below || n < nev + 4 * b + 1;
     let zcols = if dense { n.min(256) } else { b };
     let mut op = ShiftInvert {
-        factor: &factor,
+        factor,
         work: factor.workspace(zcols),
         z: Mat::zeros(n, zcols),
         mp,
