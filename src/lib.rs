@@ -1,1 +1,2 @@
 pub use fem;
+pub use modes;

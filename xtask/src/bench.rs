@@ -59,8 +59,12 @@ fn divisions(dofs: usize) -> (usize, usize) {
 }
 
 pub fn run(a: BenchArgs) -> AnyResult<()> {
-    if a.name != "eigen" {
-        return Err(format!("unknown benchmark \"{}\"; available: eigen", a.name).into());
+    match a.name.as_str() {
+        "eigen" => {}
+        "modes" => return bench_modes(&a),
+        other => {
+            return Err(format!("unknown benchmark \"{other}\"; available: eigen, modes").into())
+        }
     }
     std::fs::create_dir_all(&a.out)?;
     let python = if a.no_scipy {
@@ -313,4 +317,100 @@ fn find_scipy(out: &Path) -> Result<PathBuf, String> {
     } else {
         Err("scipy is not installed and pip could not install it".into())
     }
+}
+
+/// The modes benchmark panel: the same sandwich, free except at two hinge nodes on x = 0.
+fn hinged_panel_model(nx: usize, ny: usize) -> String {
+    let m = panel_model(nx, ny);
+    let cut = m.find("[[fix]]").expect("panel has a fix");
+    format!(
+        "{}[[node_set]]\nname = \"hinge3\"\nnear = [0.0, 0.24, 0.0]\n[[node_set]]\nname = \"hinge4\"\nnear = [0.0, 0.96, 0.0]\n",
+        &m[..cut]
+    )
+}
+
+/// `cargo xtask bench modes`: 30 normal + 8 static modes, orthonormalised and written,
+/// against the eigen solve alone of the same fixed-interface problem, in separate
+/// processes of the same run.
+fn bench_modes(a: &BenchArgs) -> AnyResult<()> {
+    std::fs::create_dir_all(&a.out)?;
+    let exe = std::env::current_exe()?;
+    let mut table = String::from("| DOF | eigen alone s | modes (30 normal + 8 static, orthonormalised, written) s | ratio | factor s | normal s | static s | orthonormalisation s | invariants s | write s | peak MiB |\n|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    for &target in &a.sizes {
+        let (nx, ny) = divisions(target);
+        let dir = a.out.join(format!("modes-{target}"));
+        std::fs::create_dir_all(&dir)?;
+        write_text(&dir.join("panel.toml"), &hinged_panel_model(nx, ny))?;
+        // Eigen alone: the same K_II (hinge nodes held), 30 modes.
+        let fixed = format!(
+            "{}[[fix]]\nnodes = \"hinge3\"\ndofs = [1, 2, 3, 4, 5, 6]\n[[fix]]\nnodes = \"hinge4\"\ndofs = [1, 2, 3, 4, 5, 6]\n",
+            hinged_panel_model(nx, ny)
+        );
+        write_text(&dir.join("panel-fixed.toml"), &fixed)?;
+        let mut cases = String::new();
+        for itf in ["R3", "R4"] {
+            for q in 0..4 {
+                let row: Vec<&str> = (0..6)
+                    .map(|k| {
+                        if k == q {
+                            "\"unit\""
+                        } else if k == 5 {
+                            "\"free\""
+                        } else {
+                            "\"fixed\""
+                        }
+                    })
+                    .collect();
+                cases.push_str(&format!(
+                    "[[static_mode]]\nkind = \"attachment\"\n{itf} = [{}]\n",
+                    row.join(", ")
+                ));
+            }
+        }
+        let body = format!(
+            "model = \"panel.toml\"\n[[interface]]\nname = \"R3\"\nnodes = \"hinge3\"\n[[interface]]\nname = \"R4\"\nnodes = \"hinge4\"\n[normal_modes]\ncount = {}\n{cases}",
+            a.modes
+        );
+        write_text(&dir.join("body.toml"), &body)?;
+        eprintln!("== {target} DOF target: mesh {nx} x {ny}");
+        let run = |args: &[&str]| -> AnyResult<Value> {
+            let out = Command::new(&exe).args(args).output()?;
+            if !out.status.success() {
+                return Err(
+                    format!("{args:?} failed: {}", String::from_utf8_lossy(&out.stderr)).into(),
+                );
+            }
+            Ok(serde_json::from_slice(&out.stdout)?)
+        };
+        let e = run(&[
+            "eigen",
+            dir.join("panel-fixed.toml").to_str().unwrap(),
+            "--modes",
+            &a.modes.to_string(),
+            "--json",
+        ])?;
+        let m = run(&[
+            "modes",
+            dir.join("body.toml").to_str().unwrap(),
+            "--out",
+            dir.join("panel.modal").to_str().unwrap(),
+            "--json",
+        ])?;
+        let f = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
+        let et = &e["timing_s"];
+        let eigen_alone =
+            f(&et["assembly"]) + f(&et["factorization"]) + f(&et["eigensolve"]) + f(&et["sturm"]);
+        let mt = &m["timing_s"];
+        let modes_total = f(&mt["total"]) + f(&mt["write"]);
+        table.push_str(&format!(
+            "| {} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.0} |\n",
+            m["dofs"], eigen_alone, modes_total, modes_total / eigen_alone, f(&mt["factorization"]), f(&mt["normal_modes"]),
+            f(&mt["static_modes"]), f(&mt["orthonormalization"]), f(&mt["invariants"]), f(&mt["write"]), f(&m["peak_rss_mib"])
+        ));
+        let _ = std::fs::remove_file(dir.join("panel.modal"));
+    }
+    table.push_str("\neigen alone = assembly + factorisation + Lanczos + Sturm check of the fixed-interface problem; modes = the whole reduction including its own assembly, the same solve (factor reused for the static modes), static modes, orthonormalisation, invariants and the atomic file write.\n");
+    println!("{table}");
+    write_text(&a.out.join("modes.md"), &table)?;
+    Ok(())
 }

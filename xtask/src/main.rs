@@ -3,6 +3,7 @@
 
 mod bench;
 mod eigen_cmd;
+mod modes_cmd;
 mod pipeline;
 mod static_cmd;
 mod util;
@@ -24,6 +25,10 @@ struct Cli {
 enum Command {
     /// Lowest modes of a shell model (MODEL.toml) or of external K and M matrices.
     Eigen(eigen_cmd::EigenArgs),
+    /// Reduce a body (BODY.toml) to a modal body file: normal + static modes, invariants.
+    Modes(modes_cmd::ModesArgs),
+    /// Print the summary of a modal body file.
+    Inspect(modes_cmd::InspectArgs),
     /// Linear static solve K u = f of a model's loads.
     Static(static_cmd::StaticArgs),
     /// The main job: mesh -> modes -> (simulation, as the crates grow) -> report.
@@ -36,6 +41,8 @@ fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Eigen(a) => eigen_cmd::run(a),
+        Command::Modes(a) => modes_cmd::run_modes(a),
+        Command::Inspect(a) => modes_cmd::run_inspect(a),
         Command::Static(a) => static_cmd::run(a),
         Command::Pipeline(a) => pipeline::run(a),
         Command::Bench(a) => bench::run(a),

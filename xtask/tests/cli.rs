@@ -197,3 +197,86 @@ fn pipeline_writes_its_report() {
     assert_eq!(modes["modes"].as_array().unwrap().len(), 6);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn modes_and_inspect_contract_and_no_partial_output() {
+    let dir = temp_dir("modes");
+    std::fs::write(
+        dir.join("plate.toml"),
+        PLATE.replace(
+            "[[load]]",
+            "[[node_set]]\nname = \"hinge3\"\nnear = [1.0, 0.2, 0.0]\n[[load]]",
+        ),
+    )
+    .unwrap();
+    let body = "model = \"plate.toml\"\ncraig_bampton = true\n[[interface]]\nname = \"R3\"\nnodes = \"hinge3\"\n[normal_modes]\ncount = 4\n[[static_mode]]\nkind = \"attachment\"\nR3 = [\"unit\", \"fixed\", \"fixed\", \"fixed\", \"fixed\", \"free\"]\n";
+    std::fs::write(dir.join("body.toml"), body).unwrap();
+    let out_file = dir.join("plate.modal");
+    let v = json_of(
+        &xtask()
+            .args([
+                "modes",
+                dir.join("body.toml").to_str().unwrap(),
+                "--out",
+                out_file.to_str().unwrap(),
+                "--json",
+            ])
+            .output()
+            .unwrap(),
+    );
+    for key in [
+        "modes",
+        "dropped",
+        "orthonormality_error",
+        "mass",
+        "center_of_mass",
+        "inertia",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(
+        v["dropped"].as_u64(),
+        Some(1),
+        "the attachment case duplicates a constraint mode's span: {v}"
+    );
+    assert!(v["orthonormality_error"].as_f64().unwrap() < 1e-12);
+    let origin = v["modes"][0]["origin"].as_str().unwrap();
+    assert!(["normal", "static", "mixed"].contains(&origin));
+    let w = json_of(
+        &xtask()
+            .args(["inspect", out_file.to_str().unwrap(), "--json"])
+            .output()
+            .unwrap(),
+    );
+    assert_eq!(w["modes"], v["modes"]);
+    assert_eq!(w["mass"], v["mass"]);
+    // A failing reduction leaves no output file behind.
+    let bad = dir.join("bad.modal");
+    std::fs::write(dir.join("bad.toml"), body.replace("hinge3", "nowhere")).unwrap();
+    let out = xtask()
+        .args([
+            "modes",
+            dir.join("bad.toml").to_str().unwrap(),
+            "--out",
+            bad.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success() && !bad.exists());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown node set \"nowhere\""));
+    // A damaged file is refused with its name.
+    let mut bytes = std::fs::read(&out_file).unwrap();
+    bytes.truncate(bytes.len() - 5);
+    std::fs::write(&bad, &bytes).unwrap();
+    let out = xtask()
+        .args(["inspect", bad.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad.modal") && err.contains("truncated"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -1,0 +1,316 @@
+//! The body file (`BODY.toml`): which FE model, which interfaces, which modes. Every key
+//! is documented in `docs/body-file.md`.
+
+use crate::{ModesError, Result};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+struct RawBody {
+    model: PathBuf,
+    #[serde(default)]
+    craig_bampton: bool,
+    #[serde(default)]
+    interface: Vec<InterfaceSpec>,
+    normal_modes: Option<NormalModesSpec>,
+    #[serde(default)]
+    static_mode: Vec<BTreeMap<String, toml::Value>>,
+    #[serde(default)]
+    orthonormalize: OrthonormalizeSpec,
+    #[serde(default)]
+    damping: DampingSpec,
+}
+
+/// `[[interface]]`: a named attachment point of the body.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct InterfaceSpec {
+    pub name: String,
+    /// A node set of the model (mesher set, physical group or `[[node_set]]`).
+    pub nodes: String,
+    /// For a set of several nodes: `"rigid"` (RBE2-like spider to a new node at the
+    /// set's centroid). A single-node set needs none.
+    pub spider: Option<Spider>,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Spider {
+    Rigid,
+    Average,
+}
+
+/// `[normal_modes]`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct NormalModesSpec {
+    pub count: usize,
+    #[serde(default)]
+    pub interfaces: InterfaceCondition,
+    /// Eigen shift; needed (negative) for free-interface modes of a free body.
+    #[serde(default)]
+    pub shift: f64,
+}
+
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum InterfaceCondition {
+    #[default]
+    Fixed,
+    Free,
+}
+
+/// `[orthonormalize]`.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OrthonormalizeSpec {
+    #[serde(default = "yes")]
+    pub enabled: bool,
+    /// Directions whose (scaled) mass Gram eigenvalue is below this are dropped.
+    #[serde(default = "default_dependence_tol")]
+    pub dependence_tol: f64,
+}
+
+impl Default for OrthonormalizeSpec {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            dependence_tol: default_dependence_tol(),
+        }
+    }
+}
+
+fn yes() -> bool {
+    true
+}
+fn default_dependence_tol() -> f64 {
+    1e-8
+}
+
+/// `[damping]`: modal damping ratio per mode, by frequency band (Adams' default bands:
+/// 1% below 100 Hz, 10% below 1 kHz, 100% above), or one ratio for all.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DampingSpec {
+    pub ratio: Option<f64>,
+    /// `[[f_upper_hz, ratio], ...]`, ascending; above the last band the last ratio applies.
+    #[serde(default = "default_bands")]
+    pub bands: Vec<[f64; 2]>,
+}
+
+impl Default for DampingSpec {
+    fn default() -> Self {
+        Self {
+            ratio: None,
+            bands: default_bands(),
+        }
+    }
+}
+
+fn default_bands() -> Vec<[f64; 2]> {
+    vec![[100.0, 0.01], [1000.0, 0.1], [f64::INFINITY, 1.0]]
+}
+
+impl DampingSpec {
+    /// The damping ratio of a mode of frequency `f_hz`.
+    pub fn ratio_at(&self, f_hz: f64) -> f64 {
+        if let Some(r) = self.ratio {
+            return r;
+        }
+        for b in &self.bands {
+            if f_hz < b[0] {
+                return b[1];
+            }
+        }
+        self.bands.last().map_or(0.0, |b| b[1])
+    }
+}
+
+/// Per DOF of an interface in a load case (the paper's Table 1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum DofCondition {
+    Unit,
+    Fixed,
+    Free,
+}
+
+/// A static-mode load case.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum CaseKind {
+    /// Unit force (or moment) on the unit DOFs.
+    Attachment,
+    /// Unit displacement (or rotation) of the unit DOFs.
+    Constraint,
+}
+
+/// One `[[static_mode]]` table: its kind and, per listed interface, six conditions
+/// (X, Y, Z, RX, RY, RZ). Interfaces not listed are fixed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoadCase {
+    pub kind: CaseKind,
+    pub rows: BTreeMap<String, [DofCondition; 6]>,
+    /// Where it came from, for messages: `static_mode[i]`.
+    pub label: String,
+}
+
+/// A validated body file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BodySpec {
+    /// The FE model file, resolved against the body file's folder.
+    pub model: PathBuf,
+    pub craig_bampton: bool,
+    pub interfaces: Vec<InterfaceSpec>,
+    pub normal_modes: NormalModesSpec,
+    pub cases: Vec<LoadCase>,
+    pub orthonormalize: OrthonormalizeSpec,
+    pub damping: DampingSpec,
+    /// The body file's path (for messages and the content hash).
+    pub source: PathBuf,
+}
+
+impl BodySpec {
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| ModesError::Io {
+            path: path.into(),
+            source: e,
+        })?;
+        Self::from_toml(&text, path)
+    }
+
+    pub fn from_toml(text: &str, path: &Path) -> Result<Self> {
+        let ctx = |k: &str| format!("{}: {k}", path.display());
+        let raw: RawBody = toml::from_str(text).map_err(|e| {
+            ModesError::input(
+                path.display().to_string(),
+                e.to_string().trim_end().to_string(),
+            )
+        })?;
+        let mut names = std::collections::BTreeSet::new();
+        for (i, itf) in raw.interface.iter().enumerate() {
+            if !names.insert(itf.name.clone()) {
+                return Err(ModesError::input(
+                    ctx(&format!("interface[{i}]")),
+                    format!("interface name \"{}\" is used twice", itf.name),
+                ));
+            }
+        }
+        let mut cases = Vec::new();
+        for (i, table) in raw.static_mode.iter().enumerate() {
+            let label = format!("static_mode[{i}]");
+            let c = ctx(&label);
+            let kind = match table.get("kind").and_then(|v| v.as_str()) {
+                Some("attachment") => CaseKind::Attachment,
+                Some("constraint") => CaseKind::Constraint,
+                Some(other) => {
+                    return Err(ModesError::input(
+                        c,
+                        format!("kind must be \"attachment\" or \"constraint\", got \"{other}\""),
+                    ))
+                }
+                None => {
+                    return Err(ModesError::input(
+                        c,
+                        "missing kind = \"attachment\" | \"constraint\"",
+                    ))
+                }
+            };
+            let mut rows = BTreeMap::new();
+            for (key, value) in table {
+                if key == "kind" {
+                    continue;
+                }
+                if !names.contains(key) {
+                    return Err(ModesError::input(
+                        format!("{c}.{key}"),
+                        format!(
+                            "unknown interface \"{key}\" (interfaces: {})",
+                            names.iter().cloned().collect::<Vec<_>>().join(", ")
+                        ),
+                    ));
+                }
+                let arr = value.as_array().ok_or_else(|| {
+                    ModesError::input(
+                        format!("{c}.{key}"),
+                        "expected a list of six of \"unit\", \"fixed\", \"free\"",
+                    )
+                })?;
+                if arr.len() != 6 {
+                    return Err(ModesError::input(
+                        format!("{c}.{key}"),
+                        format!(
+                            "expected six entries (X, Y, Z, RX, RY, RZ), got {}",
+                            arr.len()
+                        ),
+                    ));
+                }
+                let mut row = [DofCondition::Fixed; 6];
+                for (k, v) in arr.iter().enumerate() {
+                    row[k] = match v.as_str() {
+                        Some("unit") => DofCondition::Unit,
+                        Some("fixed") => DofCondition::Fixed,
+                        Some("free") => DofCondition::Free,
+                        _ => {
+                            return Err(ModesError::input(
+                                format!("{c}.{key}[{k}]"),
+                                format!("expected \"unit\", \"fixed\" or \"free\", got {v}"),
+                            ))
+                        }
+                    };
+                }
+                rows.insert(key.clone(), row);
+            }
+            if !rows.values().flatten().any(|d| *d == DofCondition::Unit) {
+                return Err(ModesError::input(
+                    c,
+                    "a load case needs at least one \"unit\" entry",
+                ));
+            }
+            cases.push(LoadCase { kind, rows, label });
+        }
+        let normal_modes = raw.normal_modes.unwrap_or(NormalModesSpec {
+            count: 0,
+            interfaces: InterfaceCondition::Fixed,
+            shift: 0.0,
+        });
+        if !normal_modes.shift.is_finite() {
+            return Err(ModesError::input(
+                ctx("normal_modes.shift"),
+                "must be finite",
+            ));
+        }
+        let tol = raw.orthonormalize.dependence_tol;
+        if !(tol.is_finite() && tol > 0.0 && tol < 1.0) {
+            return Err(ModesError::input(
+                ctx("orthonormalize.dependence_tol"),
+                format!("must lie in (0, 1), got {tol}"),
+            ));
+        }
+        if let Some(r) = raw.damping.ratio {
+            if !(r.is_finite() && r >= 0.0) {
+                return Err(ModesError::input(
+                    ctx("damping.ratio"),
+                    format!("must be zero or positive, got {r}"),
+                ));
+            }
+        }
+        if raw.interface.is_empty() && (raw.craig_bampton || !cases.is_empty()) {
+            return Err(ModesError::input(
+                ctx("interface"),
+                "static modes need at least one [[interface]]",
+            ));
+        }
+        Ok(Self {
+            model: path.parent().unwrap_or(Path::new(".")).join(&raw.model),
+            craig_bampton: raw.craig_bampton,
+            interfaces: raw.interface,
+            normal_modes,
+            cases,
+            orthonormalize: raw.orthonormalize,
+            damping: raw.damping,
+            source: path.to_path_buf(),
+        })
+    }
+}

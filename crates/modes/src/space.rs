@@ -1,0 +1,267 @@
+//! The body's DOF space: the model's free DOFs with every rigid spider's member nodes
+//! replaced by one new interface node (RBE2-like), split into interface DOFs B and
+//! interior DOFs I.
+//!
+//! A rigid spider ties member node j to the interface node m at the set's centroid:
+//! `u_j = u_m + theta_m x r_j`, `theta_j = theta_m`, `r_j = x_j - x_m`. With the
+//! transformation `u_model = T u_space`, `K_space = T^T K T` and `M_space = T^T M T`.
+
+use crate::body_file::{InterfaceSpec, Spider};
+use crate::{ModesError, Result};
+use faer::sparse::{SparseColMat, Triplet};
+use faer::Mat;
+use fem::assembly::{DofMap, SystemMatrices};
+use fem::Model;
+
+/// The interior-interior block (sparse) and the interior-interface and
+/// interface-interface blocks (dense) of a space matrix.
+pub type Blocks = (SparseColMat<usize, f64>, Mat<f64>, Mat<f64>);
+
+/// One interface after resolution.
+#[derive(Clone, Debug)]
+pub struct ResolvedInterface {
+    pub name: String,
+    /// Position of the interface node, model coordinates.
+    pub position: [f64; 3],
+    /// The model node if the interface is a single node.
+    pub node: Option<usize>,
+    pub spider: Option<Spider>,
+    /// Member nodes of a spider (the single node otherwise).
+    pub members: Vec<usize>,
+    /// Space DOF of each of the six interface DOFs, `None` if the model holds it.
+    pub dofs: [Option<usize>; 6],
+}
+
+/// The body's DOF space and its matrices.
+pub struct BodySpace {
+    pub n: usize,
+    /// For every model free DOF, its expression in space DOFs.
+    pub t_rows: Vec<Vec<(usize, f64)>>,
+    pub k: SparseColMat<usize, f64>,
+    pub m: SparseColMat<usize, f64>,
+    pub interfaces: Vec<ResolvedInterface>,
+    /// `b[k]` is the space DOF of interface DOF k (over all interfaces, in order).
+    pub b: Vec<usize>,
+    /// Interior space DOFs.
+    pub i: Vec<usize>,
+    /// For each space DOF: `Ok(index in I)` or `Err(index in B)`.
+    pub part: Vec<std::result::Result<usize, usize>>,
+}
+
+impl BodySpace {
+    pub fn new(
+        model: &Model,
+        sys: &SystemMatrices,
+        specs: &[InterfaceSpec],
+        context: &str,
+    ) -> Result<Self> {
+        let dofs: &DofMap = &sys.dofs;
+        let nf = dofs.free;
+        // Resolve interfaces.
+        let mut dependent = vec![usize::MAX; nf]; // model free DOF -> spider index
+        let mut resolved = Vec::new();
+        let mut spiders = Vec::new(); // (interface idx, master position)
+        for (k, s) in specs.iter().enumerate() {
+            let c = format!("{context}: interface[{k}] \"{}\"", s.name);
+            let nodes = model.mesh.node_set(&s.nodes, &c)?.to_vec();
+            if nodes.is_empty() {
+                return Err(ModesError::input(
+                    c,
+                    format!("node set \"{}\" is empty", s.nodes),
+                ));
+            }
+            if nodes.len() == 1 && s.spider != Some(Spider::Average) {
+                let n = nodes[0];
+                let d = [0, 1, 2, 3, 4, 5].map(|q| dofs.equation[6 * n + q]);
+                resolved.push(ResolvedInterface {
+                    name: s.name.clone(),
+                    position: model.mesh.nodes[n],
+                    node: Some(n),
+                    spider: None,
+                    members: nodes,
+                    dofs: d,
+                });
+                continue;
+            }
+            match s.spider {
+                None => {
+                    return Err(ModesError::input(c, format!("node set \"{}\" has {} nodes: give spider = \"rigid\" (or \"average\")", s.nodes, nodes.len())))
+                }
+                Some(Spider::Average) => {
+                    return Err(ModesError::input(c, "spider = \"average\" (RBE3-like) is not implemented yet; use \"rigid\" or a single node"))
+                }
+                Some(Spider::Rigid) => {}
+            }
+            let mut centroid = [0.0; 3];
+            for &n in &nodes {
+                for q in 0..3 {
+                    centroid[q] += model.mesh.nodes[n][q] / nodes.len() as f64;
+                }
+            }
+            for &n in &nodes {
+                for q in 0..6 {
+                    match dofs.equation[6 * n + q] {
+                        None => {
+                            return Err(ModesError::input(
+                                c.clone(),
+                                format!("member node {n} has DOF {} held by the model's [[fix]]; a rigid spider needs free member nodes", q + 1),
+                            ))
+                        }
+                        Some(e) => {
+                            if dependent[e] != usize::MAX {
+                                return Err(ModesError::input(c.clone(), format!("member node {n} belongs to two spiders")));
+                            }
+                            dependent[e] = spiders.len();
+                        }
+                    }
+                }
+            }
+            spiders.push(resolved.len());
+            resolved.push(ResolvedInterface {
+                name: s.name.clone(),
+                position: centroid,
+                node: None,
+                spider: Some(Spider::Rigid),
+                members: nodes,
+                dofs: [None; 6],
+            });
+        }
+        // Number the space: independent model DOFs, then the spiders' interface nodes.
+        let mut index = vec![usize::MAX; nf];
+        let mut n = 0;
+        for e in 0..nf {
+            if dependent[e] == usize::MAX {
+                index[e] = n;
+                n += 1;
+            }
+        }
+        for &r in &spiders {
+            resolved[r].dofs = [0, 1, 2, 3, 4, 5].map(|q| Some(n + q));
+            n += 6;
+        }
+        // Model node of each free DOF, to find r_j.
+        let mut node_of = vec![(0usize, 0usize); nf];
+        for (g, e) in dofs.equation.iter().enumerate() {
+            if let Some(e) = e {
+                node_of[*e] = (g / 6, g % 6);
+            }
+        }
+        let mut t_rows: Vec<Vec<(usize, f64)>> = Vec::with_capacity(nf);
+        for e in 0..nf {
+            if dependent[e] == usize::MAX {
+                t_rows.push(vec![(index[e], 1.0)]);
+                continue;
+            }
+            let itf = &resolved[spiders[dependent[e]]];
+            let m0 = itf.dofs[0].unwrap();
+            let (node, q) = node_of[e];
+            let x = model.mesh.nodes[node];
+            let r = [
+                x[0] - itf.position[0],
+                x[1] - itf.position[1],
+                x[2] - itf.position[2],
+            ];
+            // u_j = u_m + theta_m x r; theta_j = theta_m.
+            let row = match q {
+                0 => vec![(m0, 1.0), (m0 + 4, r[2]), (m0 + 5, -r[1])],
+                1 => vec![(m0 + 1, 1.0), (m0 + 5, r[0]), (m0 + 3, -r[2])],
+                2 => vec![(m0 + 2, 1.0), (m0 + 3, r[1]), (m0 + 4, -r[0])],
+                _ => vec![(m0 + q, 1.0)],
+            };
+            t_rows.push(row.into_iter().filter(|&(_, v)| v != 0.0).collect());
+        }
+        let (k, m) = if spiders.is_empty() {
+            (sys.k.clone(), sys.m.clone()) // T = I
+        } else {
+            (
+                transform(&sys.k, &t_rows, n)?,
+                transform(&sys.m, &t_rows, n)?,
+            )
+        };
+        let mut b = Vec::new();
+        for itf in &resolved {
+            for d in itf.dofs.iter().flatten() {
+                b.push(*d);
+            }
+        }
+        let mut part = vec![Ok(usize::MAX); n];
+        for (kb, &d) in b.iter().enumerate() {
+            if part[d] != Ok(usize::MAX) {
+                return Err(ModesError::input(
+                    context,
+                    "two interfaces share a node; give each interface its own node",
+                ));
+            }
+            part[d] = Err(kb);
+        }
+        let mut i = Vec::with_capacity(n - b.len());
+        for d in 0..n {
+            if part[d] == Ok(usize::MAX) {
+                part[d] = Ok(i.len());
+                i.push(d);
+            }
+        }
+        Ok(Self {
+            n,
+            t_rows,
+            k,
+            m,
+            interfaces: resolved,
+            b,
+            i,
+            part,
+        })
+    }
+
+    /// Expands space vectors (columns) to the model's free DOFs: `T X`.
+    pub fn to_model(&self, x: &Mat<f64>) -> Mat<f64> {
+        let mut out = Mat::<f64>::zeros(self.t_rows.len(), x.ncols());
+        for c in 0..x.ncols() {
+            for (e, row) in self.t_rows.iter().enumerate() {
+                out[(e, c)] = row.iter().map(|&(s, v)| v * x[(s, c)]).sum();
+            }
+        }
+        out
+    }
+
+    /// The I-I block as a sparse matrix and the I-B, B-B blocks dense.
+    pub fn blocks(&self, a: &SparseColMat<usize, f64>) -> Result<Blocks> {
+        let ar = a.as_ref();
+        let (ni, nb) = (self.i.len(), self.b.len());
+        let mut ib = Mat::<f64>::zeros(ni, nb);
+        let mut bb = Mat::<f64>::zeros(nb, nb);
+        for j in 0..self.n {
+            if let Err(cb) = self.part[j] {
+                for (r, v) in ar.row_idx_of_col(j).zip(ar.val_of_col(j)) {
+                    match self.part[r] {
+                        Ok(ri) => ib[(ri, cb)] += v,
+                        Err(rb) => bb[(rb, cb)] += v,
+                    }
+                }
+            }
+        }
+        let keep: Vec<Option<usize>> = self.part.iter().map(|p| p.ok()).collect();
+        Ok((fem::assembly::restrict(a, &keep, ni), ib, bb))
+    }
+}
+
+/// `T^T A T` by expanding triplets; duplicates are summed.
+fn transform(
+    a: &SparseColMat<usize, f64>,
+    t: &[Vec<(usize, f64)>],
+    n: usize,
+) -> Result<SparseColMat<usize, f64>> {
+    let ar = a.as_ref();
+    let mut trip = Vec::with_capacity(ar.compute_nnz());
+    for j in 0..a.ncols() {
+        for (i, v) in ar.row_idx_of_col(j).zip(ar.val_of_col(j)) {
+            for &(si, ti) in &t[i] {
+                for &(sj, tj) in &t[j] {
+                    trip.push(Triplet::new(si, sj, ti * tj * v));
+                }
+            }
+        }
+    }
+    SparseColMat::try_new_from_triplets(n, n, &trip)
+        .map_err(|e| ModesError::Numeric(format!("spider transformation: {e:?}")))
+}

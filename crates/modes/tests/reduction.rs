@@ -1,0 +1,392 @@
+//! The reduction against independent computations: full FE static and eigen solutions,
+//! closed-form rigid-body inertia, and the algebra of orthonormal bases.
+
+use faer::Mat;
+use modes::body_file::BodySpec;
+use modes::modal_file::codec;
+use modes::orthonormalize::Origin;
+use modes::{reduce, Reduction};
+use std::path::{Path, PathBuf};
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("flexmb-modes-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A 2 x 1.2 aluminium plate, 16 x 10 quads; `extra` is appended (fixes, loads).
+fn plate_model(extra: &str) -> String {
+    format!(
+        r#"units = "SI"
+[mesh]
+rect = {{ lx = 2.0, ly = 1.2, nx = 16, ny = 10 }}
+[[node_set]]
+name = "hinge3"
+near = [2.0, 0.24, 0.0]
+[[node_set]]
+name = "hinge4"
+near = [2.0, 0.96, 0.0]
+[[node_set]]
+name = "tip_strip"
+box = [[1.99, 0.45, -1.0], [2.01, 0.75, 1.0]]
+[[section]]
+elements = "all"
+kind = "isotropic"
+E = 7.0e10
+nu = 0.3
+density = 2700.0
+thickness = 0.01
+{extra}"#
+    )
+}
+
+const CLAMPED: &str = "[[fix]]\nnodes = \"x0\"\ndofs = [1, 2, 3, 4, 5, 6]\n";
+
+fn body(dir: &Path, model: &str, body: &str) -> BodySpec {
+    std::fs::write(dir.join("plate.toml"), model).unwrap();
+    let text = format!("model = \"plate.toml\"\n{body}");
+    std::fs::write(dir.join("body.toml"), &text).unwrap();
+    BodySpec::from_file(dir.join("body.toml")).unwrap()
+}
+
+const INTERFACES: &str = "[[interface]]\nname = \"R3\"\nnodes = \"hinge3\"\n[[interface]]\nname = \"R4\"\nnodes = \"hinge4\"\n";
+
+/// Reduced static response `Phi diag(1/lambda) Phi^T f` on the model's nodal DOFs.
+fn reduced_static(r: &Reduction, node: usize, dof: usize) -> Vec<f64> {
+    let b = &r.body;
+    let nn = b.mesh.nodes.len();
+    let p = b.modes.len();
+    let shape = |a: usize, g: usize| b.mesh.shapes[a * nn * 6 + g];
+    let mut u = vec![0.0; 6 * nn];
+    for a in 0..p {
+        let coef = shape(a, 6 * node + dof) / b.modes[a].eigenvalue;
+        for g in 0..6 * nn {
+            u[g] += coef * shape(a, g);
+        }
+    }
+    u
+}
+
+#[test]
+fn attachment_mode_reproduces_the_full_static_response() {
+    // Reference: the full FE static solve of the same model under a unit force at R3
+    // (fem::static_solve). The attachment case puts exactly that load on the body, so the
+    // reduced model (normal + static modes, orthonormalised) must reproduce it to 1e-10.
+    let dir = temp_dir("static");
+    let spec = body(
+        &dir,
+        &plate_model(CLAMPED),
+        &format!("{INTERFACES}[normal_modes]\ncount = 4\n[[static_mode]]\nkind = \"attachment\"\nR3 = [\"free\", \"free\", \"unit\", \"free\", \"free\", \"free\"]\nR4 = [\"free\", \"free\", \"free\", \"free\", \"free\", \"free\"]\n"),
+    );
+    let r = reduce(&spec).unwrap();
+    let mut model = fem::Model::from_toml(&plate_model(CLAMPED), &dir.join("plate.toml")).unwrap();
+    let node = model.mesh.node_sets["hinge3"][0];
+    model
+        .nodal_loads
+        .push((node, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]));
+    let full = fem::static_solve::solve_static(&model)
+        .unwrap()
+        .displacements;
+    let reduced = reduced_static(&r, node, 2);
+    let norm = full.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let err = full
+        .iter()
+        .zip(&reduced)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum::<f64>()
+        .sqrt()
+        / norm;
+    assert!(err <= 1e-10, "reduced static response error {err:e}");
+    assert_eq!(r.static_count, 1);
+    assert!(r.body.modes.iter().any(|m| m.origin != Origin::Normal));
+}
+
+#[test]
+fn craig_bampton_frequencies_converge_from_above() {
+    // Reference: the full FE modes of the clamped plate with the interfaces free. The
+    // Craig-Bampton basis is a Rayleigh-Ritz subspace, so each reduced frequency is an
+    // upper bound and the error falls as normal modes are added.
+    let dir = temp_dir("cb");
+    let model = plate_model(CLAMPED);
+    std::fs::write(dir.join("plate.toml"), &model).unwrap();
+    let full_model = fem::Model::from_file(dir.join("plate.toml")).unwrap();
+    let full = fem::analysis::modal_analysis(
+        &full_model,
+        &fem::eigen::EigenOptions {
+            modes: 6,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let reference: Vec<f64> = full.solution.frequencies_hz();
+    let mut previous = f64::INFINITY;
+    let mut errors = Vec::new();
+    for count in [2usize, 5, 10, 20] {
+        let spec = body(
+            &dir,
+            &model,
+            &format!("craig_bampton = true\n{INTERFACES}[normal_modes]\ncount = {count}\n"),
+        );
+        let r = reduce(&spec).unwrap();
+        assert_eq!(r.static_count, 12);
+        let f: Vec<f64> = r.body.modes.iter().map(|m| m.frequency_hz).collect();
+        let mut worst = 0.0f64;
+        for (got, want) in f.iter().zip(&reference) {
+            assert!(
+                *got >= want * (1.0 - 1e-9),
+                "Rayleigh-Ritz bound violated: {got} < {want}"
+            );
+            worst = worst.max((got - want) / want);
+        }
+        assert!(
+            worst <= previous * (1.0 + 1e-9),
+            "error must not grow: {worst} after {previous}"
+        );
+        previous = worst;
+        errors.push((count, worst));
+    }
+    eprintln!("Craig-Bampton max frequency error (first 6 modes) by normal-mode count: {errors:?}");
+    // Measured: 2 modes 146% (the sixth mode is not in the basis yet), 5: 1.9%, 10: 0.32%,
+    // 20: 0.018%.
+    assert!(
+        errors[3].1 < 1e-3 && errors[3].1 < errors[1].1 / 50.0,
+        "{errors:?}"
+    );
+}
+
+#[test]
+fn final_basis_is_mass_orthonormal_and_stiffness_diagonal() {
+    let dir = temp_dir("ortho");
+    let spec = body(
+        &dir,
+        &plate_model(CLAMPED),
+        &format!("craig_bampton = true\n{INTERFACES}[normal_modes]\ncount = 10\n"),
+    );
+    let r = reduce(&spec).unwrap();
+    assert!(
+        r.orthonormality_error < 1e-12,
+        "Phi^T M Phi - I: {:e}",
+        r.orthonormality_error
+    );
+    assert!(
+        r.k_offdiagonal < 1e-12,
+        "offdiag(Phi^T K Phi): {:e}",
+        r.k_offdiagonal
+    );
+    let f: Vec<f64> = r.body.modes.iter().map(|m| m.frequency_hz).collect();
+    assert!(f.windows(2).all(|w| w[0] <= w[1]));
+}
+
+#[test]
+fn invariants_of_a_rectangular_plate_are_closed_form() {
+    // Rigid-body inertia of a rectangular plate a x b x t (centre of mass at the centre):
+    // m = rho t a b, J = m/12 diag(b^2 + t^2, a^2 + t^2, a^2 + b^2). Bilinear consistent
+    // mass integrates x^2 exactly on a rectangular mesh, and the rotary inertia rho t^3/12
+    // of the nodal rotations supplies the t^2 terms, so these hold to roundoff (1e-12).
+    let dir = temp_dir("inv");
+    let spec = body(
+        &dir,
+        &plate_model(""),
+        "[[interface]]\nname = \"R3\"\nnodes = \"hinge3\"\n[normal_modes]\ncount = 3\n",
+    );
+    let r = reduce(&spec).unwrap();
+    let inv = &r.body.invariants;
+    let (a, b, t, rho) = (2.0, 1.2, 0.01, 2700.0);
+    let m = rho * t * a * b;
+    let rel = |x: f64, y: f64| (x - y).abs() / y.abs().max(1e-300);
+    assert!(rel(inv.mass, m) < 1e-12, "mass {} vs {m}", inv.mass);
+    for (k, want) in [a / 2.0, b / 2.0].iter().enumerate() {
+        assert!(
+            rel(inv.center_of_mass[k], *want) < 1e-12,
+            "c[{k}] {}",
+            inv.center_of_mass[k]
+        );
+    }
+    assert!(inv.center_of_mass[2].abs() < 1e-12);
+    let j = [
+        m * (b * b + t * t) / 12.0,
+        m * (a * a + t * t) / 12.0,
+        m * (a * a + b * b) / 12.0,
+    ];
+    for k in 0..3 {
+        assert!(
+            rel(inv.inertia_cm[k][k], j[k]) < 1e-12,
+            "J[{k}][{k}] {} vs {}",
+            inv.inertia_cm[k][k],
+            j[k]
+        );
+        for l in 0..3 {
+            if k != l {
+                assert!(
+                    inv.inertia_cm[k][l].abs() < 1e-12 * j[2],
+                    "J[{k}][{l}] {}",
+                    inv.inertia_cm[k][l]
+                );
+            }
+        }
+    }
+    // Mode-mode moments: sum_k S^{kk}_ab is the translational part of Phi^T M Phi (<= I).
+    let p = inv.modes;
+    for a in 0..p {
+        let s: f64 = (0..3).map(|k| inv.mode_mode(k, k, a, a)).sum();
+        assert!(s > 0.0 && s <= 1.0 + 1e-12, "translational modal mass {s}");
+    }
+}
+
+#[test]
+fn hard_cases_duplicates_adjacent_nodes_many_modes_free_body() {
+    let dir = temp_dir("hard");
+    // Duplicate and nearly duplicate load cases: dropped and named, no NaN.
+    let dup = "[[static_mode]]\nkind = \"constraint\"\nR3 = [\"unit\", \"fixed\", \"fixed\", \"fixed\", \"fixed\", \"free\"]\n";
+    let spec = body(
+        &dir,
+        &plate_model(CLAMPED),
+        &format!("{INTERFACES}[normal_modes]\ncount = 5\n{dup}{dup}"),
+    );
+    let r = reduce(&spec).unwrap();
+    assert_eq!(r.body.dropped.len(), 1, "{:?}", r.body.dropped);
+    assert!(
+        r.body.dropped[0].starts_with("static_mode["),
+        "{:?}",
+        r.body.dropped
+    );
+    assert!(r.body.mesh.shapes.iter().all(|v| v.is_finite()));
+    // Static modes at adjacent nodes (hinge3 and its neighbour) and 200 normal modes.
+    let adjacent = "[[node_set]]\nname = \"next\"\nnear = [2.0, 0.36, 0.0]\n";
+    let spec = body(
+        &dir,
+        &plate_model(&format!("{CLAMPED}{adjacent}")),
+        "craig_bampton = true\n[[interface]]\nname = \"A\"\nnodes = \"hinge3\"\n[[interface]]\nname = \"B\"\nnodes = \"next\"\n[normal_modes]\ncount = 200\n",
+    );
+    let r = reduce(&spec).unwrap();
+    assert!(r.body.modes.len() + r.body.dropped.len() == 212);
+    assert!(
+        r.orthonormality_error < 1e-10,
+        "{:e}",
+        r.orthonormality_error
+    );
+    assert!(r
+        .body
+        .modes
+        .iter()
+        .all(|m| m.frequency_hz.is_finite() && m.frequency_hz > 0.0));
+    // A free-free body: Craig-Bampton modes span the rigid motions, which are removed.
+    let spec = body(
+        &dir,
+        &plate_model(""),
+        &format!("craig_bampton = true\n{INTERFACES}[normal_modes]\ncount = 8\n"),
+    );
+    let r = reduce(&spec).unwrap();
+    assert_eq!(r.body.rigid_removed, 6);
+    assert_eq!(r.body.modes.len(), 8 + 12 - 6);
+    assert!(
+        r.body.modes[0].frequency_hz > 1.0,
+        "first elastic {}",
+        r.body.modes[0].frequency_hz
+    );
+    // Rigid spider over several nodes.
+    let spec = body(&dir, &plate_model(CLAMPED), "craig_bampton = true\n[[interface]]\nname = \"S\"\nnodes = \"tip_strip\"\nspider = \"rigid\"\n[normal_modes]\ncount = 4\n");
+    let r = reduce(&spec).unwrap();
+    assert_eq!(r.body.interfaces[0].members.len(), 3);
+    assert_eq!(r.static_count, 6);
+}
+
+#[test]
+fn inertia_relief_for_a_case_that_leaves_the_body_free() {
+    // A free plate with a unit force at R3 and every other interface DOF free: no
+    // support at all, so the attachment mode needs inertia relief. Its response must be
+    // finite and M-orthogonal to the six rigid-body modes (checked through the
+    // invariants of the raw basis: zero participation and rotation coupling).
+    let dir = temp_dir("relief");
+    let free = "[\"free\", \"free\", \"free\", \"free\", \"free\", \"free\"]";
+    let spec = body(
+        &dir,
+        &plate_model(""),
+        &format!("{INTERFACES}[orthonormalize]\nenabled = false\n[[static_mode]]\nkind = \"attachment\"\nR3 = [\"free\", \"free\", \"unit\", \"free\", \"free\", \"free\"]\nR4 = {free}\n"),
+    );
+    let r = reduce(&spec).unwrap();
+    let inv = &r.body.invariants;
+    let scale = inv.mass.sqrt()
+        * r.body
+            .mesh
+            .shapes
+            .iter()
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+    for k in 0..3 {
+        assert!(
+            inv.participation[0][k].abs() < 1e-9 * scale,
+            "L_t {:?}",
+            inv.participation[0]
+        );
+        assert!(
+            inv.rotation_coupling[0][k].abs() < 1e-9 * scale * 2.0,
+            "L_r {:?}",
+            inv.rotation_coupling[0]
+        );
+    }
+}
+
+#[test]
+fn modal_file_round_trip_and_damaged_files() {
+    let dir = temp_dir("file");
+    let spec = body(
+        &dir,
+        &plate_model(CLAMPED),
+        &format!("craig_bampton = true\n{INTERFACES}[normal_modes]\ncount = 3\n"),
+    );
+    let r = reduce(&spec).unwrap();
+    let path = dir.join("plate.modal");
+    codec::write(&path, &r.body).unwrap();
+    assert_eq!(codec::read(&path).unwrap(), r.body);
+    let bytes = std::fs::read(&path).unwrap();
+    let try_bytes = |b: &[u8]| {
+        let p = dir.join("bad.modal");
+        std::fs::write(&p, b).unwrap();
+        codec::read(&p).unwrap_err().to_string()
+    };
+    let e = try_bytes(&bytes[..bytes.len() / 2]);
+    assert!(e.contains("bad.modal") && e.contains("truncated"), "{e}");
+    let mut flipped = bytes.clone();
+    let mid = flipped.len() / 2;
+    flipped[mid] ^= 0x10;
+    assert!(try_bytes(&flipped).contains("checksum"));
+    let mut version = bytes.clone();
+    version[8] = 9;
+    assert!(try_bytes(&version).contains("format version 9"));
+    assert!(try_bytes(b"hello world, not a modal file").contains("magic"));
+    let _ = Mat::<f64>::zeros(1, 1);
+}
+
+#[test]
+fn bad_body_files_get_clear_errors() {
+    let dir = temp_dir("bad");
+    std::fs::write(dir.join("plate.toml"), plate_model(CLAMPED)).unwrap();
+    let err = |text: &str| -> String {
+        let p = dir.join("body.toml");
+        std::fs::write(&p, format!("model = \"plate.toml\"\n{text}")).unwrap();
+        match BodySpec::from_file(&p) {
+            Err(e) => e.to_string(),
+            Ok(spec) => reduce(&spec).err().expect("must fail").to_string(),
+        }
+    };
+    let e = err(&format!("{INTERFACES}[[static_mode]]\nkind = \"attachment\"\nR9 = [\"unit\", \"fixed\", \"fixed\", \"fixed\", \"fixed\", \"free\"]\n"));
+    assert!(
+        e.contains("static_mode[0].R9") && e.contains("unknown interface"),
+        "{e}"
+    );
+    let e = err("[[interface]]\nname = \"R3\"\nnodes = \"hinge99\"\n[normal_modes]\ncount = 2\n");
+    assert!(e.contains("unknown node set \"hinge99\""), "{e}");
+    let e = err(&format!("{INTERFACES}[[static_mode]]\nkind = \"attachment\"\nR3 = [\"unit\", \"fixed\", \"fixed\", \"fixed\", \"free\"]\n"));
+    assert!(e.contains("expected six entries"), "{e}");
+    // A unit on a DOF the model holds: x0 nodes are clamped.
+    let e = err("[[interface]]\nname = \"C\"\nnodes = \"x0y0\"\n[[static_mode]]\nkind = \"constraint\"\nC = [\"unit\", \"fixed\", \"fixed\", \"fixed\", \"fixed\", \"fixed\"]\n");
+    assert!(
+        e.contains("\"unit\" on DOF 1") && e.contains("[[fix]]"),
+        "{e}"
+    );
+    let e = err("[[interface]]\nname = \"S\"\nnodes = \"tip_strip\"\n[normal_modes]\ncount = 2\n");
+    assert!(e.contains("spider = \"rigid\""), "{e}");
+    let e = err("[normal_modes]\ncount = 2\nbogus = 1\n");
+    assert!(e.contains("bogus"), "{e}");
+}
