@@ -234,3 +234,50 @@ pub fn load_vector(model: &Model, dofs: &DofMap) -> Vec<f64> {
     }
     f
 }
+
+/// The submatrix of a square sparse matrix on the DOFs `keep[i] = Some(new index)`,
+/// numbered monotonically (so row order within columns is preserved, no sorting).
+pub fn restrict(
+    a: &SparseColMat<usize, f64>,
+    keep: &[Option<usize>],
+    n: usize,
+) -> SparseColMat<usize, f64> {
+    let ar = a.as_ref();
+    let mut col_ptr = Vec::with_capacity(n + 1);
+    let mut rows = Vec::new();
+    let mut vals = Vec::new();
+    col_ptr.push(0);
+    for j in 0..a.ncols() {
+        if keep[j].is_none() {
+            continue;
+        }
+        for (i, v) in ar.row_idx_of_col(j).zip(ar.val_of_col(j)) {
+            if let Some(r) = keep[i] {
+                rows.push(r);
+                vals.push(*v);
+            }
+        }
+        col_ptr.push(rows.len());
+    }
+    SparseColMat::new(
+        SymbolicSparseColMat::new_checked(n, n, col_ptr, None, rows),
+        vals,
+    )
+}
+
+/// K and M on every nodal DOF (no DOF eliminated) and, restricted from them, on the
+/// model's free DOFs: one assembly for both (the unconstrained mass gives a body's
+/// inertia invariants, the free-DOF matrices its modes).
+pub fn assemble_with_unconstrained(model: &Model) -> (SystemMatrices, SystemMatrices) {
+    let mut free_model = model.clone();
+    free_model.fixed.iter_mut().for_each(|f| *f = false);
+    let all = assemble(&free_model);
+    let dofs = DofMap::new(&model.fixed);
+    let keep = &dofs.equation;
+    let sys = SystemMatrices {
+        k: restrict(&all.k, keep, dofs.free),
+        m: restrict(&all.m, keep, dofs.free),
+        dofs,
+    };
+    (sys, all)
+}

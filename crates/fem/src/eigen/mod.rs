@@ -179,7 +179,13 @@ pub fn solve_with_factor(
     let n = k.nrows();
     let sigma = opts.shift;
     if opts.modes == 0 || opts.modes > n {
-        return Err(FemError::input("eigen", format!("--modes must lie in 1..={n} (the free DOF count), got {}", opts.modes)));
+        return Err(FemError::input(
+            "eigen",
+            format!(
+                "--modes must lie in 1..={n} (the free DOF count), got {}",
+                opts.modes
+            ),
+        ));
     }
     let t = Instant::now();
     let mp = permute_symmetric(m, &factor.fwd)?;
