@@ -274,10 +274,10 @@ pub fn assemble_with_unconstrained(model: &Model) -> (SystemMatrices, SystemMatr
     let all = assemble(&free_model);
     let dofs = DofMap::new(&model.fixed);
     let keep = &dofs.equation;
-    let sys = SystemMatrices {
-        k: restrict(&all.k, keep, dofs.free),
-        m: restrict(&all.m, keep, dofs.free),
-        dofs,
-    };
+    let (k, m) = rayon::join(
+        || restrict(&all.k, keep, dofs.free),
+        || restrict(&all.m, keep, dofs.free),
+    );
+    let sys = SystemMatrices { k, m, dofs };
     (sys, all)
 }

@@ -55,23 +55,33 @@ pub fn orthonormalize(
     rigid_count: usize,
 ) -> Result<Orthonormal> {
     let (n, p) = (basis.nrows(), basis.ncols());
-    let mut kb = Mat::<f64>::zeros(n, p);
-    let mut mb = Mat::<f64>::zeros(n, p);
-    sparse_dense_matmul(
-        kb.as_mut(),
-        Accum::Replace,
-        k.as_ref(),
-        basis.as_ref(),
-        1.0,
-        Par::Seq,
-    );
-    sparse_dense_matmul(
-        mb.as_mut(),
-        Accum::Replace,
-        m.as_ref(),
-        basis.as_ref(),
-        1.0,
-        Par::Seq,
+    let par = Par::rayon(0);
+    // K Phi and M Phi concurrently (two memory-bound passes over the same pattern).
+    let (kb, mb) = rayon::join(
+        || {
+            let mut kb = Mat::<f64>::zeros(n, p);
+            sparse_dense_matmul(
+                kb.as_mut(),
+                Accum::Replace,
+                k.as_ref(),
+                basis.as_ref(),
+                1.0,
+                Par::Seq,
+            );
+            kb
+        },
+        || {
+            let mut mb = Mat::<f64>::zeros(n, p);
+            sparse_dense_matmul(
+                mb.as_mut(),
+                Accum::Replace,
+                m.as_ref(),
+                basis.as_ref(),
+                1.0,
+                Par::Seq,
+            );
+            mb
+        },
     );
     let mut kr = Mat::<f64>::zeros(p, p);
     let mut mr = Mat::<f64>::zeros(p, p);
@@ -81,7 +91,7 @@ pub fn orthonormalize(
         basis.transpose(),
         kb.as_ref(),
         1.0,
-        Par::Seq,
+        par,
     );
     matmul(
         mr.as_mut(),
@@ -89,7 +99,7 @@ pub fn orthonormalize(
         basis.transpose(),
         mb.as_ref(),
         1.0,
-        Par::Seq,
+        par,
     );
     symmetrize(&mut kr);
     symmetrize(&mut mr);
@@ -127,7 +137,7 @@ pub fn orthonormalize(
         kr.as_ref(),
         w.as_ref(),
         1.0,
-        Par::Seq,
+        par,
     );
     let mut kq = Mat::<f64>::zeros(q, q);
     matmul(
@@ -136,7 +146,7 @@ pub fn orthonormalize(
         w.transpose(),
         kw.as_ref(),
         1.0,
-        Par::Seq,
+        par,
     );
     symmetrize(&mut kq);
     let stiff = kq
@@ -154,7 +164,7 @@ pub fn orthonormalize(
         w.as_ref(),
         Mat::<f64>::from_fn(q, elastic.len(), |i, j| stiff.U()[(i, elastic[j])]).as_ref(),
         1.0,
-        Par::Seq,
+        par,
     );
     let mut vectors = Mat::<f64>::zeros(n, elastic.len());
     matmul(
@@ -163,7 +173,7 @@ pub fn orthonormalize(
         basis.as_ref(),
         x.as_ref(),
         1.0,
-        Par::Seq,
+        par,
     );
     // Origin: mass share of the normal-mode part of each combination.
     let mut normal_fraction = Vec::with_capacity(elastic.len());
@@ -190,7 +200,44 @@ pub fn orthonormalize(
         });
     }
     let eigenvalues: Vec<f64> = elastic.iter().map(|&i| lam[i]).collect();
-    let (orthonormality_error, k_offdiagonal) = check(k, m, &vectors);
+    // Check through the reduced matrices: Phi^T M Phi = x^T Mr x (no extra pass over the
+    // sparse matrices; the tests also check against the assembled K and M).
+    let mut t = Mat::<f64>::zeros(p, x.ncols());
+    let mut g = Mat::<f64>::zeros(x.ncols(), x.ncols());
+    matmul(
+        t.as_mut(),
+        Accum::Replace,
+        mr.as_ref(),
+        x.as_ref(),
+        1.0,
+        Par::Seq,
+    );
+    matmul(
+        g.as_mut(),
+        Accum::Replace,
+        x.transpose(),
+        t.as_ref(),
+        1.0,
+        Par::Seq,
+    );
+    let orthonormality_error = max_identity_error(&g);
+    matmul(
+        t.as_mut(),
+        Accum::Replace,
+        kr.as_ref(),
+        x.as_ref(),
+        1.0,
+        Par::Seq,
+    );
+    matmul(
+        g.as_mut(),
+        Accum::Replace,
+        x.transpose(),
+        t.as_ref(),
+        1.0,
+        Par::Seq,
+    );
+    let k_offdiagonal = max_offdiagonal(&g);
     Ok(Orthonormal {
         vectors,
         eigenvalues,
@@ -229,12 +276,7 @@ pub fn check(
         1.0,
         Par::Seq,
     );
-    let mut ortho = 0.0f64;
-    for i in 0..p {
-        for j in 0..p {
-            ortho = ortho.max((g[(i, j)] - if i == j { 1.0 } else { 0.0 }).abs());
-        }
-    }
+    let ortho = max_identity_error(&g);
     sparse_dense_matmul(
         t.as_mut(),
         Accum::Replace,
@@ -251,6 +293,23 @@ pub fn check(
         1.0,
         Par::Seq,
     );
+    (ortho, max_offdiagonal(&g))
+}
+
+fn max_identity_error(g: &Mat<f64>) -> f64 {
+    let p = g.nrows();
+    let mut e = 0.0f64;
+    for i in 0..p {
+        for j in 0..p {
+            e = e.max((g[(i, j)] - if i == j { 1.0 } else { 0.0 }).abs());
+        }
+    }
+    e
+}
+
+/// Largest off-diagonal entry relative to the largest diagonal one.
+fn max_offdiagonal(g: &Mat<f64>) -> f64 {
+    let p = g.nrows();
     let dmax = (0..p)
         .map(|i| g[(i, i)].abs())
         .fold(0.0, f64::max)
@@ -263,7 +322,7 @@ pub fn check(
             }
         }
     }
-    (ortho, off)
+    off
 }
 
 fn symmetrize(a: &mut Mat<f64>) {

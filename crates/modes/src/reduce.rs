@@ -50,8 +50,8 @@ pub fn reduce(spec: &BodySpec) -> Result<Reduction> {
     let t = Instant::now();
     let (sys, all) = assemble_with_unconstrained(&model);
     let space = BodySpace::new(&model, &sys, &spec.interfaces, &ctx)?;
-    let (k_ii, k_ib, k_bb) = space.blocks(&space.k)?;
-    let (m_ii, _, _) = space.blocks(&space.m)?;
+    let (kb, mb) = rayon::join(|| space.blocks(&space.k), || space.blocks(&space.m));
+    let ((k_ii, k_ib, k_bb), (m_ii, _, _)) = (kb?, mb?);
     timing.assembly = t.elapsed().as_secs_f64();
 
     // Factor K_II once (sigma = 0): fixed-interface eigen solve and static modes.

@@ -174,6 +174,17 @@ fn final_basis_is_mass_orthonormal_and_stiffness_diagonal() {
         "offdiag(Phi^T K Phi): {:e}",
         r.k_offdiagonal
     );
+    // Independently: the file's mode shapes against the assembled (unconstrained) K and M.
+    let model = fem::Model::from_file(dir.join("plate.toml")).unwrap();
+    let (_, all) = fem::assembly::assemble_with_unconstrained(&model);
+    let n6 = 6 * r.body.mesh.nodes.len();
+    let p = r.body.modes.len();
+    let phi = Mat::<f64>::from_fn(n6, p, |g, a| r.body.mesh.shapes[a * n6 + g]);
+    let (ortho, koff) = modes::orthonormalize::check(&all.k, &all.m, &phi);
+    assert!(
+        ortho < 1e-12 && koff < 1e-12,
+        "assembled check: {ortho:e}, {koff:e}"
+    );
     let f: Vec<f64> = r.body.modes.iter().map(|m| m.frequency_hz).collect();
     assert!(f.windows(2).all(|w| w[0] <= w[1]));
 }
