@@ -1,2 +1,3 @@
 pub use fem;
+pub use mbd;
 pub use modes;

@@ -1,0 +1,391 @@
+//! The equations of motion (the paper's A9-A11, Nikravesh's form): for generalised
+//! velocities v (per body: `r_dot` in W, `w_B`),
+//!
+//! ```text
+//! [ M  Phi_q^T ] [ v_dot  ]   [ Q                                  ]
+//! [ Phi_q   0  ] [ lambda ] = [ gamma - 2 alpha Phi_dot - beta^2 Phi ]
+//! ```
+//!
+//! with `M = diag(m I, J_B)` and Q the applied forces plus the gyroscopic torque
+//! `-w_B x J_B w_B`. M is block diagonal, so the system is solved through the Schur
+//! complement `S = Phi_q M^-1 Phi_q^T` on the independent constraint rows (a rank-revealing
+//! selection made at set-up: dependent rows of redundant joints get lambda = 0 and are
+//! reported indeterminate). Every buffer lives in [`Workspace`]: an evaluation allocates
+//! nothing.
+
+use crate::force;
+use crate::joint;
+use crate::kinematics::{l_matrix, rotation};
+use crate::model::{BodyRef, Model};
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt;
+use faer::{Conj, Mat, Par};
+use nalgebra::{Vector3, Vector4};
+
+/// Layout of the ODE vector y: per body r (3) and p (4), then per body v (3) and w_B (3),
+/// then the energy dissipated so far.
+#[derive(Clone, Copy, Debug)]
+pub struct Layout {
+    pub bodies: usize,
+}
+
+impl Layout {
+    pub fn len(&self) -> usize {
+        13 * self.bodies + 1
+    }
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+    pub fn r(&self, b: usize) -> usize {
+        7 * b
+    }
+    pub fn p(&self, b: usize) -> usize {
+        7 * b + 3
+    }
+    pub fn v(&self, b: usize) -> usize {
+        7 * self.bodies + 6 * b
+    }
+    pub fn w(&self, b: usize) -> usize {
+        7 * self.bodies + 6 * b + 3
+    }
+    pub fn dissipated(&self) -> usize {
+        13 * self.bodies
+    }
+    pub fn view(&self, y: &[f64], b: BodyRef) -> joint::BodyView {
+        match b {
+            BodyRef::Ground => joint::BodyView::GROUND,
+            BodyRef::Body(i) => {
+                let p = Vector4::new(
+                    y[self.p(i)],
+                    y[self.p(i) + 1],
+                    y[self.p(i) + 2],
+                    y[self.p(i) + 3],
+                );
+                joint::BodyView {
+                    r: Vector3::new(y[self.r(i)], y[self.r(i) + 1], y[self.r(i) + 2]),
+                    a: rotation(&(p / p.norm())),
+                    v: Vector3::new(y[self.v(i)], y[self.v(i) + 1], y[self.v(i) + 2]),
+                    w_b: Vector3::new(y[self.w(i)], y[self.w(i) + 1], y[self.w(i) + 2]),
+                }
+            }
+        }
+    }
+}
+
+/// Preallocated buffers of one evaluation.
+pub struct Workspace {
+    pub layout: Layout,
+    /// Constraint rows (all joints, then kinematic latch locks).
+    pub rows: usize,
+    pub phi: Vec<f64>,
+    pub gamma: Vec<f64>,
+    /// Phi_q, rows x 6 nb.
+    pub phi_q: Mat<f64>,
+    /// Generalised applied force, 6 nb.
+    pub q: Vec<f64>,
+    /// M^-1 Phi_q^T on the active rows.
+    pub minv_phit: Mat<f64>,
+    pub schur: Mat<f64>,
+    pub rhs: Mat<f64>,
+    /// Multipliers of every row (zero for inactive or dependent rows).
+    pub lambda: Vec<f64>,
+    /// Rows used in the solve (independent, active).
+    pub active: Vec<usize>,
+    pub n_active: usize,
+    /// Rows of kinematic latches in effect.
+    pub lock_on: Vec<bool>,
+    stack: MemBuffer,
+    /// Unwrapped joint angles from the last accepted step (RSDA, latches, output).
+    pub angle_ref: Vec<f64>,
+    /// Accumulated wall time per force element and for the constraint solve.
+    pub effect_time: Vec<f64>,
+    pub constraint_time: f64,
+    pub timing: bool,
+}
+
+impl Workspace {
+    pub fn new(model: &Model) -> Self {
+        let layout = Layout {
+            bodies: model.bodies.len(),
+        };
+        let n = model.dofs();
+        let locks = model
+            .latches
+            .iter()
+            .filter(|l| matches!(l.kind, crate::model::LatchKind::Kinematic))
+            .count();
+        let rows = model.rows + locks;
+        let req = faer::linalg::cholesky::llt::factor::cholesky_in_place_scratch::<f64>(
+            rows.max(1),
+            Par::Seq,
+            Default::default(),
+        )
+        .or(llt::solve::solve_in_place_scratch::<f64>(
+            rows.max(1),
+            1,
+            Par::Seq,
+        ));
+        Self {
+            layout,
+            rows,
+            phi: vec![0.0; rows],
+            gamma: vec![0.0; rows],
+            phi_q: Mat::zeros(rows, n),
+            q: vec![0.0; n],
+            minv_phit: Mat::zeros(n, rows),
+            schur: Mat::zeros(rows, rows),
+            rhs: Mat::zeros(rows, 1),
+            lambda: vec![0.0; rows],
+            active: (0..rows).collect(),
+            n_active: model.rows,
+            lock_on: vec![false; model.latches.len()],
+            stack: MemBuffer::new(req),
+            angle_ref: vec![0.0; model.joints.len()],
+            effect_time: vec![0.0; model.forces.len() + 2],
+            constraint_time: 0.0,
+            timing: false,
+        }
+    }
+}
+
+/// Fills phi, Phi_q and gamma for every row (joints, drivers, locks in effect).
+pub fn constraints(model: &Model, t: f64, y: &[f64], ws: &mut Workspace) {
+    ws.phi_q.fill(0.0);
+    for j in &model.joints {
+        joint::rows(model, j, t, y, ws);
+    }
+    joint::lock_rows(model, y, ws);
+}
+
+/// `y_dot = f(t, y)`: kinematics and accelerations. Returns false if the constraint
+/// solve broke down (singular Schur complement).
+pub fn derivative(model: &Model, t: f64, y: &[f64], dy: &mut [f64], ws: &mut Workspace) -> bool {
+    let l = ws.layout;
+    let nb = l.bodies;
+    // Kinematics: r_dot = v, p_dot = 1/2 L^T w_B.
+    for b in 0..nb {
+        for k in 0..3 {
+            dy[l.r(b) + k] = y[l.v(b) + k];
+        }
+        let p = Vector4::new(y[l.p(b)], y[l.p(b) + 1], y[l.p(b) + 2], y[l.p(b) + 3]);
+        let w = Vector3::new(y[l.w(b)], y[l.w(b) + 1], y[l.w(b) + 2]);
+        let pd = 0.5 * l_matrix(&p).transpose() * w;
+        for k in 0..4 {
+            dy[l.p(b) + k] = pd[k];
+        }
+    }
+    // Applied forces (only the effects in the model) and gyroscopic torques.
+    ws.q.iter_mut().for_each(|v| *v = 0.0);
+    let mut power_dissipated = 0.0;
+    if let Some(g) = model.gravity {
+        let t0 = ws.timing.then(std::time::Instant::now);
+        for (b, body) in model.bodies.iter().enumerate() {
+            for k in 0..3 {
+                ws.q[6 * b + k] += body.mass * g[k];
+            }
+        }
+        if let Some(t0) = t0 {
+            ws.effect_time[0] += t0.elapsed().as_secs_f64();
+        }
+    }
+    for (e, fe) in model.forces.iter().enumerate() {
+        let t0 = ws.timing.then(std::time::Instant::now);
+        power_dissipated += force::apply(model, fe, y, ws);
+        if let Some(t0) = t0 {
+            ws.effect_time[1 + e] += t0.elapsed().as_secs_f64();
+        }
+    }
+    power_dissipated += force::latch_springs(model, y, ws);
+    for (b, body) in model.bodies.iter().enumerate() {
+        let w = Vector3::new(y[l.w(b)], y[l.w(b) + 1], y[l.w(b) + 2]);
+        let gyro = -w.cross(&(body.inertia_b * w));
+        for k in 0..3 {
+            ws.q[6 * b + 3 + k] += gyro[k];
+        }
+    }
+    dy[l.dissipated()] = power_dissipated;
+    let t0 = ws.timing.then(std::time::Instant::now);
+    let ok = solve_accelerations(model, t, y, dy, ws);
+    if let Some(t0) = t0 {
+        ws.constraint_time += t0.elapsed().as_secs_f64();
+    }
+    ok
+}
+
+/// Accelerations and multipliers through the Schur complement on the active rows.
+fn solve_accelerations(
+    model: &Model,
+    t: f64,
+    y: &[f64],
+    dy: &mut [f64],
+    ws: &mut Workspace,
+) -> bool {
+    let l = ws.layout;
+    let nb = l.bodies;
+    let n = 6 * nb;
+    ws.lambda.iter_mut().for_each(|v| *v = 0.0);
+    let m = ws.n_active;
+    if m > 0 {
+        constraints(model, t, y, ws);
+        let baum = model.baumgarte;
+        // M^-1 Phi_a^T.
+        for (c, &row) in ws.active[..m].iter().enumerate() {
+            for (b, body) in model.bodies.iter().enumerate() {
+                let inv_m = 1.0 / body.mass;
+                for k in 0..3 {
+                    ws.minv_phit[(6 * b + k, c)] = inv_m * ws.phi_q[(row, 6 * b + k)];
+                }
+                let rot = Vector3::new(
+                    ws.phi_q[(row, 6 * b + 3)],
+                    ws.phi_q[(row, 6 * b + 4)],
+                    ws.phi_q[(row, 6 * b + 5)],
+                );
+                let x = body.inertia_b_inv * rot;
+                for k in 0..3 {
+                    ws.minv_phit[(6 * b + 3 + k, c)] = x[k];
+                }
+            }
+        }
+        // S = Phi_a M^-1 Phi_a^T; rhs = Phi_a M^-1 Q - gamma_stab.
+        for (r, &row) in ws.active[..m].iter().enumerate() {
+            let mut phidot = 0.0;
+            let mut pq = 0.0;
+            for d in 0..n {
+                let vd = if d % 6 < 3 {
+                    y[l.v(d / 6) + d % 6]
+                } else {
+                    y[l.w(d / 6) + d % 6 - 3]
+                };
+                phidot += ws.phi_q[(row, d)] * vd;
+            }
+            for c in 0..m {
+                let mut s = 0.0;
+                for d in 0..n {
+                    s += ws.phi_q[(row, d)] * ws.minv_phit[(d, c)];
+                }
+                ws.schur[(r, c)] = s;
+            }
+            for d in 0..n {
+                pq += ws.minv_phit[(d, r)] * ws.q[d];
+            }
+            let gamma =
+                ws.gamma[row] - 2.0 * baum.alpha * phidot - baum.beta * baum.beta * ws.phi[row];
+            ws.rhs[(r, 0)] = pq - gamma;
+        }
+        let mut s = ws.schur.as_mut().submatrix_mut(0, 0, m, m);
+        let stack = MemStack::new(&mut ws.stack);
+        if llt::factor::cholesky_in_place(
+            s.rb_mut(),
+            Default::default(),
+            Par::Seq,
+            stack,
+            Default::default(),
+        )
+        .is_err()
+        {
+            return false;
+        }
+        let stack = MemStack::new(&mut ws.stack);
+        llt::solve::solve_in_place_with_conj(
+            s.rb(),
+            Conj::No,
+            ws.rhs.as_mut().subrows_mut(0, m),
+            Par::Seq,
+            stack,
+        );
+        for (r, &row) in ws.active[..m].iter().enumerate() {
+            ws.lambda[row] = ws.rhs[(r, 0)];
+        }
+    }
+    // v_dot = M^-1 (Q - Phi_q^T lambda).
+    for (b, body) in model.bodies.iter().enumerate() {
+        let mut f = [0.0; 6];
+        for k in 0..6 {
+            let mut s = ws.q[6 * b + k];
+            for (r, &row) in ws.active[..m].iter().enumerate() {
+                let _ = r;
+                s -= ws.phi_q[(row, 6 * b + k)] * ws.lambda[row];
+            }
+            f[k] = s;
+        }
+        for k in 0..3 {
+            dy[l.v(b) + k] = f[k] / body.mass;
+        }
+        let wd = body.inertia_b_inv * Vector3::new(f[3], f[4], f[5]);
+        for k in 0..3 {
+            dy[l.w(b) + k] = wd[k];
+        }
+    }
+    true
+}
+
+use faer::reborrow::*;
+
+/// Chooses the independent constraint rows among `candidates` by Gram-Schmidt on the rows
+/// of `Phi_q M^-1/2` (earlier rows win); returns (independent, dependent).
+pub fn independent_rows(
+    model: &Model,
+    ws: &Workspace,
+    candidates: &[usize],
+) -> (Vec<usize>, Vec<usize>) {
+    let n = model.dofs();
+    let scale: Vec<f64> = (0..n)
+        .map(|d| {
+            let b = &model.bodies[d / 6];
+            if d % 6 < 3 {
+                1.0 / b.mass.sqrt()
+            } else {
+                1.0 / b.inertia_b[(d % 6 - 3, d % 6 - 3)].sqrt()
+            }
+        })
+        .collect();
+    let mut basis: Vec<Vec<f64>> = Vec::new();
+    let (mut ind, mut dep) = (Vec::new(), Vec::new());
+    for &row in candidates {
+        let mut v: Vec<f64> = (0..n).map(|d| ws.phi_q[(row, d)] * scale[d]).collect();
+        let norm0 = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        for _ in 0..2 {
+            for b in &basis {
+                let c: f64 = v.iter().zip(b).map(|(x, y)| x * y).sum();
+                v.iter_mut().zip(b).for_each(|(x, y)| *x -= c * y);
+            }
+        }
+        let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if norm0 > 0.0 && norm > 1e-9 * norm0 {
+            v.iter_mut().for_each(|x| *x /= norm);
+            basis.push(v);
+            ind.push(row);
+        } else {
+            dep.push(row);
+        }
+    }
+    (ind, dep)
+}
+
+/// The independent rows that combine into dependent row `dep` (least squares in the
+/// mass-scaled metric): the joints owning them share the indeterminate reaction.
+pub fn dependency_partners(
+    model: &Model,
+    ws: &Workspace,
+    independent: &[usize],
+    dep: usize,
+) -> Vec<usize> {
+    let n = model.dofs();
+    let k = independent.len();
+    if k == 0 {
+        return vec![];
+    }
+    let a = Mat::<f64>::from_fn(k, n, |r, d| ws.phi_q[(independent[r], d)]);
+    let v = Mat::<f64>::from_fn(n, 1, |d, _| ws.phi_q[(dep, d)]);
+    let aat = &a * a.transpose();
+    let av = &a * &v;
+    let Ok(llt) = aat.llt(faer::Side::Lower) else {
+        return vec![];
+    };
+    let c = faer::linalg::solvers::Solve::solve(&llt, av.as_ref());
+    let cmax = (0..k).map(|r| c[(r, 0)].abs()).fold(0.0, f64::max);
+    (0..k)
+        .filter(|&r| c[(r, 0)].abs() > 1e-9 * cmax.max(1e-300))
+        .map(|r| independent[r])
+        .collect()
+}

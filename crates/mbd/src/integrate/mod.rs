@@ -1,0 +1,54 @@
+//! Time integrators behind one interface: a step from (t, y) with dense output over it.
+//!
+//! - [`dopri5`]: Dormand-Prince 5(4), adaptive (error per component
+//!   `atol + rtol |y|`), FSAL, 4th-order dense output (Hairer, Norsett & Wanner,
+//!   *Solving ODEs I*, II.5 and II.6).
+//! - [`sdirk`]: a 2-stage L-stable SDIRK of order 2 (Alexander 1977), fixed step
+//!   `h = max_step`, Newton with a finite-difference Jacobian factored once per step: for
+//!   stiff scenes (stiff latches, high-frequency modes) where the explicit method's
+//!   stability limit, not accuracy, would set the step. Dense output: cubic Hermite.
+
+pub mod dopri5;
+pub mod sdirk;
+
+/// The right-hand side `y' = f(t, y)`; returns false if it cannot be evaluated.
+pub trait System {
+    fn dim(&self) -> usize;
+    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> bool;
+}
+
+/// A completed step with its dense output.
+pub trait Step {
+    fn t0(&self) -> f64;
+    fn t1(&self) -> f64;
+    /// The state at `t` in [t0, t1].
+    fn interpolate(&self, t: f64, out: &mut [f64]);
+    fn y1(&self) -> &[f64];
+}
+
+/// Integrator statistics.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct Stats {
+    pub steps: usize,
+    pub rejected_steps: usize,
+    pub evaluations: usize,
+    pub jacobians: usize,
+}
+
+/// Why a step failed.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StepError {
+    StepTooSmall(f64),
+    Evaluation(f64),
+    Newton(f64),
+}
+
+impl std::fmt::Display for StepError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::StepTooSmall(t) => write!(f, "step size underflow at t = {t}: the scene is too stiff for this integrator or its tolerance (try integrator = \"sdirk2\")"),
+            Self::Evaluation(t) => write!(f, "the equations of motion could not be solved at t = {t} (singular constraint Jacobian)"),
+            Self::Newton(t) => write!(f, "Newton iteration of the implicit step did not converge at t = {t}; reduce max_step"),
+        }
+    }
+}

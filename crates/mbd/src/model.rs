@@ -1,0 +1,215 @@
+//! The immutable multibody model: bodies, markers, joints, force elements, latches.
+//! Built from a scene by [`crate::scene`]; the state and workspace live elsewhere.
+
+use nalgebra::{Matrix3, Vector3};
+
+/// A rigid body: mass and inertia about its centre of mass in body axes. The body frame
+/// B has its origin at the centre of mass.
+#[derive(Clone, Debug)]
+pub struct RigidBody {
+    pub name: String,
+    pub mass: f64,
+    pub inertia_b: Matrix3<f64>,
+    pub inertia_b_inv: Matrix3<f64>,
+}
+
+/// Which body a marker sits on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BodyRef {
+    Ground,
+    Body(usize),
+}
+
+/// A point and frame fixed on a body: `s_b` from the body origin, `frame_b` columns
+/// x, y, z of the joint frame J in body axes (`R_BJ`).
+#[derive(Clone, Copy, Debug)]
+pub struct Marker {
+    pub body: BodyRef,
+    pub s_b: Vector3<f64>,
+    pub frame_b: Matrix3<f64>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JointKind {
+    Revolute,
+    Cylindrical,
+    Translational,
+    Spherical,
+    Universal,
+    Fixed,
+}
+
+impl JointKind {
+    /// Number of constraint equations.
+    pub fn rows(self) -> usize {
+        match self {
+            Self::Spherical => 3,
+            Self::Cylindrical | Self::Universal => 4,
+            Self::Revolute | Self::Translational => 5,
+            Self::Fixed => 6,
+        }
+    }
+    /// Whether the joint has a rotation angle about its axis (revolute, cylindrical).
+    pub fn has_angle(self) -> bool {
+        matches!(self, Self::Revolute | Self::Cylindrical)
+    }
+}
+
+/// A prescribed motion: the revolute's angle (rad) or the translational joint's
+/// displacement along its axis as `a0 + a1 t + a2 t^2` (rad or length).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Driver {
+    pub coefficients: [f64; 3],
+}
+
+impl Driver {
+    pub fn value(&self, t: f64) -> (f64, f64, f64) {
+        let [a0, a1, a2] = self.coefficients;
+        (a0 + a1 * t + a2 * t * t, a1 + 2.0 * a2 * t, 2.0 * a2)
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct Joint {
+    pub name: String,
+    pub kind: JointKind,
+    pub m1: Marker,
+    pub m2: Marker,
+    pub driver: Option<Driver>,
+    /// First row of this joint in the constraint vector.
+    pub row0: usize,
+}
+
+impl Joint {
+    pub fn rows(&self) -> usize {
+        self.kind.rows() + usize::from(self.driver.is_some())
+    }
+}
+
+/// Piecewise-linear torque table `[angle_rad, torque]`, constant beyond its ends.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Table {
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+}
+
+impl Table {
+    pub fn eval(&self, x: f64) -> f64 {
+        let n = self.x.len();
+        if x <= self.x[0] {
+            return self.y[0];
+        }
+        if x >= self.x[n - 1] {
+            return self.y[n - 1];
+        }
+        let k = self.x.partition_point(|&v| v <= x).min(n - 1).max(1);
+        let t = (x - self.x[k - 1]) / (self.x[k] - self.x[k - 1]);
+        self.y[k - 1] + t * (self.y[k] - self.y[k - 1])
+    }
+    /// `integral from x[0] to x` of the table (exact for the piecewise-linear function).
+    pub fn integral(&self, x: f64) -> f64 {
+        let n = self.x.len();
+        let mut s = 0.0;
+        if x < self.x[0] {
+            return self.y[0] * (x - self.x[0]);
+        }
+        for k in 1..n {
+            let (x0, x1) = (self.x[k - 1], self.x[k]);
+            if x <= x0 {
+                break;
+            }
+            let xe = x.min(x1);
+            let ye = self.eval(xe);
+            s += 0.5 * (self.y[k - 1] + ye) * (xe - x0);
+        }
+        if x > self.x[n - 1] {
+            s += self.y[n - 1] * (x - self.x[n - 1]);
+        }
+        s
+    }
+}
+
+/// Force elements; a model holds only those its scene names.
+#[derive(Clone, Debug)]
+pub enum ForceElement {
+    /// Translational spring-damper-actuator between two marker points:
+    /// tension `k (L - L0) + c L_dot - f_act` along the line.
+    Tsda {
+        name: String,
+        m1: Marker,
+        m2: Marker,
+        stiffness: f64,
+        damping: f64,
+        free_length: f64,
+        actuator: f64,
+    },
+    /// Rotational spring-damper-actuator on an angle joint: torque on body2 about the
+    /// axis `table(theta) - k (theta - theta0) - c theta_dot`.
+    Rsda {
+        name: String,
+        joint: usize,
+        stiffness: f64,
+        damping: f64,
+        angle0: f64,
+        table: Option<Table>,
+    },
+    /// Tension-only cable from a fixed world point to a body point: tension
+    /// `EA/L0 (L - L0) + c L_dot` when `L > L0`, zero when slack.
+    Cable {
+        name: String,
+        anchor_w: Vector3<f64>,
+        m: Marker,
+        ea: f64,
+        damping: f64,
+        length: f64,
+    },
+}
+
+/// A latch on an angle joint: locks when the angle crosses `angle` (either way).
+#[derive(Clone, Debug)]
+pub struct Latch {
+    pub joint: usize,
+    pub angle: f64,
+    pub kind: LatchKind,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LatchKind {
+    /// After locking, a torque `-k (theta - angle) - c theta_dot`.
+    Spring { stiffness: f64, damping: f64 },
+    /// After locking, the angle is held by a constraint; velocities jump (plastic impact).
+    Kinematic,
+}
+
+/// Baumgarte stabilisation `gamma - 2 alpha Phi_dot - beta^2 Phi`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Baumgarte {
+    pub alpha: f64,
+    pub beta: f64,
+}
+
+/// The model.
+#[derive(Clone, Debug)]
+pub struct Model {
+    pub bodies: Vec<RigidBody>,
+    pub joints: Vec<Joint>,
+    pub forces: Vec<ForceElement>,
+    pub latches: Vec<Latch>,
+    /// Gravity, if the scene asks for it.
+    pub gravity: Option<Vector3<f64>>,
+    pub baumgarte: Baumgarte,
+    /// Number of joint constraint rows (without latch locks).
+    pub rows: usize,
+    pub units: String,
+}
+
+impl Model {
+    pub fn body_index(&self, name: &str) -> Option<usize> {
+        self.bodies.iter().position(|b| b.name == name)
+    }
+    /// Generalised velocity count: 6 per body.
+    pub fn dofs(&self) -> usize {
+        6 * self.bodies.len()
+    }
+}

@@ -1,0 +1,559 @@
+//! The simulation driver: integrates the model, locates latch events with the
+//! integrator's dense output, writes one output row per output step (state, reactions,
+//! energies, constraint violation) and the run summary.
+
+use crate::dae::{self, Workspace};
+use crate::integrate::{dopri5::Dopri5, sdirk::Sdirk2, Stats, Step, StepError, System};
+use crate::joint::joint_angle;
+use crate::model::{BodyRef, LatchKind, Model};
+use crate::scene::InitialState;
+use crate::{force, MbdError, Result};
+use nalgebra::{Vector3, Vector4};
+use std::time::Instant;
+
+/// Run settings (from the scene's `[simulation]`).
+#[derive(Clone, Debug)]
+pub struct Settings {
+    pub end_time: f64,
+    pub output_step: f64,
+    pub integrator: String,
+    pub rtol: f64,
+    pub atol: f64,
+    pub max_step: f64,
+    pub projection: bool,
+}
+
+/// A discrete event of the run.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Event {
+    pub time: f64,
+    pub kind: String,
+    pub joint: String,
+    /// Largest reaction force magnitude at that joint over the following 0.1 s (lock-up peak).
+    pub peak_reaction: f64,
+}
+
+/// The run summary (`summary.json`).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Summary {
+    pub steps: usize,
+    pub rejected_steps: usize,
+    pub evaluations: usize,
+    pub wall_s: f64,
+    pub redundant_constraints: Vec<String>,
+    pub indeterminate_joints: Vec<String>,
+    pub max_constraint_violation: f64,
+    pub events: Vec<Event>,
+    pub effects_wall_s: std::collections::BTreeMap<String, f64>,
+    pub integrator: String,
+    pub baumgarte: crate::model::Baumgarte,
+    pub energy_initial: f64,
+    pub energy_final: f64,
+    pub completed: bool,
+    pub end_time: f64,
+}
+
+struct Sys<'a> {
+    model: &'a Model,
+    ws: &'a mut Workspace,
+}
+
+impl System for Sys<'_> {
+    fn dim(&self) -> usize {
+        self.ws.layout.len()
+    }
+    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> bool {
+        dae::derivative(self.model, t, y, dy, self.ws)
+    }
+}
+
+enum Integrator {
+    Dopri(Dopri5),
+    Sdirk(Sdirk2),
+}
+
+impl Integrator {
+    fn step(
+        &mut self,
+        sys: &mut dyn System,
+        t: f64,
+        y: &mut [f64],
+        t_end: f64,
+    ) -> std::result::Result<(), StepError> {
+        match self {
+            Self::Dopri(d) => d.step(sys, t, y, t_end),
+            Self::Sdirk(s) => s.step(sys, t, y, t_end),
+        }
+    }
+    fn dense(&self) -> &dyn Step {
+        match self {
+            Self::Dopri(d) => d,
+            Self::Sdirk(s) => s,
+        }
+    }
+    fn reset(&mut self) {
+        if let Self::Dopri(d) = self {
+            d.reset();
+        }
+    }
+    fn stats(&self) -> Stats {
+        match self {
+            Self::Dopri(d) => d.stats,
+            Self::Sdirk(s) => s.stats,
+        }
+    }
+}
+
+/// The output row's column names.
+pub fn columns(model: &Model) -> Vec<String> {
+    let mut c = vec!["time".to_string()];
+    for b in &model.bodies {
+        for s in [
+            "x", "y", "z", "e0", "e1", "e2", "e3", "vx", "vy", "vz", "wx", "wy", "wz",
+        ] {
+            c.push(format!("{}.{s}", b.name));
+        }
+    }
+    for j in &model.joints {
+        for s in [
+            "fx", "fy", "fz", "tx", "ty", "tz", "jfx", "jfy", "jfz", "jtx", "jty", "jtz",
+        ] {
+            c.push(format!("{}.{s}", j.name));
+        }
+        if j.kind.has_angle() {
+            c.push(format!("{}.angle", j.name));
+        }
+    }
+    for s in [
+        "energy.kinetic",
+        "energy.potential",
+        "energy.dissipated",
+        "constraint.violation",
+    ] {
+        c.push(s.to_string());
+    }
+    c
+}
+
+/// The initial ODE vector.
+pub fn initial_vector(model: &Model, init: &InitialState, ws: &Workspace) -> Vec<f64> {
+    let l = ws.layout;
+    let mut y = vec![0.0; l.len()];
+    for b in 0..model.bodies.len() {
+        for k in 0..3 {
+            y[l.r(b) + k] = init.r[b][k];
+            y[l.v(b) + k] = init.v[b][k];
+            y[l.w(b) + k] = init.w_b[b][k];
+        }
+        for k in 0..4 {
+            y[l.p(b) + k] = init.p[b][k];
+        }
+    }
+    y
+}
+
+/// Reaction on body2 at the joint point, world axes: (force, torque).
+pub fn reaction(
+    model: &Model,
+    j: usize,
+    y: &[f64],
+    ws: &Workspace,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let joint = &model.joints[j];
+    let l = ws.layout;
+    let rows = joint.row0..joint.row0 + joint.rows();
+    let on = |b: BodyRef| -> Option<(Vector3<f64>, Vector3<f64>)> {
+        let BodyRef::Body(i) = b else { return None };
+        let mut f = [0.0; 6];
+        for r in rows.clone() {
+            for k in 0..6 {
+                f[k] -= ws.phi_q[(r, 6 * i + k)] * ws.lambda[r];
+            }
+        }
+        let view = l.view(y, b);
+        let fw = Vector3::new(f[0], f[1], f[2]);
+        let t_cm = view.a * Vector3::new(f[3], f[4], f[5]);
+        Some((fw, t_cm))
+    };
+    let (b1, b2) = (l.view(y, joint.m1.body), l.view(y, joint.m2.body));
+    let p_w = b2.point(&joint.m2.s_b);
+    if let Some((f, t_cm)) = on(joint.m2.body) {
+        (f, t_cm - (p_w - b2.r).cross(&f))
+    } else {
+        let (f, t_cm) = on(joint.m1.body).expect("a joint has a body");
+        let p1 = b1.point(&joint.m1.s_b);
+        (-f, -(t_cm - (p1 - b1.r).cross(&f)))
+    }
+}
+
+fn normalize_quaternions(model: &Model, y: &mut [f64], ws: &Workspace) {
+    for b in 0..model.bodies.len() {
+        let i = ws.layout.p(b);
+        let n = Vector4::new(y[i], y[i + 1], y[i + 2], y[i + 3]).norm();
+        for k in 0..4 {
+            y[i + k] /= n;
+        }
+    }
+}
+
+/// Velocity projection onto the active constraints: `v <- v - M^-1 Phi^T S^-1 Phi v`
+/// (mass-weighted least change: a perfectly plastic impact when a lock engages).
+fn project_velocities(model: &Model, t: f64, y: &mut [f64], ws: &mut Workspace) {
+    let mut dy = vec![0.0; y.len()];
+    // Reuse the solver: with Q = 0, gamma = -Phi_q v / h would be needed; instead solve
+    // directly with the Schur complement on the active rows.
+    dae::constraints(model, t, y, ws);
+    let m = ws.n_active;
+    if m == 0 {
+        return;
+    }
+    let l = ws.layout;
+    let n = model.dofs();
+    let vel = |y: &[f64], d: usize| {
+        if d % 6 < 3 {
+            y[l.v(d / 6) + d % 6]
+        } else {
+            y[l.w(d / 6) + d % 6 - 3]
+        }
+    };
+    let minv = |d: usize, x: f64| -> f64 {
+        let b = &model.bodies[d / 6];
+        if d % 6 < 3 {
+            x / b.mass
+        } else {
+            x // replaced below with the full inverse inertia
+        }
+    };
+    let _ = minv;
+    let mut s = faer::Mat::<f64>::zeros(m, m);
+    let mut rhs = faer::Mat::<f64>::zeros(m, 1);
+    let mut minv_phit = faer::Mat::<f64>::zeros(n, m);
+    for (c, &row) in ws.active[..m].iter().enumerate() {
+        for (b, body) in model.bodies.iter().enumerate() {
+            for k in 0..3 {
+                minv_phit[(6 * b + k, c)] = ws.phi_q[(row, 6 * b + k)] / body.mass;
+            }
+            let rot = Vector3::new(
+                ws.phi_q[(row, 6 * b + 3)],
+                ws.phi_q[(row, 6 * b + 4)],
+                ws.phi_q[(row, 6 * b + 5)],
+            );
+            let x = body.inertia_b_inv * rot;
+            for k in 0..3 {
+                minv_phit[(6 * b + 3 + k, c)] = x[k];
+            }
+        }
+    }
+    for (r, &row) in ws.active[..m].iter().enumerate() {
+        rhs[(r, 0)] = (0..n).map(|d| ws.phi_q[(row, d)] * vel(y, d)).sum();
+        for c in 0..m {
+            s[(r, c)] = (0..n).map(|d| ws.phi_q[(row, d)] * minv_phit[(d, c)]).sum();
+        }
+    }
+    let x = s
+        .llt(faer::Side::Lower)
+        .map(|f| faer::linalg::solvers::Solve::solve(&f, rhs.as_ref()));
+    if let Ok(x) = x {
+        for d in 0..n {
+            let dv: f64 = (0..m).map(|c| minv_phit[(d, c)] * x[(c, 0)]).sum();
+            let idx = if d % 6 < 3 {
+                l.v(d / 6) + d % 6
+            } else {
+                l.w(d / 6) + d % 6 - 3
+            };
+            y[idx] -= dv;
+        }
+    }
+    dy.clear();
+}
+
+/// Integrates; `row` receives every output row (the columns of [`columns`]).
+pub fn run(
+    model: &Model,
+    init: &InitialState,
+    settings: &Settings,
+    row: &mut dyn FnMut(&[f64]) -> Result<()>,
+) -> Result<Summary> {
+    let wall = Instant::now();
+    let mut ws = Workspace::new(model);
+    ws.timing = true;
+    let mut y = initial_vector(model, init, &ws);
+    // Initial consistency and the independent rows.
+    dae::constraints(model, 0.0, &y, &mut ws);
+    let scale = init.r.iter().map(|r| r.norm()).fold(1.0, f64::max);
+    for j in &model.joints {
+        for r in j.row0..j.row0 + j.rows() {
+            if ws.phi[r].abs() > 1e-6 * scale {
+                return Err(MbdError::Input {
+                    context: format!("joint \"{}\"", j.name),
+                    message: format!("the initial positions violate the joint by {:.3e} (equation {}); place the bodies so that the joint is assembled", ws.phi[r], r - j.row0),
+                });
+            }
+        }
+    }
+    let all: Vec<usize> = (0..model.rows).collect();
+    let (ind, dep) = dae::independent_rows(model, &ws, &all);
+    let row_owner = |r: usize| {
+        model
+            .joints
+            .iter()
+            .position(|j| r >= j.row0 && r < j.row0 + j.rows())
+            .unwrap()
+    };
+    let redundant: Vec<String> = dep
+        .iter()
+        .map(|&r| {
+            format!(
+                "{} equation {}",
+                model.joints[row_owner(r)].name,
+                r - model.joints[row_owner(r)].row0
+            )
+        })
+        .collect();
+    let mut indeterminate: Vec<usize> = dep.iter().map(|&r| row_owner(r)).collect();
+    // Joints whose rows combine into a dependent row share its indeterminacy.
+    for &d in &dep {
+        for j in crate::dae::dependency_partners(model, &ws, &ind, d) {
+            indeterminate.push(row_owner(j));
+        }
+    }
+    indeterminate.sort_unstable();
+    indeterminate.dedup();
+    ws.active[..ind.len()].copy_from_slice(&ind);
+    ws.n_active = ind.len();
+    for (k, j) in model.joints.iter().enumerate() {
+        if j.kind.has_angle() {
+            ws.angle_ref[k] = joint_angle(j, &y, &ws, 0.0).0;
+        }
+    }
+    let mut integ = match settings.integrator.as_str() {
+        "sdirk2" => Integrator::Sdirk(Sdirk2::new(y.len(), settings.max_step)),
+        _ => Integrator::Dopri(Dopri5::new(
+            y.len(),
+            settings.rtol,
+            settings.atol,
+            settings.max_step,
+        )),
+    };
+    let cols = columns(model);
+    let mut out = vec![0.0; cols.len()];
+    let mut yi = vec![0.0; y.len()];
+    let mut dy = vec![0.0; y.len()];
+    let mut summary = Summary {
+        steps: 0,
+        rejected_steps: 0,
+        evaluations: 0,
+        wall_s: 0.0,
+        redundant_constraints: redundant,
+        indeterminate_joints: indeterminate
+            .iter()
+            .map(|&j| model.joints[j].name.clone())
+            .collect(),
+        max_constraint_violation: 0.0,
+        events: Vec::new(),
+        effects_wall_s: Default::default(),
+        integrator: settings.integrator.clone(),
+        baumgarte: model.baumgarte,
+        energy_initial: 0.0,
+        energy_final: 0.0,
+        completed: false,
+        end_time: settings.end_time,
+    };
+    let emit = |t: f64,
+                yv: &[f64],
+                ws: &mut Workspace,
+                summary: &mut Summary,
+                out: &mut Vec<f64>,
+                dy: &mut Vec<f64>|
+     -> Result<f64> {
+        dae::derivative(model, t, yv, dy, ws); // multipliers at this state
+        let mut k = 0;
+        out[k] = t;
+        k += 1;
+        let l = ws.layout;
+        for b in 0..model.bodies.len() {
+            for q in 0..3 {
+                out[k + q] = yv[l.r(b) + q];
+            }
+            let p = Vector4::new(yv[l.p(b)], yv[l.p(b) + 1], yv[l.p(b) + 2], yv[l.p(b) + 3])
+                .normalize();
+            for q in 0..4 {
+                out[k + 3 + q] = p[q];
+            }
+            let view = l.view(yv, BodyRef::Body(b));
+            let w = view.a * view.w_b;
+            for q in 0..3 {
+                out[k + 7 + q] = view.v[q];
+                out[k + 10 + q] = w[q];
+            }
+            k += 13;
+        }
+        let mut peak = 0.0f64;
+        for (jn, j) in model.joints.iter().enumerate() {
+            let (f, tq) = reaction(model, jn, yv, ws);
+            let b1 = l.view(yv, j.m1.body);
+            let r_wj = b1.a * j.m1.frame_b;
+            let (fj, tj) = (r_wj.transpose() * f, r_wj.transpose() * tq);
+            let vals = [
+                f[0], f[1], f[2], tq[0], tq[1], tq[2], fj[0], fj[1], fj[2], tj[0], tj[1], tj[2],
+            ];
+            let nan = indeterminate.contains(&jn);
+            for (q, v) in vals.iter().enumerate() {
+                out[k + q] = if nan { f64::NAN } else { *v };
+            }
+            peak = peak.max(f.norm());
+            k += 12;
+            if j.kind.has_angle() {
+                out[k] = joint_angle(j, yv, ws, ws.angle_ref[jn]).0.to_degrees();
+                k += 1;
+            }
+        }
+        let ke = force::kinetic(model, yv, ws);
+        let pe = force::potential(model, yv, ws);
+        dae::constraints(model, t, yv, ws);
+        let viol = ws.active[..ws.n_active]
+            .iter()
+            .map(|&r| ws.phi[r].abs())
+            .fold(0.0, f64::max);
+        summary.max_constraint_violation = summary.max_constraint_violation.max(viol);
+        out[k] = ke;
+        out[k + 1] = pe;
+        out[k + 2] = yv[l.dissipated()];
+        out[k + 3] = viol;
+        Ok(peak)
+    };
+    emit(0.0, &y, &mut ws, &mut summary, &mut out, &mut dy)?;
+    summary.energy_initial = out[out.len() - 4] + out[out.len() - 3];
+    row(&out)?;
+    let mut t = 0.0;
+    let mut next_out = 1usize;
+    let n_out = (settings.end_time / settings.output_step).round() as usize;
+    let out_time = |k: usize| (k as f64 * settings.output_step).min(settings.end_time);
+    let mut watch: Vec<(usize, f64)> = Vec::new(); // (event index, until)
+    while t < settings.end_time * (1.0 - 1e-14) {
+        let t_prev = t;
+        let y_prev = y.clone();
+        {
+            let mut sys = Sys { model, ws: &mut ws };
+            integ
+                .step(&mut sys, t, &mut y, settings.end_time)
+                .map_err(|e| MbdError::Integration(e.to_string()))?;
+        }
+        let t1 = integ.dense().t1();
+        // Latch crossings in (t_prev, t1]: locate the earliest by bisection on the dense output.
+        let mut event: Option<(f64, usize)> = None;
+        for (k, latch) in model.latches.iter().enumerate() {
+            if ws.lock_on[k] {
+                continue;
+            }
+            let j = &model.joints[latch.joint];
+            let a0 = joint_angle(j, &y_prev, &ws, ws.angle_ref[latch.joint]).0 - latch.angle;
+            let a1 = joint_angle(j, &y, &ws, ws.angle_ref[latch.joint]).0 - latch.angle;
+            if a0 == 0.0 || a0.signum() == a1.signum() {
+                continue;
+            }
+            let (mut lo, mut hi) = (t_prev, t1);
+            for _ in 0..100 {
+                let mid = 0.5 * (lo + hi);
+                integ.dense().interpolate(mid, &mut yi);
+                let am = joint_angle(j, &yi, &ws, ws.angle_ref[latch.joint]).0 - latch.angle;
+                if am.signum() == a0.signum() {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+                if hi - lo <= 1e-13 * t1.max(1.0) {
+                    break;
+                }
+            }
+            if event.is_none_or(|(te, _)| hi < te) {
+                event = Some((hi, k));
+            }
+        }
+        let t_stop = event.map_or(t1, |e| e.0);
+        // Outputs up to t_stop from the dense output.
+        while next_out <= n_out && out_time(next_out) <= t_stop * (1.0 + 1e-14) {
+            let to = out_time(next_out);
+            integ.dense().interpolate(to, &mut yi);
+            let peak = emit(to, &yi, &mut ws, &mut summary, &mut out, &mut dy)?;
+            for &(e, until) in &watch {
+                if to <= until {
+                    summary.events[e].peak_reaction = summary.events[e].peak_reaction.max(peak);
+                }
+            }
+            row(&out)?;
+            next_out += 1;
+        }
+        if let Some((te, k)) = event {
+            integ.dense().interpolate(te, &mut y);
+            ws.lock_on[k] = true;
+            let latch = &model.latches[k];
+            if latch.kind == LatchKind::Kinematic {
+                let lock_row = model.rows
+                    + model.latches[..k]
+                        .iter()
+                        .filter(|l| l.kind == LatchKind::Kinematic)
+                        .count();
+                dae::constraints(model, te, &y, &mut ws);
+                let mut cand: Vec<usize> = ws.active[..ws.n_active].to_vec();
+                cand.push(lock_row);
+                let (ind2, _) = dae::independent_rows(model, &ws, &cand);
+                ws.active[..ind2.len()].copy_from_slice(&ind2);
+                ws.n_active = ind2.len();
+                project_velocities(model, te, &mut y, &mut ws);
+            }
+            summary.events.push(Event {
+                time: te,
+                kind: format!(
+                    "latch ({})",
+                    if latch.kind == LatchKind::Kinematic {
+                        "kinematic"
+                    } else {
+                        "spring"
+                    }
+                ),
+                joint: model.joints[latch.joint].name.clone(),
+                peak_reaction: 0.0,
+            });
+            watch.push((summary.events.len() - 1, te + 0.1));
+            integ.reset();
+            t = te;
+        } else {
+            t = t1;
+        }
+        normalize_quaternions(model, &mut y, &ws);
+        if settings.projection {
+            project_velocities(model, t, &mut y, &mut ws);
+            integ.reset();
+        }
+        for (k, j) in model.joints.iter().enumerate() {
+            if j.kind.has_angle() {
+                ws.angle_ref[k] = joint_angle(j, &y, &ws, ws.angle_ref[k]).0;
+            }
+        }
+    }
+    let stats = integ.stats();
+    summary.steps = stats.steps;
+    summary.rejected_steps = stats.rejected_steps;
+    summary.evaluations = stats.evaluations;
+    summary.energy_final = out[out.len() - 4] + out[out.len() - 3];
+    summary.completed = true;
+    summary.wall_s = wall.elapsed().as_secs_f64();
+    if model.gravity.is_some() {
+        summary
+            .effects_wall_s
+            .insert("gravity".into(), ws.effect_time[0]);
+    }
+    for (e, fe) in model.forces.iter().enumerate() {
+        let name = match fe {
+            crate::model::ForceElement::Tsda { name, .. }
+            | crate::model::ForceElement::Rsda { name, .. }
+            | crate::model::ForceElement::Cable { name, .. } => name.clone(),
+        };
+        summary.effects_wall_s.insert(name, ws.effect_time[1 + e]);
+    }
+    summary
+        .effects_wall_s
+        .insert("constraints".into(), ws.constraint_time);
+    Ok(summary)
+}

@@ -1,0 +1,313 @@
+//! Rigid multibody dynamics against closed-form solutions and conservation laws.
+
+mod common;
+use common::*;
+
+/// A uniform rod (mass m, length L) hanging from a revolute at its top end.
+fn rod_pendulum(theta0_deg: f64, end: f64, extra: &str) -> String {
+    let (l, m) = (1.2f64, 2.0f64);
+    let th = theta0_deg.to_radians();
+    let (cx, cz) = (0.5 * l * th.sin(), -0.5 * l * th.cos());
+    let i = m * l * l / 12.0;
+    // Orientation: rotation by theta about +y (Euler parameters).
+    let (e0, e2) = ((th / 2.0).cos(), (th / 2.0).sin());
+    format!(
+        r#"units = "SI"
+[simulation]
+end_time = {end}
+output_step = 0.01
+rtol = 1e-10
+atol = 1e-12
+[effects]
+gravity = [0.0, 0.0, -9.81]
+[[body]]
+name = "rod"
+mass = {m}
+inertia = [{i}, {i}, 1e-4]
+position = [{cx}, 0.0, {cz}]
+orientation = [{e0}, 0.0, {e2}, 0.0]
+[[joint]]
+name = "pivot"
+kind = "revolute"
+body1 = "ground"
+body2 = "rod"
+point = [0.0, 0.0, 0.0]
+axis = [0.0, 1.0, 0.0]
+{extra}"#
+    )
+}
+
+#[test]
+fn rod_pendulum_small_amplitude_period() {
+    // T = 2 pi sqrt(I_pivot / (m g d)), I_pivot = m L^2 / 3, d = L / 2 (compound
+    // pendulum); at 1 degree the amplitude correction (1 + theta^2/16) is 2e-5.
+    let run = simulate(&rod_pendulum(1.0, 4.0, ""));
+    // The joint angle is measured from the initial configuration: the swing is centred
+    // on minus the release angle. Crossings of the centre, linearly interpolated.
+    let a0 = run.col("pivot.angle");
+    let mid = 0.5
+        * (a0.iter().cloned().fold(f64::MIN, f64::max)
+            + a0.iter().cloned().fold(f64::MAX, f64::min));
+    let a: Vec<f64> = a0.iter().map(|v| v - mid).collect();
+    let t = run.col("time");
+    let mut crossings = Vec::new();
+    for k in 1..a.len() {
+        if a[k - 1] > 0.0 && a[k] <= 0.0 || a[k - 1] < 0.0 && a[k] >= 0.0 {
+            crossings.push(t[k - 1] + (t[k] - t[k - 1]) * a[k - 1] / (a[k - 1] - a[k]));
+        }
+    }
+    let period =
+        2.0 * (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
+    let l = 1.2f64;
+    let exact = 2.0
+        * std::f64::consts::PI
+        * ((l * l / 3.0) / (9.81 * l / 2.0)).sqrt()
+        * (1.0 + (1f64.to_radians()).powi(2) / 16.0);
+    assert!(
+        (period - exact).abs() / exact < 1e-4,
+        "period {period} vs {exact}"
+    );
+}
+
+#[test]
+fn rod_pendulum_reaction_at_the_bottom_from_energy() {
+    // Released from 90 degrees: at the bottom omega^2 = m g d / I_pivot * 2 (energy) and
+    // the pivot pulls up with m g + m omega^2 d (no tangential force at the bottom).
+    let run = simulate(&rod_pendulum(90.0, 1.5, ""));
+    // The bottom: the centre of mass crosses x = 0.
+    let a = run.col("rod.x");
+    let fz = run.col("pivot.fz");
+    let k = (1..a.len())
+        .find(|&k| a[k - 1] > 0.0 && a[k] <= 0.0)
+        .expect("reaches the bottom");
+    let (l, m, g) = (1.2f64, 2.0f64, 9.81f64);
+    let w2 = m * g * (l / 2.0) / (m * l * l / 3.0) * 2.0;
+    let exact = m * g + m * w2 * l / 2.0; // = 2.5 m g
+                                          // The reaction peaks at the bottom: interpolate it quadratically (samples k-1, k, k+1)
+                                          // to the crossing time.
+    let t = run.col("time");
+    let tc = t[k - 1] + (t[k] - t[k - 1]) * a[k - 1] / (a[k - 1] - a[k]);
+    let (t0, t1, t2) = (t[k - 1], t[k], t[k + 1]);
+    let f = fz[k - 1] * (tc - t1) * (tc - t2) / ((t0 - t1) * (t0 - t2))
+        + fz[k] * (tc - t0) * (tc - t2) / ((t1 - t0) * (t1 - t2))
+        + fz[k + 1] * (tc - t0) * (tc - t1) / ((t2 - t0) * (t2 - t1));
+    // Reaction on the rod at the pivot points up (+z).
+    assert!(
+        (f - exact).abs() / exact < 1e-4,
+        "bottom reaction {f} vs {exact}"
+    );
+    let e = run.total_energy();
+    let drift = e.iter().map(|x| (x - e[0]).abs()).fold(0.0, f64::max) / (m * g * l / 2.0);
+    assert!(drift < 1e-8, "energy drift {drift}");
+}
+
+fn chain(n: usize, end: f64, rtol: f64, alpha: Option<f64>) -> String {
+    // n links of length 0.5 hanging from ground by revolutes about y, released horizontal.
+    let mut s = format!(
+        "units = \"SI\"\n[simulation]\nend_time = {end}\noutput_step = 0.01\nrtol = {rtol}\natol = {}\n{}[effects]\ngravity = [0.0, 0.0, -9.81]\n",
+        rtol * 1e-2,
+        alpha.map_or(String::new(), |a| format!("baumgarte_alpha = {a}\nbaumgarte_beta = {a}\n"))
+    );
+    let l = 0.5;
+    for k in 0..n {
+        let x0 = k as f64 * l;
+        s.push_str(&format!(
+            "[[body]]\nname = \"link{k}\"\nmass = {}\ninertia = [1e-3, {}, {}]\nposition = [{}, 0.0, 0.0]\n",
+            1.0 + 0.1 * k as f64,
+            (1.0 + 0.1 * k as f64) * l * l / 12.0,
+            (1.0 + 0.1 * k as f64) * l * l / 12.0,
+            x0 + l / 2.0
+        ));
+        let prev = if k == 0 {
+            "ground".to_string()
+        } else {
+            format!("link{}", k - 1)
+        };
+        s.push_str(&format!("[[joint]]\nname = \"j{k}\"\nkind = \"revolute\"\nbody1 = \"{prev}\"\nbody2 = \"link{k}\"\npoint = [{x0}, 0.0, 0.0]\naxis = [0.0, 1.0, 0.0]\n"));
+    }
+    s
+}
+
+#[test]
+fn double_pendulum_and_ten_body_chain_conserve_energy() {
+    // Conservative: kinetic + potential constant. Tolerance 1e-7 relative to the
+    // energy scale m g L over 10 s at rtol 1e-10.
+    for n in [2usize, 10] {
+        let run = simulate(&chain(n, if n == 2 { 10.0 } else { 3.0 }, 1e-10, None));
+        let e = run.total_energy();
+        let scale: f64 = (0..n).map(|k| (1.0 + 0.1 * k as f64) * 9.81 * 0.5).sum();
+        let drift = e.iter().map(|x| (x - e[0]).abs()).fold(0.0, f64::max) / scale;
+        assert!(drift < 1e-7, "{n} bodies: energy drift {drift:e}");
+        assert!(
+            run.summary.max_constraint_violation < 1e-8,
+            "{n} bodies: violation {}",
+            run.summary.max_constraint_violation
+        );
+        assert!(run.summary.redundant_constraints.is_empty());
+    }
+}
+
+#[test]
+fn baumgarte_bounds_the_drift_that_plain_index_one_lets_grow() {
+    // At a loose tolerance, without stabilisation the position-level violation drifts;
+    // Baumgarte (alpha = beta = 100/s) keeps it orders of magnitude smaller.
+    let loose = simulate(&chain(3, 5.0, 1e-5, Some(0.0)));
+    let stab = simulate(&chain(3, 5.0, 1e-5, Some(100.0)));
+    let (a, b) = (
+        loose.summary.max_constraint_violation,
+        stab.summary.max_constraint_violation,
+    );
+    assert!(b < a / 10.0, "Baumgarte {b:e} vs none {a:e}");
+}
+
+#[test]
+fn torque_free_body_keeps_its_angular_momentum_through_the_flip() {
+    // Spin about the intermediate axis (Dzhanibekov): the body flips, the world
+    // angular momentum J_W w_W stays constant (1e-9 relative) and so does the energy.
+    let scene = r#"units = "SI"
+[simulation]
+end_time = 20.0
+output_step = 0.05
+rtol = 1e-12
+atol = 1e-14
+[[body]]
+name = "tbar"
+mass = 1.0
+inertia = [1.0, 2.0, 3.0]
+position = [0.0, 0.0, 0.0]
+angular_velocity = [0.01, 3.0, 0.0]
+"#;
+    let run = simulate(scene);
+    let (e0, e1, e2, e3) = (
+        run.col("tbar.e0"),
+        run.col("tbar.e1"),
+        run.col("tbar.e2"),
+        run.col("tbar.e3"),
+    );
+    let (wx, wy, wz) = (run.col("tbar.wx"), run.col("tbar.wy"), run.col("tbar.wz"));
+    let j = nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(1.0, 2.0, 3.0));
+    let h = |k: usize| {
+        let p = nalgebra::Vector4::new(e0[k], e1[k], e2[k], e3[k]);
+        let a = mbd::kinematics::rotation(&p);
+        a * j * a.transpose() * nalgebra::Vector3::new(wx[k], wy[k], wz[k])
+    };
+    let h0 = h(0);
+    let mut worst = 0.0f64;
+    let mut flipped = false;
+    for k in 0..e0.len() {
+        worst = worst.max((h(k) - h0).norm() / h0.norm());
+        let p = nalgebra::Vector4::new(e0[k], e1[k], e2[k], e3[k]);
+        let y_body = mbd::kinematics::rotation(&p) * nalgebra::Vector3::y();
+        flipped |= y_body.y < -0.9;
+    }
+    assert!(worst < 1e-9, "angular momentum drift {worst:e}");
+    assert!(flipped, "the intermediate axis must flip");
+}
+
+#[test]
+fn redundant_coaxial_hinges_are_detected_and_move_like_one_hinge() {
+    let single = rod_pendulum(30.0, 1.0, "");
+    let double = rod_pendulum(
+        30.0,
+        1.0,
+        "[[joint]]\nname = \"pivot2\"\nkind = \"revolute\"\nbody1 = \"ground\"\nbody2 = \"rod\"\npoint = [0.0, 0.3, 0.0]\naxis = [0.0, 1.0, 0.0]\n",
+    );
+    let (a, b) = (simulate(&single), simulate(&double));
+    assert!(a.summary.redundant_constraints.is_empty());
+    assert_eq!(
+        b.summary.redundant_constraints.len(),
+        5,
+        "{:?}",
+        b.summary.redundant_constraints
+    );
+    assert!(
+        b.summary
+            .indeterminate_joints
+            .contains(&"pivot".to_string())
+            && b.summary
+                .indeterminate_joints
+                .contains(&"pivot2".to_string())
+    );
+    let (xa, xb) = (a.col("rod.x"), b.col("rod.x"));
+    for (p, q) in xa.iter().zip(&xb) {
+        assert!((p - q).abs() < 1e-9, "{p} vs {q}");
+    }
+    assert!(
+        b.col("pivot2.fz").iter().all(|v| v.is_nan()),
+        "indeterminate reactions are reported as NaN, not numbers"
+    );
+}
+
+#[test]
+fn rsda_driven_hinge_latches_at_the_analytic_time() {
+    // No gravity, constant torque tau on a rod about its end: theta = tau t^2 / (2 I),
+    // the latch at 60 degrees fires at t = sqrt(2 theta I / tau).
+    let extra = "[[force]]\nkind = \"rsda\"\njoint = \"pivot\"\ntorque_table = [[-360.0, 0.5], [360.0, 0.5]]\n[[latch]]\njoint = \"pivot\"\nangle_deg = 60.0\nkind = \"spring\"\nstiffness = 1e4\ndamping = 5.0\n";
+    let scene = rod_pendulum(0.0, 3.0, extra).replace("gravity = [0.0, 0.0, -9.81]", "");
+    let run = simulate(&scene);
+    let ev = &run.summary.events;
+    assert_eq!(ev.len(), 1, "{ev:?}");
+    let (m, l) = (2.0f64, 1.2f64);
+    let i = m * l * l / 3.0;
+    let exact = (2.0 * 60f64.to_radians() * i / 0.5).sqrt();
+    assert!(
+        (ev[0].time - exact).abs() < 1e-8,
+        "event at {} vs {exact}",
+        ev[0].time
+    );
+    assert!(ev[0].peak_reaction > 0.0);
+    // After locking the hinge stays near 60 degrees (spring latch).
+    let a = run.col("pivot.angle");
+    assert!(
+        (a[a.len() - 1] - 60.0).abs() < 1.0,
+        "final angle {}",
+        a[a.len() - 1]
+    );
+}
+
+#[test]
+fn stiff_spring_is_stable_with_the_implicit_integrator() {
+    // A rod on a pivot held by a TSDA 1e6 times stiffer than gravity's m g / L: the
+    // explicit stability limit is ~2.8 / omega = 1e-3 s; SDIRK2 at h = 0.01 stays bounded
+    // and its energy does not grow (L-stable damping of the fast mode).
+    let k = 1e6 * 2.0 * 9.81 / 1.2;
+    let extra = format!("[[force]]\nkind = \"tsda\"\nbody1 = \"ground\"\nbody2 = \"rod\"\npoint1 = [0.3, 0.0, -0.6]\npoint2 = [0.0, 0.0, -0.6]\nstiffness = {k}\nfree_length = 0.3\n");
+    let scene = rod_pendulum(1.0, 1.0, &extra).replace(
+        "rtol = 1e-10",
+        "integrator = \"sdirk2\"\nmax_step = 0.01\nrtol = 1e-10",
+    );
+    let run = simulate(&scene);
+    let e = run.total_energy();
+    assert!(e.iter().all(|x| x.is_finite()));
+    assert!(
+        e.iter().all(|x| *x <= e[0] + 1e-9 * e[0].abs()),
+        "energy must not grow: {:?}",
+        &e[..5]
+    );
+    assert!(run.summary.steps <= 101);
+}
+
+#[test]
+fn bad_scenes_get_clear_errors() {
+    let base = rod_pendulum(10.0, 1.0, "");
+    let err = |s: String| match try_simulate(&s) {
+        Ok(_) => panic!("must be rejected:\n{s}"),
+        Err(e) => e.to_string(),
+    };
+    let e = err(base.replace("body2 = \"rod\"", "body2 = \"rdo\""));
+    assert!(e.contains("unknown body \"rdo\""), "{e}");
+    let e = err(base.replace("axis = [0.0, 1.0, 0.0]", "axis = [0.0, 0.0, 0.0]"));
+    assert!(e.contains("axis must be a non-zero"), "{e}");
+    let e = err(base.replace("mass = 2", "mass = -2"));
+    assert!(e.contains("mass must be positive"), "{e}");
+    let e = err(base.replace("inertia = [", "inertia = [-1.0, "));
+    assert!(e.contains("inertia"), "{e}");
+    // A driver whose initial angle disagrees with the bodies' placement.
+    let e = err(base.replace(
+        "axis = [0.0, 1.0, 0.0]",
+        "axis = [0.0, 1.0, 0.0]\ndriver = [10.0, 0.0, 0.0]",
+    ));
+    assert!(e.contains("pivot") && e.contains("violate"), "{e}");
+    let e = err(base.replace("kind = \"revolute\"", "kind = \"hinge\""));
+    assert!(e.contains("unknown kind \"hinge\""), "{e}");
+}
