@@ -5,6 +5,7 @@ mod bench;
 mod eigen_cmd;
 mod modes_cmd;
 mod pipeline;
+mod simulate_cmd;
 mod static_cmd;
 mod util;
 
@@ -29,6 +30,8 @@ enum Command {
     Modes(modes_cmd::ModesArgs),
     /// Print the summary of a modal body file.
     Inspect(modes_cmd::InspectArgs),
+    /// Simulate a multibody scene: results.csv and summary.json.
+    Simulate(simulate_cmd::SimulateArgs),
     /// Linear static solve K u = f of a model's loads.
     Static(static_cmd::StaticArgs),
     /// The main job: mesh -> modes -> (simulation, as the crates grow) -> report.
@@ -44,6 +47,7 @@ fn main() {
         Command::Modes(a) => modes_cmd::run_modes(a),
         Command::Inspect(a) => modes_cmd::run_inspect(a),
         Command::Static(a) => static_cmd::run(a),
+        Command::Simulate(a) => simulate_cmd::run_simulate(a),
         Command::Pipeline(a) => pipeline::run(a),
         Command::Bench(a) => bench::run(a),
     };

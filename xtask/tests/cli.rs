@@ -280,3 +280,78 @@ fn modes_and_inspect_contract_and_no_partial_output() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn simulate_contract_results_and_summary() {
+    let dir = temp_dir("sim");
+    let scene = root().join("fixtures/scenes/pendulum.toml");
+    let out = xtask()
+        .args([
+            "simulate",
+            scene.to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    let v = json_of(&out);
+    for key in [
+        "steps",
+        "rejected_steps",
+        "wall_s",
+        "redundant_constraints",
+        "max_constraint_violation",
+        "events",
+        "effects_wall_s",
+    ] {
+        assert!(v.get(key).is_some(), "summary lacks {key}");
+    }
+    assert_eq!(v["events"][0]["joint"].as_str(), Some("pivot"));
+    let on_disk: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(on_disk["steps"], v["steps"]);
+    let csv = std::fs::read_to_string(dir.join("results.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    for c in [
+        "time",
+        "rod.x",
+        "rod.e0",
+        "rod.wz",
+        "pivot.fx",
+        "pivot.tz",
+        "pivot.angle",
+        "energy.kinetic",
+        "energy.potential",
+        "energy.dissipated",
+        "constraint.violation",
+    ] {
+        assert!(header.contains(&c), "results.csv lacks {c}");
+    }
+    assert_eq!(csv.lines().count(), 1 + 201);
+    assert!(!dir.join(".results.csv.partial").exists());
+    // A bad scene: clear error naming the key, no results left behind.
+    let bad = dir.join("bad.toml");
+    std::fs::write(
+        &bad,
+        std::fs::read_to_string(&scene)
+            .unwrap()
+            .replace("mass = 2.0", "mass = -2.0"),
+    )
+    .unwrap();
+    let out2 = temp_dir("sim-bad");
+    let r = xtask()
+        .args([
+            "simulate",
+            bad.to_str().unwrap(),
+            "--out",
+            out2.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(!r.status.success());
+    assert!(String::from_utf8_lossy(&r.stderr).contains("mass must be positive"));
+    assert!(!out2.join("results.csv").exists());
+    std::fs::remove_dir_all(&dir).ok();
+    std::fs::remove_dir_all(&out2).ok();
+}

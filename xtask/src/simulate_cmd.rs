@@ -1,0 +1,82 @@
+//! `cargo xtask simulate SCENE.toml --out DIR [--json]` (contract: docs/scene-file.md).
+
+use crate::util::{write_text, AnyResult};
+use clap::Args;
+use mbd::scene::Scene;
+use mbd::simulate::{columns, run, Settings};
+use std::io::Write;
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct SimulateArgs {
+    /// Scene file (TOML).
+    pub scene: PathBuf,
+    /// Output folder: results.csv and summary.json.
+    #[arg(long, default_value = "out/simulate")]
+    pub out: PathBuf,
+    /// Print the summary as one JSON object on stdout and nothing else.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run_simulate(a: SimulateArgs) -> AnyResult<()> {
+    let scene = Scene::from_file(&a.scene)?;
+    let (model, init) = scene.build(&a.scene.display().to_string())?;
+    let s = &scene.simulation;
+    let settings = Settings {
+        end_time: s.end_time,
+        output_step: s.output_step,
+        integrator: s.integrator.clone(),
+        rtol: s.rtol,
+        atol: s.atol,
+        max_step: s.max_step.unwrap_or(s.output_step),
+        projection: s.projection,
+    };
+    std::fs::create_dir_all(&a.out)?;
+    // Rows stream into a temporary file that replaces results.csv when the run ends.
+    let final_csv = a.out.join("results.csv");
+    let tmp = a.out.join(".results.csv.partial");
+    let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+    writeln!(w, "{}", columns(&model).join(","))?;
+    let result = run(&model, &init, &settings, &mut |row| {
+        let line: Vec<String> = row.iter().map(|v| format!("{v:.12e}")).collect();
+        writeln!(w, "{}", line.join(",")).map_err(|e| mbd::MbdError::Io {
+            path: tmp.clone(),
+            source: e,
+        })
+    });
+    let summary = match result {
+        Ok(s) => s,
+        Err(e) => {
+            drop(w);
+            let _ = std::fs::remove_file(&tmp);
+            return Err(e.into());
+        }
+    };
+    let f = w.into_inner().map_err(|e| e.into_error())?;
+    f.sync_all()?;
+    std::fs::rename(&tmp, &final_csv)?;
+    let text = serde_json::to_string_pretty(&summary)?;
+    write_text(&a.out.join("summary.json"), &text)?;
+    if a.json {
+        println!("{}", serde_json::to_string(&summary)?);
+    } else {
+        eprintln!(
+            "{} steps ({} rejected), {:.3} s wall; max constraint violation {:.2e}; {} events; wrote {}",
+            summary.steps,
+            summary.rejected_steps,
+            summary.wall_s,
+            summary.max_constraint_violation,
+            summary.events.len(),
+            final_csv.display()
+        );
+        if !summary.redundant_constraints.is_empty() {
+            eprintln!(
+                "redundant constraints: {}; indeterminate reactions: {}",
+                summary.redundant_constraints.join(", "),
+                summary.indeterminate_joints.join(", ")
+            );
+        }
+    }
+    Ok(())
+}
