@@ -263,12 +263,14 @@ impl Scene {
                     );
                     Matrix3::new(xx, xy, zx, xy, yy, yz, zx, yz, zz)
                 }
-                n => return Err(bad(
-                    &ctx,
-                    format!(
+                n => {
+                    return Err(bad(
+                        &ctx,
+                        format!(
                         "inertia needs 3 (Ixx, Iyy, Izz) or 6 (+ Ixy, Iyz, Izx) values, got {n}"
                     ),
-                )),
+                    ))
+                }
             };
             finite(&ctx, "inertia", &b.inertia)?;
             let eig = j.symmetric_eigenvalues();
