@@ -430,9 +430,10 @@ pub fn run(
     let n_out = (settings.end_time / settings.output_step).round() as usize;
     let out_time = |k: usize| (k as f64 * settings.output_step).min(settings.end_time);
     let mut watch: Vec<(usize, f64)> = Vec::new(); // (event index, until)
+    let mut y_prev = vec![0.0; y.len()];
     while t < settings.end_time * (1.0 - 1e-14) {
         let t_prev = t;
-        let y_prev = y.clone();
+        y_prev.copy_from_slice(&y);
         {
             let mut sys = Sys { model, ws: &mut ws };
             integ

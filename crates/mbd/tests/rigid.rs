@@ -311,3 +311,62 @@ fn bad_scenes_get_clear_errors() {
     let e = err(base.replace("kind = \"revolute\"", "kind = \"hinge\""));
     assert!(e.contains("unknown kind \"hinge\""), "{e}");
 }
+
+#[test]
+fn spherical_pendulum_steady_cone() {
+    // A body with isotropic inertia on a spherical joint at distance L: the steady conical
+    // motion has Omega^2 = g / (L cos theta) whatever the (isotropic) inertia (the orbital
+    // angular momentum balances gravity's torque). Started on it, the cone angle stays
+    // constant (1e-7 rad) and the azimuth turns at Omega (1e-7 relative).
+    let (l, th, g) = (0.8f64, 35f64.to_radians(), 9.81f64);
+    let omega = (g / (l * th.cos())).sqrt();
+    let (x, z) = (l * th.sin(), -l * th.cos());
+    let scene = format!(
+        "[simulation]\nend_time = 5.0\noutput_step = 0.01\nrtol = 1e-11\natol = 1e-13\n[effects]\ngravity = [0.0, 0.0, -{g}]\n[[body]]\nname = \"bob\"\nmass = 1.5\ninertia = [0.01, 0.01, 0.01]\nposition = [{x}, 0.0, {z}]\nvelocity = [0.0, {}, 0.0]\nangular_velocity = [0.0, 0.0, {omega}]\n[[joint]]\nname = \"ball\"\nkind = \"spherical\"\nbody1 = \"ground\"\nbody2 = \"bob\"\npoint = [0.0, 0.0, 0.0]\n",
+        omega * x
+    );
+    let run = simulate(&scene);
+    let (xs, ys, zs, t) = (
+        run.col("bob.x"),
+        run.col("bob.y"),
+        run.col("bob.z"),
+        run.col("time"),
+    );
+    for k in 0..t.len() {
+        let cone = (xs[k].hypot(ys[k])).atan2(-zs[k]);
+        assert!(
+            (cone - th).abs() < 1e-7,
+            "cone angle {cone} at t = {}",
+            t[k]
+        );
+    }
+    // Azimuth after 0.5 s (under half a turn: Omega = 3.9 rad/s).
+    let k = 50;
+    let az = ys[k].atan2(xs[k]);
+    assert!(
+        (az - omega * t[k]).abs() / (omega * t[k]) < 1e-7,
+        "azimuth {az} vs {}",
+        omega * t[k]
+    );
+}
+
+#[test]
+fn kinematic_latch_holds_the_angle_and_takes_energy_out() {
+    // A kinematic lock is a perfectly plastic impact: after the event the hinge angle
+    // stays at the lock angle (1e-6 deg, Baumgarte-held) and kinetic energy drops to 0.
+    let extra = "[[force]]\nkind = \"rsda\"\njoint = \"pivot\"\ntorque_table = [[-360.0, 0.5], [360.0, 0.5]]\n[[latch]]\njoint = \"pivot\"\nangle_deg = 60.0\nkind = \"kinematic\"\n";
+    let scene = rod_pendulum(0.0, 3.0, extra).replace("gravity = [0.0, 0.0, -9.81]", "");
+    let run = simulate(&scene);
+    let te = run.summary.events[0].time;
+    let (a, t, ke) = (
+        run.col("pivot.angle"),
+        run.col("time"),
+        run.col("energy.kinetic"),
+    );
+    for k in 0..t.len() {
+        if t[k] > te + 1e-9 {
+            assert!((a[k] - 60.0).abs() < 1e-6, "angle {} at t = {}", a[k], t[k]);
+            assert!(ke[k] < 1e-12, "kinetic energy {} after the lock", ke[k]);
+        }
+    }
+}
