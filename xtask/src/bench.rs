@@ -12,7 +12,7 @@ use std::process::Command;
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
-    /// Which benchmark: `eigen`.
+    /// Which benchmark: `eigen`, `modes` or `mbd`.
     #[arg(default_value = "eigen")]
     pub name: String,
     /// Target free-DOF counts (comma separated).
@@ -62,8 +62,9 @@ pub fn run(a: BenchArgs) -> AnyResult<()> {
     match a.name.as_str() {
         "eigen" => {}
         "modes" => return bench_modes(&a),
+        "mbd" => return bench_mbd(&a),
         other => {
-            return Err(format!("unknown benchmark \"{other}\"; available: eigen, modes").into())
+            return Err(format!("unknown benchmark \"{other}\"; available: eigen, modes, mbd").into())
         }
     }
     std::fs::create_dir_all(&a.out)?;
@@ -412,5 +413,198 @@ fn bench_modes(a: &BenchArgs) -> AnyResult<()> {
     table.push_str("\neigen alone = assembly + factorisation + Lanczos + Sturm check of the fixed-interface problem; modes = the whole reduction including its own assembly, the same solve (factor reused for the static modes), static modes, orthonormalisation, invariants and the atomic file write.\n");
     println!("{table}");
     write_text(&a.out.join("modes.md"), &table)?;
+    Ok(())
+}
+
+/// The n-link chain of `bench mbd` (same as xtask/bench/exudyn_chain.py): links of
+/// length 0.5, masses 1 + 0.1 k, released horizontal under gravity.
+fn chain_scene(n: usize, t_end: f64, rtol: f64) -> String {
+    let mut s = format!(
+        "units = \"SI\"\n[simulation]\nend_time = {t_end}\noutput_step = {t_end}\nmax_step = 0.05\nrtol = {rtol}\natol = {}\n[effects]\ngravity = [0.0, 0.0, -9.81]\n",
+        rtol * 1e-2
+    );
+    let l = 0.5;
+    for k in 0..n {
+        let m = 1.0 + 0.1 * k as f64;
+        let i = m * l * l / 12.0;
+        let prev = if k == 0 {
+            "ground".to_string()
+        } else {
+            format!("link{}", k - 1)
+        };
+        s.push_str(&format!(
+            "[[body]]\nname = \"link{k}\"\nmass = {m}\ninertia = [1e-3, {i}, {i}]\nposition = [{}, 0.0, 0.0]\n[[joint]]\nname = \"j{k}\"\nkind = \"revolute\"\nbody1 = \"{prev}\"\nbody2 = \"link{k}\"\npoint = [{}, 0.0, 0.0]\naxis = [0.0, 1.0, 0.0]\n",
+            k as f64 * l + l / 2.0,
+            k as f64 * l
+        ));
+    }
+    s
+}
+
+/// `cargo xtask bench mbd`: the 10-body chain against Exudyn (same run, same model) and
+/// the 7-body deployment-like scene; error of the last body's position at t_end against a
+/// flexmb reference at rtol 1e-12.
+fn bench_mbd(a: &BenchArgs) -> AnyResult<()> {
+    std::fs::create_dir_all(&a.out)?;
+    let exe = std::env::current_exe()?;
+    let (n, t_end) = (10usize, 3.0f64);
+    let run_ours = |rtol: f64| -> AnyResult<(f64, usize, [f64; 3])> {
+        let dir = a.out.join(format!("chain-{rtol:e}"));
+        std::fs::create_dir_all(&dir)?;
+        let scene = dir.join("chain.toml");
+        write_text(&scene, &chain_scene(n, t_end, rtol))?;
+        let out = Command::new(&exe)
+            .args([
+                "simulate",
+                scene.to_str().unwrap(),
+                "--out",
+                dir.to_str().unwrap(),
+                "--json",
+            ])
+            .output()?;
+        if !out.status.success() {
+            return Err(String::from_utf8_lossy(&out.stderr).to_string().into());
+        }
+        let v: Value = serde_json::from_slice(&out.stdout)?;
+        let csv = std::fs::read_to_string(dir.join("results.csv"))?;
+        let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        let last: Vec<f64> = csv
+            .lines()
+            .last()
+            .unwrap()
+            .split(',')
+            .map(|x| x.parse().unwrap())
+            .collect();
+        let col = |name: &str| last[header.iter().position(|h| *h == name).unwrap()];
+        let name = format!("link{}", n - 1);
+        let p = [
+            col(&format!("{name}.x")),
+            col(&format!("{name}.y")),
+            col(&format!("{name}.z")),
+        ];
+        Ok((
+            v["wall_s"].as_f64().unwrap_or(f64::NAN),
+            v["steps"].as_u64().unwrap_or(0) as usize,
+            p,
+        ))
+    };
+    eprintln!("reference: flexmb dopri5 rtol 1e-12");
+    let (_, _, reference) = run_ours(1e-12)?;
+    let err = |p: [f64; 3]| {
+        ((p[0] - reference[0]).powi(2)
+            + (p[1] - reference[1]).powi(2)
+            + (p[2] - reference[2]).powi(2))
+        .sqrt()
+    };
+    let mut table = format!("10-body chain, {t_end} s, error = |last body position - reference| (m), reference: flexmb dopri5 at rtol 1e-12.\n\n| solver | setting | steps | wall s | steps/s | error m |\n|---|---|---:|---:|---:|---:|\n");
+    let mut ours = Vec::new();
+    for rtol in [1e-4, 1e-6, 1e-8] {
+        let (wall, steps, p) = run_ours(rtol)?;
+        table.push_str(&format!(
+            "| flexmb dopri5 | rtol {rtol:e} | {steps} | {wall:.4} | {:.0} | {:.2e} |\n",
+            steps as f64 / wall,
+            err(p)
+        ));
+        ours.push((err(p), wall));
+    }
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("bench/exudyn_chain.py");
+    let python = ["python3", "python"]
+        .iter()
+        .map(PathBuf::from)
+        .chain(std::iter::once(
+            std::path::absolute(a.out.join("venv/bin/python")).unwrap_or_default(),
+        ))
+        .find(|py| {
+            Command::new(py)
+                .args(["-c", "import exudyn"])
+                .output()
+                .map(|o| o.status.success())
+                .unwrap_or(false)
+        });
+    let python = match python {
+        Some(p) => Some(p),
+        None => {
+            eprintln!("installing exudyn with pip ...");
+            let ok = Command::new("python3")
+                .args(["-m", "pip", "install", "-q", "exudyn"])
+                .status()
+                .map(|s| s.success())
+                .unwrap_or(false);
+            if ok {
+                Some(PathBuf::from("python3"))
+            } else {
+                None
+            }
+        }
+    };
+    let mut peer = Vec::new();
+    match &python {
+        Some(py) => {
+            for h in [1e-2, 1e-3, 1e-4] {
+                let out = Command::new(py)
+                    .arg(&script)
+                    .args([n.to_string(), t_end.to_string(), h.to_string()])
+                    .output()?;
+                if !out.status.success() {
+                    table.push_str(&format!(
+                        "| Exudyn gen-alpha | h {h:e} | - | failed | - | - |\n"
+                    ));
+                    continue;
+                }
+                let v: Value = serde_json::from_slice(&out.stdout)?;
+                let p = v["last_body_position"].as_array().unwrap();
+                let p = [
+                    p[0].as_f64().unwrap(),
+                    p[1].as_f64().unwrap(),
+                    p[2].as_f64().unwrap(),
+                ];
+                let wall = v["wall_s"].as_f64().unwrap();
+                let steps = v["steps"].as_f64().unwrap();
+                table.push_str(&format!(
+                    "| Exudyn {} gen-alpha | h {h:e} | {steps} | {wall:.4} | {:.0} | {:.2e} |\n",
+                    v["exudyn"].as_str().unwrap_or(""),
+                    steps / wall,
+                    err(p)
+                ));
+                peer.push((err(p), wall));
+            }
+        }
+        None => table.push_str("| Exudyn | - | - | not installed (pip failed) | - | - |\n"),
+    }
+    // Ratio at comparable accuracy: for each Exudyn run, the cheapest flexmb run at least as accurate.
+    for (e, w) in &peer {
+        if let Some((oe, ow)) = ours
+            .iter()
+            .filter(|(oe, _)| oe <= e)
+            .min_by(|x, y| x.1.total_cmp(&y.1))
+        {
+            table.push_str(&format!("\nExudyn error {e:.1e} in {w:.3} s; flexmb reaches {oe:.1e} in {ow:.3} s: {:.1}x faster.", w / ow));
+        }
+    }
+    table.push('\n');
+    // The deployment-like scene.
+    let deploy = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/scenes/deploy7.toml");
+    if deploy.exists() {
+        let dir = a.out.join("deploy7");
+        let out = Command::new(&exe)
+            .args([
+                "simulate",
+                deploy.to_str().unwrap(),
+                "--out",
+                dir.to_str().unwrap(),
+                "--json",
+            ])
+            .output()?;
+        if out.status.success() {
+            let v: Value = serde_json::from_slice(&out.stdout)?;
+            let (w, s) = (
+                v["wall_s"].as_f64().unwrap_or(f64::NAN),
+                v["steps"].as_f64().unwrap_or(f64::NAN),
+            );
+            table.push_str(&format!("\n7-body deployment-like scene (fixtures/scenes/deploy7.toml): {s} steps in {w:.3} s ({:.0} steps/s), {} latch events.\n", s / w, v["events"].as_array().map_or(0, |e| e.len())));
+        }
+    }
+    println!("{table}");
+    write_text(&a.out.join("mbd.md"), &table)?;
     Ok(())
 }

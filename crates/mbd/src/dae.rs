@@ -302,8 +302,7 @@ fn solve_accelerations(
         let mut f = [0.0; 6];
         for k in 0..6 {
             let mut s = ws.q[6 * b + k];
-            for (r, &row) in ws.active[..m].iter().enumerate() {
-                let _ = r;
+            for &row in &ws.active[..m] {
                 s -= ws.phi_q[(row, 6 * b + k)] * ws.lambda[row];
             }
             f[k] = s;

@@ -199,9 +199,6 @@ fn normalize_quaternions(model: &Model, y: &mut [f64], ws: &Workspace) {
 /// Velocity projection onto the active constraints: `v <- v - M^-1 Phi^T S^-1 Phi v`
 /// (mass-weighted least change: a perfectly plastic impact when a lock engages).
 fn project_velocities(model: &Model, t: f64, y: &mut [f64], ws: &mut Workspace) {
-    let mut dy = vec![0.0; y.len()];
-    // Reuse the solver: with Q = 0, gamma = -Phi_q v / h would be needed; instead solve
-    // directly with the Schur complement on the active rows.
     dae::constraints(model, t, y, ws);
     let m = ws.n_active;
     if m == 0 {
@@ -216,15 +213,7 @@ fn project_velocities(model: &Model, t: f64, y: &mut [f64], ws: &mut Workspace) 
             y[l.w(d / 6) + d % 6 - 3]
         }
     };
-    let minv = |d: usize, x: f64| -> f64 {
-        let b = &model.bodies[d / 6];
-        if d % 6 < 3 {
-            x / b.mass
-        } else {
-            x // replaced below with the full inverse inertia
-        }
-    };
-    let _ = minv;
+    // Events and projections are rare: these small buffers may allocate.
     let mut s = faer::Mat::<f64>::zeros(m, m);
     let mut rhs = faer::Mat::<f64>::zeros(m, 1);
     let mut minv_phit = faer::Mat::<f64>::zeros(n, m);
@@ -250,10 +239,8 @@ fn project_velocities(model: &Model, t: f64, y: &mut [f64], ws: &mut Workspace) 
             s[(r, c)] = (0..n).map(|d| ws.phi_q[(row, d)] * minv_phit[(d, c)]).sum();
         }
     }
-    let x = s
-        .llt(faer::Side::Lower)
-        .map(|f| faer::linalg::solvers::Solve::solve(&f, rhs.as_ref()));
-    if let Ok(x) = x {
+    if let Ok(f) = s.llt(faer::Side::Lower) {
+        let x = faer::linalg::solvers::Solve::solve(&f, rhs.as_ref());
         for d in 0..n {
             let dv: f64 = (0..m).map(|c| minv_phit[(d, c)] * x[(c, 0)]).sum();
             let idx = if d % 6 < 3 {
@@ -264,7 +251,6 @@ fn project_velocities(model: &Model, t: f64, y: &mut [f64], ws: &mut Workspace) 
             y[idx] -= dv;
         }
     }
-    dy.clear();
 }
 
 /// Integrates; `row` receives every output row (the columns of [`columns`]).

@@ -370,3 +370,78 @@ fn kinematic_latch_holds_the_angle_and_takes_energy_out() {
         }
     }
 }
+
+#[test]
+fn heavy_symmetric_top_precesses_steadily_at_the_theoretical_rate() {
+    // Top on a spherical joint at its tip, centre of mass at d along the symmetry axis,
+    // moments about the tip A = I1 + m d^2 (transverse), C = I3. Steady precession at
+    // nutation theta: m g d = Omega (C w3 - A Omega cos theta), with w3 the total axial
+    // rate (Goldstein, *Classical Mechanics*, 5.7). Started on the slow root, the angle
+    // stays at theta (1e-6 rad), the azimuth turns at Omega (1e-6 relative), and the
+    // vertical angular momentum about the tip is conserved (1e-9).
+    let (m, d, i1, i3, g) = (1.0f64, 0.1f64, 0.002f64, 0.004f64, 9.81f64);
+    let (th, w3) = (30f64.to_radians(), 150.0f64);
+    let (a, c) = (i1 + m * d * d, i3);
+    // Slow root of A cos(th) W^2 - C w3 W + m g d = 0.
+    let qa = a * th.cos();
+    let omega = (c * w3 - ((c * w3).powi(2) - 4.0 * qa * m * g * d).sqrt()) / (2.0 * qa);
+    let e3 = nalgebra::Vector3::new(th.sin(), 0.0, th.cos());
+    let spin = w3 - omega * th.cos();
+    let w = nalgebra::Vector3::new(0.0, 0.0, omega) + spin * e3;
+    let r = d * e3;
+    let v = w.cross(&r);
+    // Body z along e3: rotation by theta about y.
+    let (q0, q2) = ((th / 2.0).cos(), (th / 2.0).sin());
+    let scene = format!(
+        "[simulation]\nend_time = 2.0\noutput_step = 0.01\nrtol = 1e-12\natol = 1e-14\nmax_step = 0.002\n[effects]\ngravity = [0.0, 0.0, -{g}]\n[[body]]\nname = \"top\"\nmass = {m}\ninertia = [{i1}, {i1}, {i3}]\nposition = [{}, 0.0, {}]\norientation = [{q0}, 0.0, {q2}, 0.0]\nvelocity = [{}, {}, {}]\nangular_velocity = [{}, {}, {}]\n[[joint]]\nname = \"tip\"\nkind = \"spherical\"\nbody1 = \"ground\"\nbody2 = \"top\"\npoint = [0.0, 0.0, 0.0]\n",
+        r.x, r.z, v.x, v.y, v.z, w.x, w.y, w.z
+    );
+    let run = simulate(&scene);
+    let (x, y, z, t) = (
+        run.col("top.x"),
+        run.col("top.y"),
+        run.col("top.z"),
+        run.col("time"),
+    );
+    for k in 0..t.len() {
+        let nut = (x[k].hypot(y[k])).atan2(z[k]);
+        assert!(
+            (nut - th).abs() < 1e-6,
+            "nutation {nut} vs {th} at t = {}",
+            t[k]
+        );
+    }
+    let k = 100; // t = 1 s: azimuth Omega t, under half a turn
+    let az = y[k].atan2(x[k]);
+    assert!(
+        (az - omega * t[k]).abs() / (omega * t[k]) < 1e-6,
+        "azimuth {az} vs {}",
+        omega * t[k]
+    );
+    // Vertical angular momentum about the tip: J_W w + m r x v.
+    let (e0, e1, e2, e3c) = (
+        run.col("top.e0"),
+        run.col("top.e1"),
+        run.col("top.e2"),
+        run.col("top.e3"),
+    );
+    let (wx, wy, wz) = (run.col("top.wx"), run.col("top.wy"), run.col("top.wz"));
+    let (vx, vy, vz) = (run.col("top.vx"), run.col("top.vy"), run.col("top.vz"));
+    let lz = |k: usize| {
+        let rot = mbd::kinematics::rotation(&nalgebra::Vector4::new(e0[k], e1[k], e2[k], e3c[k]));
+        let j = rot
+            * nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(i1, i1, i3))
+            * rot.transpose();
+        let wv = nalgebra::Vector3::new(wx[k], wy[k], wz[k]);
+        let rr = nalgebra::Vector3::new(x[k], y[k], z[k]);
+        (j * wv + m * rr.cross(&nalgebra::Vector3::new(vx[k], vy[k], vz[k]))).z
+    };
+    let l0 = lz(0);
+    for k in 0..t.len() {
+        assert!(
+            (lz(k) - l0).abs() / l0.abs() < 1e-9,
+            "L_z {} vs {l0}",
+            lz(k)
+        );
+    }
+}
