@@ -64,7 +64,9 @@ pub fn run(a: BenchArgs) -> AnyResult<()> {
         "modes" => return bench_modes(&a),
         "mbd" => return bench_mbd(&a),
         other => {
-            return Err(format!("unknown benchmark \"{other}\"; available: eigen, modes, mbd").into())
+            return Err(
+                format!("unknown benchmark \"{other}\"; available: eigen, modes, mbd").into(),
+            )
         }
     }
     std::fs::create_dir_all(&a.out)?;
