@@ -250,7 +250,10 @@ pub fn reduce(spec: &BodySpec) -> Result<Reduction> {
             name: itf.name.clone(),
             position: itf.position,
             node: itf.node.map(|n| n as u32),
-            spider: itf.spider.map(|_| "rigid".to_string()),
+            spider: itf.spider.map(|s| match s {
+                crate::body_file::Spider::Rigid => "rigid".to_string(),
+                crate::body_file::Spider::Average => "average".to_string(),
+            }),
             members: itf.members.iter().map(|&n| n as u32).collect(),
             rows: (0..p)
                 .map(|c| {

@@ -60,7 +60,9 @@ impl BodySpace {
         // Resolve interfaces.
         let mut dependent = vec![usize::MAX; nf]; // model free DOF -> spider index
         let mut resolved = Vec::new();
-        let mut spiders = Vec::new(); // (interface idx, master position)
+        let mut spiders = Vec::new(); // interfaces with a new node (rigid or average)
+        let mut averages: Vec<(usize, AverageSpider)> = Vec::new();
+        let mut avg_dep: Vec<Option<(usize, usize)>> = vec![None; nf];
         for (k, s) in specs.iter().enumerate() {
             let c = format!("{context}: interface[{k}] \"{}\"", s.name);
             let nodes = model.mesh.node_set(&s.nodes, &c)?.to_vec();
@@ -85,10 +87,37 @@ impl BodySpace {
             }
             match s.spider {
                 None => {
-                    return Err(ModesError::input(c, format!("node set \"{}\" has {} nodes: give spider = \"rigid\" (or \"average\")", s.nodes, nodes.len())))
+                    return Err(ModesError::input(
+                        c,
+                        format!(
+                            "node set \"{}\" has {} nodes: give spider = \"rigid\" or \"average\"",
+                            s.nodes,
+                            nodes.len()
+                        ),
+                    ))
                 }
                 Some(Spider::Average) => {
-                    return Err(ModesError::input(c, "spider = \"average\" (RBE3-like) is not implemented yet; use \"rigid\" or a single node"))
+                    let avg = average_spider(model, dofs, &nodes, &c)?;
+                    for (k, &e) in avg.dependent.iter().enumerate() {
+                        if dependent[e] != usize::MAX || avg_dep[e].is_some() {
+                            return Err(ModesError::input(
+                                c.clone(),
+                                "a member node belongs to two spiders",
+                            ));
+                        }
+                        avg_dep[e] = Some((averages.len(), k));
+                    }
+                    spiders.push(resolved.len());
+                    resolved.push(ResolvedInterface {
+                        name: s.name.clone(),
+                        position: avg.centroid,
+                        node: None,
+                        spider: Some(Spider::Average),
+                        members: nodes,
+                        dofs: [None; 6],
+                    });
+                    averages.push((resolved.len() - 1, avg));
+                    continue;
                 }
                 Some(Spider::Rigid) => {}
             }
@@ -108,10 +137,10 @@ impl BodySpace {
                             ))
                         }
                         Some(e) => {
-                            if dependent[e] != usize::MAX {
+                            if dependent[e] != usize::MAX || avg_dep[e].is_some() {
                                 return Err(ModesError::input(c.clone(), format!("member node {n} belongs to two spiders")));
                             }
-                            dependent[e] = spiders.len();
+                            dependent[e] = resolved.len();
                         }
                     }
                 }
@@ -130,7 +159,7 @@ impl BodySpace {
         let mut index = vec![usize::MAX; nf];
         let mut n = 0;
         for e in 0..nf {
-            if dependent[e] == usize::MAX {
+            if dependent[e] == usize::MAX && avg_dep[e].is_none() {
                 index[e] = n;
                 n += 1;
             }
@@ -148,11 +177,23 @@ impl BodySpace {
         }
         let mut t_rows: Vec<Vec<(usize, f64)>> = Vec::with_capacity(nf);
         for e in 0..nf {
+            if let Some((a, k)) = avg_dep[e] {
+                // u_d = Gd^-1 (u_ref - G_o u_o): the reference node and the other members.
+                let (r, avg) = &averages[a];
+                let m0 = resolved[*r].dofs[0].unwrap();
+                let mut row: Vec<(usize, f64)> =
+                    (0..6).map(|j| (m0 + j, avg.gd_inv[k][j])).collect();
+                for (o, col) in &avg.others {
+                    row.push((index[*o], col[k]));
+                }
+                t_rows.push(row.into_iter().filter(|&(_, v)| v != 0.0).collect());
+                continue;
+            }
             if dependent[e] == usize::MAX {
                 t_rows.push(vec![(index[e], 1.0)]);
                 continue;
             }
-            let itf = &resolved[spiders[dependent[e]]];
+            let itf = &resolved[dependent[e]];
             let m0 = itf.dofs[0].unwrap();
             let (node, q) = node_of[e];
             let x = model.mesh.nodes[node];
@@ -170,7 +211,7 @@ impl BodySpace {
             };
             t_rows.push(row.into_iter().filter(|&(_, v)| v != 0.0).collect());
         }
-        let (k, m) = if spiders.is_empty() {
+        let (k, m) = if spiders.is_empty() && averages.is_empty() {
             (sys.k.clone(), sys.m.clone()) // T = I
         } else {
             (
@@ -264,4 +305,147 @@ fn transform(
     }
     SparseColMat::try_new_from_triplets(n, n, &trip)
         .map_err(|e| ModesError::Numeric(format!("spider transformation: {e:?}")))
+}
+
+/// An averaging (RBE3-like) spider: the interface node moves as the members' average,
+/// `u_ref = G u_members` with translations the mean of the member translations and the
+/// rotation the least-squares rotation of the members about their centroid,
+/// `theta = J_e^-1 (sum r_i x u_i + eps sum theta_i)`, `J_e = sum (|r|^2 I - r r^T) + eps n I`
+/// (unit weights; eps = 1e-6 of the mean of J's diagonal, so a collinear set takes the
+/// member rotations about its line). Adds no stiffness: six member DOFs (chosen by
+/// pivoting on G) become dependent, `u_d = G_d^-1 (u_ref - G_o u_o)`, a change of
+/// variables of the same structure (MSC Nastran RBE3 with UM; the interface node is
+/// independent so it can carry constraint modes).
+struct AverageSpider {
+    centroid: [f64; 3],
+    /// Model free DOFs that become dependent.
+    dependent: [usize; 6],
+    gd_inv: [[f64; 6]; 6],
+    /// Other member DOFs and their coefficients in the six dependent rows: `-Gd^-1 G_o`.
+    others: Vec<(usize, [f64; 6])>,
+}
+
+fn average_spider(model: &Model, dofs: &DofMap, nodes: &[usize], c: &str) -> Result<AverageSpider> {
+    let nm = nodes.len() as f64;
+    let mut centroid = [0.0; 3];
+    for &n in nodes {
+        for q in 0..3 {
+            centroid[q] += model.mesh.nodes[n][q] / nm;
+        }
+    }
+    let rel = |n: usize| [0, 1, 2].map(|q| model.mesh.nodes[n][q] - centroid[q]);
+    let mut j = [[0.0f64; 3]; 3];
+    for &n in nodes {
+        let r = rel(n);
+        let rr = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+        for a in 0..3 {
+            for b in 0..3 {
+                j[a][b] += if a == b { rr } else { 0.0 } - r[a] * r[b];
+            }
+        }
+    }
+    let eps = 1e-6 * (j[0][0] + j[1][1] + j[2][2]) / 3.0 / nm + 1e-12;
+    let je = Mat::<f64>::from_fn(3, 3, |a, b| j[a][b] + if a == b { eps * nm } else { 0.0 });
+    let je_inv = invert(&je);
+    // Columns of G over the members' free DOFs.
+    let mut cols: Vec<(usize, [f64; 6])> = Vec::new();
+    for &n in nodes {
+        let r = rel(n);
+        let rt = [[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]]; // r x u = rt u
+        for q in 0..6 {
+            let Some(e) = dofs.equation[6 * n + q] else {
+                continue;
+            };
+            let mut g = [0.0; 6];
+            if q < 3 {
+                g[q] = 1.0 / nm;
+                for a in 0..3 {
+                    g[3 + a] = (0..3).map(|b| je_inv[(a, b)] * rt[b][q]).sum();
+                }
+            } else {
+                for a in 0..3 {
+                    g[3 + a] = eps * je_inv[(a, q - 3)];
+                }
+            }
+            cols.push((e, g));
+        }
+    }
+    if cols.len() < 6 {
+        return Err(ModesError::input(
+            c,
+            "an averaging spider needs at least six free member DOFs",
+        ));
+    }
+    // Pivoted selection of six well-conditioned columns (Gram-Schmidt on 6-vectors),
+    // each column scaled to unit norm first so translations and rotations compare.
+    let norms: Vec<f64> = cols
+        .iter()
+        .map(|(_, g)| g.iter().map(|v| v * v).sum::<f64>().sqrt())
+        .collect();
+    let mut work: Vec<[f64; 6]> = cols
+        .iter()
+        .zip(&norms)
+        .map(|((_, g), nrm)| g.map(|v| v / nrm.max(1e-300)))
+        .collect();
+    let mut chosen = Vec::with_capacity(6);
+    for _ in 0..6 {
+        let (best, bn) = work
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !chosen.contains(i))
+            .map(|(i, w)| (i, w.iter().map(|v| v * v).sum::<f64>()))
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap();
+        if bn < 1e-20 {
+            return Err(ModesError::input(
+                c,
+                "the averaging spider's members do not determine all six interface motions",
+            ));
+        }
+        chosen.push(best);
+        let q = work[best].map(|v| v / bn.sqrt());
+        for w in work.iter_mut() {
+            let d: f64 = (0..6).map(|k| w[k] * q[k]).sum();
+            for k in 0..6 {
+                w[k] -= d * q[k];
+            }
+        }
+    }
+    let gd = Mat::<f64>::from_fn(6, 6, |r, k| cols[chosen[k]].1[r]);
+    let gdi = invert(&gd);
+    let mut gd_inv = [[0.0; 6]; 6];
+    for r in 0..6 {
+        for k in 0..6 {
+            gd_inv[r][k] = gdi[(r, k)];
+        }
+    }
+    let others = cols
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| !chosen.contains(i))
+        .map(|(_, (e, g))| {
+            let mut col = [0.0; 6];
+            for r in 0..6 {
+                col[r] = -(0..6).map(|k| gd_inv[r][k] * g[k]).sum::<f64>();
+            }
+            (*e, col)
+        })
+        .collect();
+    Ok(AverageSpider {
+        centroid,
+        dependent: chosen
+            .iter()
+            .map(|&i| cols[i].0)
+            .collect::<Vec<_>>()
+            .try_into()
+            .unwrap(),
+        gd_inv,
+        others,
+    })
+}
+
+/// Inverse of a small dense matrix (partial-pivoting LU).
+fn invert(a: &Mat<f64>) -> Mat<f64> {
+    use faer::linalg::solvers::DenseSolveCore;
+    faer::linalg::solvers::PartialPivLu::new(a.as_ref()).inverse()
 }

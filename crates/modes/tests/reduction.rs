@@ -401,3 +401,57 @@ fn bad_body_files_get_clear_errors() {
     let e = err("[normal_modes]\ncount = 2\nbogus = 1\n");
     assert!(e.contains("bogus"), "{e}");
 }
+
+#[test]
+fn averaging_spider_adds_no_stiffness_and_moves_as_the_mean() {
+    // Reference: the fem modes of the same clamped plate. An RBE3-like spider is a change
+    // of variables, so the free-interface modes of the body are the plate's own (1e-9),
+    // and the interface node's translation is the mean of its members' (1e-12).
+    let dir = temp_dir("rbe3");
+    let spec = body(
+        &dir,
+        &plate_model(CLAMPED),
+        "[[interface]]\nname = \"S\"\nnodes = \"tip_strip\"\nspider = \"average\"\n[normal_modes]\ncount = 6\ninterfaces = \"free\"\n",
+    );
+    let r = reduce(&spec).unwrap();
+    let model = fem::Model::from_file(dir.join("plate.toml")).unwrap();
+    let full = fem::analysis::modal_analysis(
+        &model,
+        &fem::eigen::EigenOptions {
+            modes: 6,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    for (a, b) in r.body.modes.iter().zip(full.solution.frequencies_hz()) {
+        assert!(
+            (a.frequency_hz - b).abs() / b < 1e-9,
+            "{} vs {b}",
+            a.frequency_hz
+        );
+    }
+    let itf = &r.body.interfaces[0];
+    assert_eq!(itf.spider.as_deref(), Some("average"));
+    let nn = r.body.mesh.nodes.len();
+    for (a, row) in itf.rows.iter().enumerate() {
+        for q in 0..3 {
+            let mean: f64 = itf
+                .members
+                .iter()
+                .map(|&n| r.body.mesh.shapes[(a * nn + n as usize) * 6 + q])
+                .sum::<f64>()
+                / itf.members.len() as f64;
+            assert!(
+                (row[q] - mean).abs()
+                    <= 1e-12 * row.iter().fold(1e-30f64, |m, v| m.max(v.abs())) + 1e-15,
+                "mode {a} dof {q}: {} vs {mean}",
+                row[q]
+            );
+        }
+    }
+    // And it carries Craig-Bampton constraint modes like any interface.
+    let spec = body(&dir, &plate_model(CLAMPED), "craig_bampton = true\n[[interface]]\nname = \"S\"\nnodes = \"tip_strip\"\nspider = \"average\"\n[normal_modes]\ncount = 4\n");
+    let r = reduce(&spec).unwrap();
+    assert_eq!(r.static_count, 6);
+    assert!(r.orthonormality_error < 1e-12);
+}

@@ -16,6 +16,7 @@ use faer::linalg::matmul::matmul;
 use faer::sparse::linalg::matmul::sparse_dense_matmul;
 use faer::{Accum, Mat, Par, Side};
 use fem::eigen::LltFactor;
+use rayon::prelude::*;
 
 /// Constraint modes (interior part, n_I x n_B) and the condensed interface stiffness.
 pub struct Condensation {
@@ -156,8 +157,8 @@ pub fn solve_cases(
     cases: &[LoadCase],
     context: &str,
 ) -> Result<Vec<StaticMode>> {
-    let mut out = Vec::with_capacity(cases.len());
-    for case in cases {
+    // Cases are independent: solved in parallel on the one factorisation.
+    cases.par_iter().map(|case| -> Result<StaticMode> {
         let c = conditions(space, case, context)?;
         let idx =
             |want: DofCondition| -> Vec<usize> { (0..c.len()).filter(|&k| c[k] == want).collect() };
@@ -217,13 +218,13 @@ pub fn solve_cases(
                 case.label
             )));
         }
-        out.push(StaticMode {
+        Ok(StaticMode {
             vector,
             label: case.label.clone(),
             inertia_relief: relief,
-        });
-    }
-    Ok(out)
+        })
+    })
+    .collect()
 }
 
 /// Craig-Bampton: a constraint mode for every interface DOF, `[Psi e_k; e_k]`.
