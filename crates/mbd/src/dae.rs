@@ -78,6 +78,8 @@ pub struct Workspace {
     /// Constraint rows (all joints, then kinematic latch locks).
     pub rows: usize,
     pub phi: Vec<f64>,
+    /// Explicit time derivative of each row (drivers).
+    pub phi_t: Vec<f64>,
     pub gamma: Vec<f64>,
     /// Phi_q, rows x 6 nb.
     pub phi_q: Mat<f64>,
@@ -129,6 +131,7 @@ impl Workspace {
             layout,
             rows,
             phi: vec![0.0; rows],
+            phi_t: vec![0.0; rows],
             gamma: vec![0.0; rows],
             phi_q: Mat::zeros(rows, n),
             q: vec![0.0; n],
@@ -248,7 +251,7 @@ fn solve_accelerations(
         }
         // S = Phi_a M^-1 Phi_a^T; rhs = Phi_a M^-1 Q - gamma_stab.
         for (r, &row) in ws.active[..m].iter().enumerate() {
-            let mut phidot = 0.0;
+            let mut phidot = ws.phi_t[row];
             let mut pq = 0.0;
             for d in 0..n {
                 let vd = if d % 6 < 3 {

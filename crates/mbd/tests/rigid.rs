@@ -445,3 +445,37 @@ fn heavy_symmetric_top_precesses_steadily_at_the_theoretical_rate() {
         );
     }
 }
+
+#[test]
+fn revolute_driver_prescribes_the_angle_and_reports_the_driving_torque() {
+    // No gravity; the driver theta = 20 t^2 (deg) on the rod's pivot. The angle follows
+    // the driver (1e-7 deg) and the reaction torque about the axis is I_pivot theta''
+    // (1e-6 relative), I_pivot = m L^2 / 3.
+    let scene = rod_pendulum(0.0, 1.0, "")
+        .replace("gravity = [0.0, 0.0, -9.81]", "")
+        .replace(
+            "axis = [0.0, 1.0, 0.0]\n",
+            "axis = [0.0, 1.0, 0.0]\ndriver = [0.0, 0.0, 20.0]\n",
+        );
+    let run = simulate(&scene);
+    let (t, a, tz) = (
+        run.col("time"),
+        run.col("pivot.angle"),
+        run.col("pivot.jtz"),
+    );
+    let (m, l) = (2.0f64, 1.2f64);
+    let torque = m * l * l / 3.0 * 40f64.to_radians();
+    for k in 0..t.len() {
+        assert!(
+            (a[k] - 20.0 * t[k] * t[k]).abs() < 1e-7,
+            "angle {} vs {}",
+            a[k],
+            20.0 * t[k] * t[k]
+        );
+        assert!(
+            (tz[k].abs() - torque).abs() / torque < 1e-6,
+            "torque {} vs {torque}",
+            tz[k]
+        );
+    }
+}

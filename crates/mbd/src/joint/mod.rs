@@ -69,12 +69,13 @@ pub fn joint_rows(j: &Joint, b1: &BodyView, b2: &BodyView, t: f64, out: &mut [Ro
         }
     }
     if let Some(d) = j.driver {
-        let (value, _, acc) = d.value(t);
+        let (value, rate, acc) = d.value(t);
         match j.kind {
             JointKind::Translational => {
                 // s = z1 . d - s(t); Jacobian of dot2 with a = z1.
                 let mut r = dot2(b1, &z1, &m1.s_b, b2, &m2.s_b);
                 r.phi -= value;
+                r.phi_t = -rate;
                 r.gamma += acc;
                 push(r, out);
             }
@@ -82,6 +83,7 @@ pub fn joint_rows(j: &Joint, b1: &BodyView, b2: &BodyView, t: f64, out: &mut [Ro
                 let x2 = col(m2, 0);
                 let (theta, mut r) = primitives::angle(b1, &x1, &y1, &z1, b2, &x2);
                 r.phi = wrap(theta - value);
+                r.phi_t = -rate;
                 r.gamma += acc;
                 push(r, out);
             }
@@ -116,6 +118,7 @@ fn scatter(ws: &mut Workspace, row0: usize, rows: &[Row], b1: BodyRef, b2: BodyR
     for (k, r) in rows.iter().enumerate() {
         let row = row0 + k;
         ws.phi[row] = r.phi;
+        ws.phi_t[row] = r.phi_t;
         ws.gamma[row] = r.gamma;
         if let BodyRef::Body(i) = b1 {
             for c in 0..3 {

@@ -54,6 +54,8 @@ pub struct Row {
     pub dr_j: RowVector3<f64>,
     pub dpi_j: RowVector3<f64>,
     pub gamma: f64,
+    /// Explicit time derivative of phi (non-zero for drivers): `Phi_dot = Phi_q v + phi_t`.
+    pub phi_t: f64,
 }
 
 fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
@@ -77,6 +79,7 @@ pub fn spherical(bi: &BodyView, si: &Vector3<f64>, bj: &BodyView, sj: &Vector3<f
             dr_j: e,
             dpi_j: jj.row(k).into_owned(),
             gamma: g[k],
+            phi_t: 0.0,
         };
     }
     rows
@@ -90,6 +93,7 @@ pub fn dot1(bi: &BodyView, a_b: &Vector3<f64>, bj: &BodyView, b_b: &Vector3<f64>
     let dpi_j = -(a.transpose() * bj.a * skew(b_b));
     let gamma = -(b.dot(&bi.centripetal(a_b)) + a.dot(&bj.centripetal(b_b)) + 2.0 * ad.dot(&bd));
     Row {
+        phi_t: 0.0,
         phi: a.dot(&b),
         dr_i: RowVector3::zeros(),
         dpi_i,
@@ -118,6 +122,7 @@ pub fn dot2(
         + 2.0 * ad.dot(&dd)
         + a.dot(&(bj.centripetal(sj) - bi.centripetal(si))));
     Row {
+        phi_t: 0.0,
         phi: a.dot(&d),
         dr_i: -at,
         dpi_i,
@@ -149,6 +154,7 @@ pub fn angle(
     let wj = bj.a * bj.w_b;
     let zt = zi.transpose();
     let row = Row {
+        phi_t: 0.0,
         phi: theta,
         dr_i: RowVector3::zeros(),
         dpi_i: -(zt * bi.a),
