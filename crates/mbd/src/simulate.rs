@@ -51,6 +51,9 @@ pub struct Summary {
     pub energy_final: f64,
     pub completed: bool,
     pub end_time: f64,
+    /// Times at which the run-time rank check changed the set of independent equations,
+    /// with the new number of redundant ones.
+    pub rank_changes: Vec<(f64, usize)>,
 }
 
 struct Sys<'a> {
@@ -344,6 +347,7 @@ pub fn run(
         energy_final: 0.0,
         completed: false,
         end_time: settings.end_time,
+        rank_changes: Vec::new(),
     };
     let emit = |t: f64,
                 yv: &[f64],
@@ -417,6 +421,7 @@ pub fn run(
     let out_time = |k: usize| (k as f64 * settings.output_step).min(settings.end_time);
     let mut watch: Vec<(usize, f64)> = Vec::new(); // (event index, until)
     let mut y_prev = vec![0.0; y.len()];
+    let mut checked_out = 0usize;
     while t < settings.end_time * (1.0 - 1e-14) {
         let t_prev = t;
         y_prev.copy_from_slice(&y);
@@ -509,6 +514,26 @@ pub fn run(
             t = t1;
         }
         normalize_quaternions(model, &mut y, &ws);
+        // Run-time rank check at output steps (outside the step loop): a mechanism passing
+        // through a special configuration can gain or lose redundant equations.
+        if next_out > checked_out {
+            checked_out = next_out;
+            dae::constraints(model, t, &y, &mut ws);
+            let mut cand: Vec<usize> = (0..model.rows).collect();
+            cand.extend(
+                ws.active[..ws.n_active]
+                    .iter()
+                    .copied()
+                    .filter(|&r| r >= model.rows),
+            );
+            let (ind2, dep2) = dae::independent_rows(model, &ws, &cand);
+            if ind2[..] != ws.active[..ws.n_active] {
+                ws.active[..ind2.len()].copy_from_slice(&ind2);
+                ws.n_active = ind2.len();
+                summary.rank_changes.push((t, dep2.len()));
+                integ.reset();
+            }
+        }
         if settings.projection {
             project_velocities(model, t, &mut y, &mut ws);
             integ.reset();

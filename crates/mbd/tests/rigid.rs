@@ -479,3 +479,87 @@ fn revolute_driver_prescribes_the_angle_and_reports_the_driving_torque() {
         );
     }
 }
+
+/// A four-bar in the x-z plane (ground 2, crank 1, coupler 2.2, rocker 1.5), crank at 60
+/// degrees turning at 2 rad/s, under gravity. `kinds` gives the joints at A, B, C, D.
+fn four_bar(kinds: [&str; 4]) -> String {
+    let (a, d) = ([0.0f64, 0.0], [2.0f64, 0.0]);
+    let phi = 60f64.to_radians();
+    let b = [phi.cos(), phi.sin()];
+    // C: |C - B| = 2.2, |C - D| = 1.5 (upper intersection).
+    let (r1, r2) = (2.2f64, 1.5f64);
+    let dx = [d[0] - b[0], d[1] - b[1]];
+    let dist = dx[0].hypot(dx[1]);
+    let along = (r1 * r1 - r2 * r2 + dist * dist) / (2.0 * dist);
+    let h = (r1 * r1 - along * along).sqrt();
+    let c = [
+        b[0] + along * dx[0] / dist - h * dx[1] / dist,
+        b[1] + along * dx[1] / dist + h * dx[0] / dist,
+    ];
+    let rod = |name: &str, p: [f64; 2], q: [f64; 2], m: f64| {
+        let (mx, mz) = (0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1]));
+        let len = (q[0] - p[0]).hypot(q[1] - p[1]);
+        // Body x along the rod: rotation about y by -atan2(dz, dx).
+        let ang = -(q[1] - p[1]).atan2(q[0] - p[0]);
+        let i = m * len * len / 12.0;
+        format!("[[body]]\nname = \"{name}\"\nmass = {m}\ninertia = [1e-4, {i}, {i}]\nposition = [{mx}, 0.0, {mz}]\norientation = [{}, 0.0, {}, 0.0]\n", (ang / 2.0).cos(), (ang / 2.0).sin())
+    };
+    // Initial velocities: the crank turns at w about +y... consistent rates follow from a
+    // velocity projection-free start: give all bodies zero velocity and let gravity act.
+    let mut s = String::from("[simulation]\nend_time = 2.0\noutput_step = 0.01\nrtol = 1e-10\natol = 1e-12\n[effects]\ngravity = [0.0, 0.0, -9.81]\n");
+    s.push_str(&rod("crank", a, b, 1.0));
+    s.push_str(&rod("coupler", b, c, 2.2));
+    s.push_str(&rod("rocker", d, c, 1.5));
+    let joint = |name: &str, kind: &str, b1: &str, b2: &str, p: [f64; 2]| {
+        format!("[[joint]]\nname = \"{name}\"\nkind = \"{kind}\"\nbody1 = \"{b1}\"\nbody2 = \"{b2}\"\npoint = [{}, 0.0, {}]\naxis = [0.0, 1.0, 0.0]\n", p[0], p[1])
+    };
+    s.push_str(&joint("A", kinds[0], "ground", "crank", a));
+    s.push_str(&joint("B", kinds[1], "crank", "coupler", b));
+    s.push_str(&joint("C", kinds[2], "coupler", "rocker", c));
+    s.push_str(&joint("D", kinds[3], "ground", "rocker", d));
+    s
+}
+
+#[test]
+fn spatial_four_bar_with_all_revolutes_is_redundant_and_moves_like_rssr() {
+    // Four parallel revolutes close a loop that only needs 17 of its 20 equations: three
+    // are redundant. The R-S-S-R linkage (two spherical joints) has none and the same
+    // motion (1e-8), so the redundant model's motion is correct.
+    let rrrr = simulate(&four_bar(["revolute", "revolute", "revolute", "revolute"]));
+    let rssr = simulate(&four_bar([
+        "revolute",
+        "spherical",
+        "spherical",
+        "revolute",
+    ]));
+    assert_eq!(
+        rrrr.summary.redundant_constraints.len(),
+        3,
+        "{:?}",
+        rrrr.summary.redundant_constraints
+    );
+    assert!(
+        rssr.summary.redundant_constraints.is_empty(),
+        "{:?}",
+        rssr.summary.redundant_constraints
+    );
+    for name in [
+        "crank.x",
+        "crank.z",
+        "rocker.x",
+        "rocker.z",
+        "coupler.x",
+        "coupler.z",
+    ] {
+        let (p, q) = (rrrr.col(name), rssr.col(name));
+        for (a, b) in p.iter().zip(&q) {
+            assert!((a - b).abs() < 1e-8, "{name}: {a} vs {b}");
+        }
+    }
+    let moved = rrrr.col("crank.x");
+    assert!(
+        (moved[moved.len() - 1] - moved[0]).abs() > 0.05,
+        "the linkage must move"
+    );
+    assert!(rrrr.summary.max_constraint_violation < 1e-8);
+}
