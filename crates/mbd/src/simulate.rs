@@ -256,6 +256,71 @@ fn project_velocities(model: &Model, t: f64, y: &mut [f64], ws: &mut Workspace) 
     }
 }
 
+/// Position projection onto the active constraints (two Gauss-Newton iterations in the
+/// mass metric): `dq = -M^-1 Phi_q^T S^-1 Phi`, applied as `dr` and a body-axes rotation
+/// `dpi` (`p <- p + 1/2 L(p)^T dpi`, renormalised).
+fn project_positions(model: &Model, t: f64, y: &mut [f64], ws: &mut Workspace) {
+    let l = ws.layout;
+    let n = model.dofs();
+    for _ in 0..2 {
+        dae::constraints(model, t, y, ws);
+        let m = ws.n_active;
+        if m == 0 {
+            return;
+        }
+        let mut s = faer::Mat::<f64>::zeros(m, m);
+        let mut rhs = faer::Mat::<f64>::zeros(m, 1);
+        let mut minv_phit = faer::Mat::<f64>::zeros(n, m);
+        for (c, &row) in ws.active[..m].iter().enumerate() {
+            for (b, body) in model.bodies.iter().enumerate() {
+                for k in 0..3 {
+                    minv_phit[(6 * b + k, c)] = ws.phi_q[(row, 6 * b + k)] / body.mass;
+                }
+                let rot = Vector3::new(
+                    ws.phi_q[(row, 6 * b + 3)],
+                    ws.phi_q[(row, 6 * b + 4)],
+                    ws.phi_q[(row, 6 * b + 5)],
+                );
+                let x = body.inertia_b_inv * rot;
+                for k in 0..3 {
+                    minv_phit[(6 * b + 3 + k, c)] = x[k];
+                }
+            }
+        }
+        for (r, &row) in ws.active[..m].iter().enumerate() {
+            rhs[(r, 0)] = ws.phi[row];
+            for c in 0..m {
+                s[(r, c)] = (0..n).map(|d| ws.phi_q[(row, d)] * minv_phit[(d, c)]).sum();
+            }
+        }
+        let Ok(f) = s.llt(faer::Side::Lower) else {
+            return;
+        };
+        let x = faer::linalg::solvers::Solve::solve(&f, rhs.as_ref());
+        for b in 0..model.bodies.len() {
+            let dq: Vec<f64> = (0..6)
+                .map(|k| {
+                    -(0..m)
+                        .map(|c| minv_phit[(6 * b + k, c)] * x[(c, 0)])
+                        .sum::<f64>()
+                })
+                .collect();
+            for k in 0..3 {
+                y[l.r(b) + k] += dq[k];
+            }
+            let i = l.p(b);
+            let p = Vector4::new(y[i], y[i + 1], y[i + 2], y[i + 3]);
+            let pn = p + 0.5
+                * crate::kinematics::l_matrix(&p).transpose()
+                * Vector3::new(dq[3], dq[4], dq[5]);
+            let pn = pn / pn.norm();
+            for k in 0..4 {
+                y[i + k] = pn[k];
+            }
+        }
+    }
+}
+
 /// Integrates; `row` receives every output row (the columns of [`columns`]).
 pub fn run(
     model: &Model,
@@ -535,6 +600,7 @@ pub fn run(
             }
         }
         if settings.projection {
+            project_positions(model, t, &mut y, &mut ws);
             project_velocities(model, t, &mut y, &mut ws);
             integ.reset();
         }

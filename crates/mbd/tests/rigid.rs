@@ -563,3 +563,20 @@ fn spatial_four_bar_with_all_revolutes_is_redundant_and_moves_like_rssr() {
     );
     assert!(rrrr.summary.max_constraint_violation < 1e-8);
 }
+
+#[test]
+fn projection_removes_the_drift_of_an_unstabilised_run() {
+    // Without Baumgarte (alpha = beta = 0) at a loose tolerance the constraint drifts;
+    // projecting positions and velocities after every step removes the accumulation. The
+    // output rows interpolate within a step (dense output), so what remains is one step's
+    // drift: measured 1.3e-4 without, 8e-7 with projection.
+    let free = simulate(&chain(3, 5.0, 1e-5, Some(0.0)));
+    let projected = simulate(
+        &chain(3, 5.0, 1e-5, Some(0.0)).replace("[effects]", "projection = true\n[effects]"),
+    );
+    let (a, b) = (
+        free.summary.max_constraint_violation,
+        projected.summary.max_constraint_violation,
+    );
+    assert!(b < a / 100.0, "projected {b:e} vs free {a:e}");
+}
