@@ -9,6 +9,11 @@ use std::path::Path;
 /// Reads a real Matrix Market coordinate matrix.
 pub fn read(path: &Path) -> Result<SparseColMat<usize, f64>> {
     let text = std::fs::read_to_string(path).map_err(|e| FemError::io(path, e))?;
+    parse(&text, path)
+}
+
+/// Parses Matrix Market text; `path` labels errors.
+pub fn parse(text: &str, path: &Path) -> Result<SparseColMat<usize, f64>> {
     let err = |line: usize, message: String| FemError::Parse {
         path: path.to_path_buf(),
         line,
@@ -75,7 +80,8 @@ pub fn read(path: &Path) -> Result<SparseColMat<usize, f64>> {
                 }
                 size = Some(r);
                 expected = nnz;
-                trip.reserve(nnz.min(1 << 24) * if symmetric { 2 } else { 1 });
+                // Never trust a count for allocation: an entry takes at least 6 bytes.
+                trip.reserve(nnz.min(text.len() / 6) * if symmetric { 2 } else { 1 });
             }
             Some(n) => {
                 if f.len() != 3 {

@@ -29,7 +29,9 @@ impl Rect {
                 ),
             ));
         }
-        const MAX_CELLS: usize = 50_000_000;
+        // 4M cells = 24M DOFs: far beyond what one machine factors; a typo in nx or ny
+        // gets an error instead of a multi-gigabyte allocation.
+        const MAX_CELLS: usize = 4_000_000;
         if self.nx == 0 || self.ny == 0 || self.nx.saturating_mul(self.ny) > MAX_CELLS {
             return Err(FemError::input(
                 ctx,
