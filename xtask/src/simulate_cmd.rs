@@ -3,9 +3,11 @@
 use crate::util::{write_text, AnyResult};
 use clap::Args;
 use mbd::scene::Scene;
-use mbd::simulate::{columns, run, Settings};
+use mbd::simulate::{columns, run_until, Settings};
 use std::io::Write;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 #[derive(Args, Debug)]
 pub struct SimulateArgs {
@@ -38,13 +40,26 @@ pub fn run_simulate(a: SimulateArgs) -> AnyResult<()> {
     let tmp = a.out.join(".results.csv.partial");
     let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
     writeln!(w, "{}", columns(&model).join(","))?;
-    let result = run(&model, &init, &settings, &mut |row| {
-        let line: Vec<String> = row.iter().map(|v| format!("{v:.12e}")).collect();
-        writeln!(w, "{}", line.join(",")).map_err(|e| mbd::MbdError::Io {
-            path: tmp.clone(),
-            source: e,
-        })
-    });
+    // Ctrl-C ends the run at the last output row: the rows so far and a summary that says
+    // so are kept (results.csv is complete up to that row).
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
+    }
+    let result = run_until(
+        &model,
+        &init,
+        &settings,
+        &mut |row| {
+            let line: Vec<String> = row.iter().map(|v| format!("{v:.12e}")).collect();
+            writeln!(w, "{}", line.join(",")).map_err(|e| mbd::MbdError::Io {
+                path: tmp.clone(),
+                source: e,
+            })
+        },
+        &|| stop.load(Ordering::Relaxed),
+    );
     let summary = match result {
         Ok(s) => s,
         Err(e) => {
@@ -58,6 +73,12 @@ pub fn run_simulate(a: SimulateArgs) -> AnyResult<()> {
     std::fs::rename(&tmp, &final_csv)?;
     let text = serde_json::to_string_pretty(&summary)?;
     write_text(&a.out.join("summary.json"), &text)?;
+    if let Some(t) = summary.stopped_at {
+        eprintln!(
+            "stopped early (Ctrl-C) at t = {t}: results up to that output step are kept in {}",
+            final_csv.display()
+        );
+    }
     if a.json {
         println!("{}", serde_json::to_string(&summary)?);
     } else {

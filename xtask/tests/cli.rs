@@ -355,3 +355,60 @@ fn simulate_contract_results_and_summary() {
     std::fs::remove_dir_all(&dir).ok();
     std::fs::remove_dir_all(&out2).ok();
 }
+
+#[test]
+fn ctrl_c_keeps_consistent_results_and_says_so() {
+    // Kill a long run mid-way with SIGINT: results.csv holds complete rows up to the last
+    // output step, summary.json says the run stopped early and where.
+    let dir = temp_dir("sigint");
+    let scene = std::fs::read_to_string(root().join("fixtures/scenes/pendulum.toml"))
+        .unwrap()
+        .replace("end_time = 2.0", "end_time = 100000.0");
+    std::fs::write(dir.join("long.toml"), scene).unwrap();
+    let out = dir.join("out");
+    let mut child = xtask()
+        .args([
+            "simulate",
+            dir.join("long.toml").to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let exit = child.wait().unwrap();
+    assert!(
+        exit.success(),
+        "a stopped run still exits cleanly: {exit:?}"
+    );
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["completed"].as_bool(), Some(false));
+    let stopped_at = summary["stopped_at"].as_f64().expect("stopped_at");
+    let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    let width = lines[0].split(',').count();
+    assert!(lines.len() > 2);
+    for l in &lines[1..] {
+        assert_eq!(l.split(',').count(), width, "every row is complete");
+    }
+    let last_t: f64 = lines
+        .last()
+        .unwrap()
+        .split(',')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        (last_t - stopped_at).abs() < 1e-9,
+        "last row at {last_t}, summary says {stopped_at}"
+    );
+    assert!(!out.join(".results.csv.partial").exists());
+    std::fs::remove_dir_all(&dir).ok();
+}

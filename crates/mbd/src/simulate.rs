@@ -54,6 +54,8 @@ pub struct Summary {
     /// Times at which the run-time rank check changed the set of independent equations,
     /// with the new number of redundant ones.
     pub rank_changes: Vec<(f64, usize)>,
+    /// Time of the last output row when the run was stopped early (Ctrl-C).
+    pub stopped_at: Option<f64>,
 }
 
 struct Sys<'a> {
@@ -328,6 +330,18 @@ pub fn run(
     settings: &Settings,
     row: &mut dyn FnMut(&[f64]) -> Result<()>,
 ) -> Result<Summary> {
+    run_until(model, init, settings, row, &|| false)
+}
+
+/// Like [`run`], checking `stop` after every step: when it returns true the run ends at
+/// the last output row written, with `completed = false` and `stopped_at` set.
+pub fn run_until(
+    model: &Model,
+    init: &InitialState,
+    settings: &Settings,
+    row: &mut dyn FnMut(&[f64]) -> Result<()>,
+    stop: &dyn Fn() -> bool,
+) -> Result<Summary> {
     let wall = Instant::now();
     let mut ws = Workspace::new(model);
     ws.timing = true;
@@ -413,6 +427,7 @@ pub fn run(
         completed: false,
         end_time: settings.end_time,
         rank_changes: Vec::new(),
+        stopped_at: None,
     };
     let emit = |t: f64,
                 yv: &[f64],
@@ -487,6 +502,7 @@ pub fn run(
     let mut watch: Vec<(usize, f64)> = Vec::new(); // (event index, until)
     let mut y_prev = vec![0.0; y.len()];
     let mut checked_out = 0usize;
+    let mut stopped = false;
     while t < settings.end_time * (1.0 - 1e-14) {
         let t_prev = t;
         y_prev.copy_from_slice(&y);
@@ -579,6 +595,11 @@ pub fn run(
             t = t1;
         }
         normalize_quaternions(model, &mut y, &ws);
+        if stop() {
+            stopped = true;
+            summary.stopped_at = Some(out_time(next_out - 1));
+            break;
+        }
         // Run-time rank check at output steps (outside the step loop): a mechanism passing
         // through a special configuration can gain or lose redundant equations.
         if next_out > checked_out {
@@ -611,11 +632,11 @@ pub fn run(
         }
     }
     let stats = integ.stats();
+    summary.completed = !stopped;
     summary.steps = stats.steps;
     summary.rejected_steps = stats.rejected_steps;
     summary.evaluations = stats.evaluations;
     summary.energy_final = out[out.len() - 4] + out[out.len() - 3];
-    summary.completed = true;
     summary.wall_s = wall.elapsed().as_secs_f64();
     if model.gravity.is_some() {
         summary
