@@ -24,16 +24,7 @@ pub struct SimulateArgs {
 pub fn run_simulate(a: SimulateArgs) -> AnyResult<()> {
     let scene = Scene::from_file(&a.scene)?;
     let (model, init) = scene.build(&a.scene.display().to_string())?;
-    let s = &scene.simulation;
-    let settings = Settings {
-        end_time: s.end_time,
-        output_step: s.output_step,
-        integrator: s.integrator.clone(),
-        rtol: s.rtol,
-        atol: s.atol,
-        max_step: s.max_step.unwrap_or(s.output_step),
-        projection: s.projection,
-    };
+    let settings = Settings::from_spec(&scene.simulation);
     std::fs::create_dir_all(&a.out)?;
     // Rows stream into a temporary file that replaces results.csv when the run ends.
     let final_csv = a.out.join("results.csv");

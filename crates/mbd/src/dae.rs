@@ -231,24 +231,8 @@ fn solve_accelerations(
     if m > 0 {
         constraints(model, t, y, ws);
         let baum = model.baumgarte;
-        // M^-1 Phi_a^T.
-        for (c, &row) in ws.active[..m].iter().enumerate() {
-            for (b, body) in model.bodies.iter().enumerate() {
-                let inv_m = 1.0 / body.mass;
-                for k in 0..3 {
-                    ws.minv_phit[(6 * b + k, c)] = inv_m * ws.phi_q[(row, 6 * b + k)];
-                }
-                let rot = Vector3::new(
-                    ws.phi_q[(row, 6 * b + 3)],
-                    ws.phi_q[(row, 6 * b + 4)],
-                    ws.phi_q[(row, 6 * b + 5)],
-                );
-                let x = body.inertia_b_inv * rot;
-                for k in 0..3 {
-                    ws.minv_phit[(6 * b + 3 + k, c)] = x[k];
-                }
-            }
-        }
+        // M^-1 Phi_a^T (column buffer of the workspace, no allocation).
+        minv_phi_t(model, &ws.phi_q, &ws.active[..m], ws.minv_phit.as_mut());
         // S = Phi_a M^-1 Phi_a^T; rhs = Phi_a M^-1 Q - gamma_stab.
         for (r, &row) in ws.active[..m].iter().enumerate() {
             let mut phidot = ws.phi_t[row];
@@ -390,4 +374,26 @@ pub fn dependency_partners(
         .filter(|&r| c[(r, 0)].abs() > 1e-9 * cmax.max(1e-300))
         .map(|r| independent[r])
         .collect()
+}
+
+/// `M^-1 Phi_a^T` for the given rows into `out` (n x m or larger): translational
+/// rows divided by the mass, rotational ones through the inverse body inertia.
+pub fn minv_phi_t(model: &Model, phi_q: &Mat<f64>, rows: &[usize], mut out: faer::MatMut<'_, f64>) {
+    for (c, &row) in rows.iter().enumerate() {
+        for (b, body) in model.bodies.iter().enumerate() {
+            let inv_m = 1.0 / body.mass;
+            for k in 0..3 {
+                out[(6 * b + k, c)] = inv_m * phi_q[(row, 6 * b + k)];
+            }
+            let rot = Vector3::new(
+                phi_q[(row, 6 * b + 3)],
+                phi_q[(row, 6 * b + 4)],
+                phi_q[(row, 6 * b + 5)],
+            );
+            let x = body.inertia_b_inv * rot;
+            for k in 0..3 {
+                out[(6 * b + 3 + k, c)] = x[k];
+            }
+        }
+    }
 }

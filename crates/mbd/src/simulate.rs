@@ -23,6 +23,21 @@ pub struct Settings {
     pub projection: bool,
 }
 
+impl Settings {
+    /// The run settings of a scene's `[simulation]` table.
+    pub fn from_spec(s: &crate::scene::SimulationSpec) -> Self {
+        Self {
+            end_time: s.end_time,
+            output_step: s.output_step,
+            integrator: s.integrator.clone(),
+            rtol: s.rtol,
+            atol: s.atol,
+            max_step: s.max_step.unwrap_or(s.output_step),
+            projection: s.projection,
+        }
+    }
+}
+
 /// A discrete event of the run.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Event {
@@ -222,22 +237,7 @@ fn project_velocities(model: &Model, t: f64, y: &mut [f64], ws: &mut Workspace) 
     let mut s = faer::Mat::<f64>::zeros(m, m);
     let mut rhs = faer::Mat::<f64>::zeros(m, 1);
     let mut minv_phit = faer::Mat::<f64>::zeros(n, m);
-    for (c, &row) in ws.active[..m].iter().enumerate() {
-        for (b, body) in model.bodies.iter().enumerate() {
-            for k in 0..3 {
-                minv_phit[(6 * b + k, c)] = ws.phi_q[(row, 6 * b + k)] / body.mass;
-            }
-            let rot = Vector3::new(
-                ws.phi_q[(row, 6 * b + 3)],
-                ws.phi_q[(row, 6 * b + 4)],
-                ws.phi_q[(row, 6 * b + 5)],
-            );
-            let x = body.inertia_b_inv * rot;
-            for k in 0..3 {
-                minv_phit[(6 * b + 3 + k, c)] = x[k];
-            }
-        }
-    }
+    dae::minv_phi_t(model, &ws.phi_q, &ws.active[..m], minv_phit.as_mut());
     for (r, &row) in ws.active[..m].iter().enumerate() {
         rhs[(r, 0)] = (0..n).map(|d| ws.phi_q[(row, d)] * vel(y, d)).sum();
         for c in 0..m {
@@ -273,22 +273,7 @@ fn project_positions(model: &Model, t: f64, y: &mut [f64], ws: &mut Workspace) {
         let mut s = faer::Mat::<f64>::zeros(m, m);
         let mut rhs = faer::Mat::<f64>::zeros(m, 1);
         let mut minv_phit = faer::Mat::<f64>::zeros(n, m);
-        for (c, &row) in ws.active[..m].iter().enumerate() {
-            for (b, body) in model.bodies.iter().enumerate() {
-                for k in 0..3 {
-                    minv_phit[(6 * b + k, c)] = ws.phi_q[(row, 6 * b + k)] / body.mass;
-                }
-                let rot = Vector3::new(
-                    ws.phi_q[(row, 6 * b + 3)],
-                    ws.phi_q[(row, 6 * b + 4)],
-                    ws.phi_q[(row, 6 * b + 5)],
-                );
-                let x = body.inertia_b_inv * rot;
-                for k in 0..3 {
-                    minv_phit[(6 * b + 3 + k, c)] = x[k];
-                }
-            }
-        }
+        dae::minv_phi_t(model, &ws.phi_q, &ws.active[..m], minv_phit.as_mut());
         for (r, &row) in ws.active[..m].iter().enumerate() {
             rhs[(r, 0)] = ws.phi[row];
             for c in 0..m {

@@ -36,16 +36,7 @@ pub fn simulate(toml: &str) -> Run {
 pub fn try_simulate(toml: &str) -> mbd::Result<Run> {
     let scene = Scene::from_toml(toml, Path::new("test.toml"))?;
     let (model, init) = scene.build("test.toml")?;
-    let s = &scene.simulation;
-    let settings = Settings {
-        end_time: s.end_time,
-        output_step: s.output_step,
-        integrator: s.integrator.clone(),
-        rtol: s.rtol,
-        atol: s.atol,
-        max_step: s.max_step.unwrap_or(s.output_step),
-        projection: s.projection,
-    };
+    let settings = Settings::from_spec(&scene.simulation);
     let mut rows = Vec::new();
     let summary = run(&model, &init, &settings, &mut |r| {
         rows.push(r.to_vec());
