@@ -33,7 +33,7 @@ pub struct BenchArgs {
 }
 
 /// The benchmark panel: a sandwich panel 2.2 m x 1.2 m clamped along x = 0, SI units.
-fn panel_model(nx: usize, ny: usize) -> String {
+pub(crate) fn panel_model(nx: usize, ny: usize) -> String {
     format!(
         r#"units = "SI"
 [mesh]
@@ -420,7 +420,7 @@ fn bench_modes(a: &BenchArgs) -> AnyResult<()> {
 
 /// The n-link chain of `bench mbd` (same as xtask/bench/exudyn_chain.py): links of
 /// length 0.5, masses 1 + 0.1 k, released horizontal under gravity.
-fn chain_scene(n: usize, t_end: f64, rtol: f64) -> String {
+pub(crate) fn chain_scene(n: usize, t_end: f64, rtol: f64) -> String {
     let mut s = format!(
         "units = \"SI\"\n[simulation]\nend_time = {t_end}\noutput_step = {t_end}\nmax_step = 0.05\nrtol = {rtol}\natol = {}\n[effects]\ngravity = [0.0, 0.0, -9.81]\n",
         rtol * 1e-2

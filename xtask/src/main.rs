@@ -5,8 +5,10 @@ mod bench;
 mod eigen_cmd;
 mod modes_cmd;
 mod pipeline;
+mod plot;
 mod simulate_cmd;
 mod static_cmd;
+mod study;
 mod util;
 
 use clap::{Parser, Subcommand};
@@ -36,6 +38,8 @@ enum Command {
     Static(static_cmd::StaticArgs),
     /// The main job: mesh -> modes -> (simulation, as the crates grow) -> report.
     Pipeline(pipeline::PipelineArgs),
+    /// Studies of what accuracy costs in time: tables and PNG plots.
+    Study(study::StudyArgs),
     /// Benchmarks with tables (eigen: flexmb vs scipy/ARPACK on the same matrices).
     Bench(bench::BenchArgs),
 }
@@ -50,6 +54,7 @@ fn main() {
         Command::Simulate(a) => simulate_cmd::run_simulate(a),
         Command::Pipeline(a) => pipeline::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Study(a) => study::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e}");

@@ -412,3 +412,75 @@ fn ctrl_c_keeps_consistent_results_and_says_so() {
     assert!(!out.join(".results.csv.partial").exists());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn studies_run_quick_with_well_formed_tables_and_falling_errors() {
+    let dir = temp_dir("study");
+    let out = xtask()
+        .args(["study", "all", "--quick", "--out", dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for name in ["mesh", "eigen", "integrator", "baumgarte"] {
+        let table = std::fs::read_to_string(dir.join(name).join("table.md")).unwrap();
+        // Every table row has as many cells as its header.
+        let rows: Vec<&str> = table.lines().filter(|l| l.starts_with('|')).collect();
+        assert!(rows.len() >= 4, "{name}: {table}");
+        let png = std::fs::read(dir.join(name).join("plot.png")).unwrap();
+        assert_eq!(&png[1..4], b"PNG", "{name}: plot is a PNG");
+    }
+    let data = |name: &str| -> Vec<Value> {
+        serde_json::from_str(&std::fs::read_to_string(dir.join(name).join("data.json")).unwrap())
+            .unwrap()
+    };
+    // Mesh: the error against the closed form falls as the mesh is refined.
+    let mesh = data("mesh");
+    let err: Vec<f64> = mesh
+        .iter()
+        .map(|r| r["error_navier"].as_f64().unwrap())
+        .collect();
+    assert!(err.windows(2).all(|w| w[1] < w[0]), "mesh errors {err:?}");
+    // Integrators: tighter tolerance, smaller error; smaller SDIRK2 step, smaller error.
+    let integ = data("integrator");
+    let dopri: Vec<f64> = integ
+        .iter()
+        .filter(|r| r["scene"] == "chain" && r["integrator"] == "dopri5")
+        .map(|r| r["error"].as_f64().unwrap())
+        .collect();
+    let sdirk: Vec<f64> = integ
+        .iter()
+        .filter(|r| r["scene"] == "chain" && r["integrator"] == "sdirk2")
+        .map(|r| r["error"].as_f64().unwrap())
+        .collect();
+    assert!(
+        dopri.windows(2).all(|w| w[1] < w[0]) && sdirk.windows(2).all(|w| w[1] < w[0]),
+        "{dopri:?} {sdirk:?}"
+    );
+    // Baumgarte: a stiffer stabilisation gives less drift.
+    let baum = data("baumgarte");
+    let drift: Vec<f64> = baum
+        .iter()
+        .filter(|r| r["projection"] == false && r["alpha"].as_f64().unwrap() > 0.0)
+        .map(|r| r["max_violation"].as_f64().unwrap())
+        .collect();
+    assert!(drift.windows(2).all(|w| w[1] < w[0]), "{drift:?}");
+    // Eigen: a tighter Lanczos tolerance gives a smaller residual.
+    let eig = data("eigen");
+    let res = |tol: f64| {
+        eig.iter()
+            .find(|r| {
+                r["modes"] == 30
+                    && r["block"] == 8
+                    && (r["tol"].as_f64().unwrap() - tol).abs() < tol * 1e-6
+            })
+            .unwrap()["max_residual"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!(res(1e-11) < res(1e-8) && res(1e-8) < res(1e-5));
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -12,6 +12,7 @@
 //! - [`model`]: the model file; [`io`]: Matrix Market, VTK and result files.
 
 pub mod analysis;
+pub mod analytic;
 pub mod assembly;
 pub mod eigen;
 pub mod element;

@@ -1,0 +1,116 @@
+//! PNG plots for the studies (plotters, pure Rust, with the embedded DejaVu Sans font).
+
+use crate::util::AnyResult;
+use plotters::prelude::*;
+use std::path::Path;
+
+/// One curve: a label and (x, y) points.
+pub struct Series {
+    pub label: String,
+    pub points: Vec<(f64, f64)>,
+}
+
+fn register_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            include_bytes!("../assets/DejaVuSans.ttf"),
+        );
+    });
+}
+
+/// A log-log (or lin-log) line plot with markers, written to `path` (PNG, 900 x 600).
+pub fn loglog(
+    path: &Path,
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    series: &[Series],
+    log_x: bool,
+) -> AnyResult<()> {
+    register_font();
+    let pts: Vec<(f64, f64)> = series
+        .iter()
+        .flat_map(|s| s.points.iter().copied())
+        .filter(|(x, y)| x.is_finite() && y.is_finite() && *y > 0.0 && (!log_x || *x > 0.0))
+        .collect();
+    if pts.is_empty() {
+        return Err(format!("{}: nothing to plot", path.display()).into());
+    }
+    let (mut x0, mut x1) = pts
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.0), b.max(p.0)));
+    let (mut y0, mut y1) = pts
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.1), b.max(p.1)));
+    if log_x {
+        x0 /= 1.5;
+        x1 *= 1.5;
+    } else {
+        let pad = 0.05 * (x1 - x0).max(1e-12);
+        x0 -= pad;
+        x1 += pad;
+    }
+    y0 /= 2.0;
+    y1 *= 2.0;
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    let tmp = path.with_extension("tmp.png");
+    {
+        let root = BitMapBackend::new(&tmp, (900, 600)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let colors = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
+        macro_rules! draw {
+            ($chart:expr) => {{
+                let mut chart = $chart;
+                chart
+                    .configure_mesh()
+                    .x_desc(xlabel)
+                    .y_desc(ylabel)
+                    .x_label_formatter(&|v| format!("{:.2e}", v))
+                    .y_label_formatter(&|v| format!("{:.0e}", v))
+                    .draw()?;
+                for (k, s) in series.iter().enumerate() {
+                    let c = colors[k % colors.len()];
+                    let p: Vec<(f64, f64)> = s
+                        .points
+                        .iter()
+                        .copied()
+                        .filter(|(x, y)| x.is_finite() && *y > 0.0 && (!log_x || *x > 0.0))
+                        .collect();
+                    chart
+                        .draw_series(LineSeries::new(p.clone(), c.stroke_width(2)))?
+                        .label(s.label.clone())
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
+                    chart.draw_series(p.iter().map(|&q| Circle::new(q, 4, c.filled())))?;
+                }
+                chart
+                    .configure_series_labels()
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK)
+                    .draw()?;
+            }};
+        }
+        if log_x {
+            let mut b = ChartBuilder::on(&root);
+            b.caption(title, ("sans-serif", 22))
+                .margin(15)
+                .x_label_area_size(45)
+                .y_label_area_size(70);
+            draw!(b.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?);
+        } else {
+            let mut b = ChartBuilder::on(&root);
+            b.caption(title, ("sans-serif", 22))
+                .margin(15)
+                .x_label_area_size(45)
+                .y_label_area_size(70);
+            draw!(b.build_cartesian_2d(x0..x1, (y0..y1).log_scale())?);
+        }
+        root.present()?;
+    }
+    std::fs::rename(&tmp, path)?;
+    Ok(())
+}

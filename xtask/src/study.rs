@@ -1,0 +1,372 @@
+//! `cargo xtask study NAME [--quick] [--out DIR]`: what accuracy costs in time. Each study
+//! writes `DIR/NAME/table.md`, `DIR/NAME/data.json` and `DIR/NAME/plot.png`, and prints the
+//! table. Errors are against a closed form or a finer reference computed by the same code,
+//! named in each table. `all` runs every study.
+
+use crate::plot::{loglog, Series};
+use crate::util::{write_text, AnyResult};
+use clap::Args;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Args, Debug)]
+pub struct StudyArgs {
+    /// `mesh`, `eigen`, `integrator`, `baumgarte` or `all`.
+    pub name: String,
+    /// Small sizes (seconds; what CI runs).
+    #[arg(long)]
+    pub quick: bool,
+    #[arg(long, default_value = "out/studies")]
+    pub out: PathBuf,
+}
+
+pub fn run(a: StudyArgs) -> AnyResult<()> {
+    let names: Vec<&str> = match a.name.as_str() {
+        "all" => vec!["mesh", "eigen", "integrator", "baumgarte"],
+        n @ ("mesh" | "eigen" | "integrator" | "baumgarte") => vec![n],
+        "modes" | "coupling" => return Err(format!("study \"{}\" needs flexible bodies in mbd (issue 5); available: mesh, eigen, integrator, baumgarte, all", a.name).into()),
+        other => return Err(format!("unknown study \"{other}\"; available: mesh, eigen, integrator, baumgarte, all").into()),
+    };
+    for n in names {
+        let dir = a.out.join(n);
+        std::fs::create_dir_all(&dir)?;
+        let table = match n {
+            "mesh" => mesh(&dir, a.quick)?,
+            "eigen" => eigen(&dir, a.quick)?,
+            "integrator" => integrator(&dir, a.quick)?,
+            _ => baumgarte(&dir, a.quick)?,
+        };
+        println!("{table}");
+        write_text(&dir.join("table.md"), &table)?;
+    }
+    Ok(())
+}
+
+fn save(dir: &Path, rows: &[Value]) -> AnyResult<()> {
+    write_text(&dir.join("data.json"), &serde_json::to_string_pretty(rows)?)
+}
+
+/// Simply supported square aluminium plate (1 m, h = 10 mm): first ten frequencies against
+/// the Navier solution of Mindlin theory and against the finest mesh.
+fn mesh(dir: &Path, quick: bool) -> AnyResult<String> {
+    let sizes: &[usize] = if quick {
+        &[8, 16, 32]
+    } else {
+        &[8, 16, 32, 64, 128]
+    };
+    let (e, nu, rho, h) = (7.0e10f64, 0.3f64, 2700.0f64, 0.01f64);
+    let d = e * h.powi(3) / (12.0 * (1.0 - nu * nu));
+    let s = 5.0 / 6.0 * e / (2.0 * (1.0 + nu)) * h;
+    let exact = fem::analytic::navier_mindlin(
+        1.0,
+        1.0,
+        [d, nu * d, d, (1.0 - nu) / 2.0 * d],
+        [s, s],
+        rho * h,
+        rho * h.powi(3) / 12.0,
+        10,
+    );
+    let mut results = Vec::new();
+    for &n in sizes {
+        let toml = format!(
+            "[mesh]\nrect = {{ lx = 1.0, ly = 1.0, nx = {n}, ny = {n} }}\n[[section]]\nelements = \"all\"\nkind = \"isotropic\"\nE = {e}\nnu = {nu}\ndensity = {rho}\nthickness = {h}\n[[fix]]\nnodes = \"x0\"\ndofs = [3, 4]\n[[fix]]\nnodes = \"x1\"\ndofs = [3, 4]\n[[fix]]\nnodes = \"y0\"\ndofs = [3, 5]\n[[fix]]\nnodes = \"y1\"\ndofs = [3, 5]\n[[fix]]\nnodes = \"all\"\ndofs = [1, 2, 6]\n"
+        );
+        let model = fem::Model::from_toml(&toml, Path::new("study-mesh.toml"))?;
+        let t = Instant::now();
+        let r = fem::analysis::modal_analysis(
+            &model,
+            &fem::eigen::EigenOptions {
+                modes: 10,
+                ..Default::default()
+            },
+        )?;
+        let time = t.elapsed().as_secs_f64();
+        let w: Vec<f64> = r
+            .solution
+            .eigenvalues
+            .iter()
+            .map(|l| l.max(0.0).sqrt())
+            .collect();
+        results.push((n, r.system.dofs.free, w, time));
+    }
+    let finest = results.last().unwrap().2.clone();
+    let mut table = String::from("Mesh density vs error of the first ten frequencies of a simply supported square plate (1 m, h/a = 0.01, MITC4). Reference: Navier solution of Mindlin theory (closed form) and the finest mesh.\n\n| n x n | DOF | max error vs Navier | rate | max error vs finest | assembly + eigen s |\n|---:|---:|---:|---:|---:|---:|\n");
+    let mut rows = Vec::new();
+    let (mut s1, mut s2) = (
+        Series {
+            label: "vs Navier (closed form)".into(),
+            points: vec![],
+        },
+        Series {
+            label: "vs finest mesh".into(),
+            points: vec![],
+        },
+    );
+    let mut prev: Option<f64> = None;
+    for (k, (n, dofs, w, time)) in results.iter().enumerate() {
+        let err: f64 = w
+            .iter()
+            .zip(&exact)
+            .map(|(a, b)| (a - b).abs() / b)
+            .fold(0.0, f64::max);
+        let errf: f64 = w
+            .iter()
+            .zip(&finest)
+            .map(|(a, b)| (a - b).abs() / b)
+            .fold(0.0, f64::max);
+        let rate = prev.map(|p| (p / err).log2());
+        prev = Some(err);
+        table.push_str(&format!(
+            "| {n} | {dofs} | {err:.3e} | {} | {} | {time:.3} |\n",
+            rate.map_or("-".into(), |r| format!("{r:.2}")),
+            if k + 1 == results.len() {
+                "(reference)".into()
+            } else {
+                format!("{errf:.3e}")
+            }
+        ));
+        s1.points.push((*time, err));
+        if k + 1 < results.len() {
+            s2.points.push((*time, errf));
+        }
+        rows.push(json!({"n": n, "dofs": dofs, "error_navier": err, "error_finest": errf, "time_s": time, "rate": rate}));
+    }
+    save(dir, &rows)?;
+    loglog(
+        &dir.join("plot.png"),
+        "Mesh: frequency error vs time",
+        "assembly + eigen time [s]",
+        "max relative error, first 10 modes",
+        &[s1, s2],
+        true,
+    )?;
+    Ok(table)
+}
+
+/// Lanczos settings on the cantilevered sandwich panel: modes requested, block size and
+/// tolerance vs time and the largest residual.
+fn eigen(dir: &Path, quick: bool) -> AnyResult<String> {
+    let (nx, ny) = if quick { (36, 20) } else { (174, 95) };
+    let model = fem::Model::from_toml(
+        &crate::bench::panel_model(nx, ny),
+        Path::new("study-eigen.toml"),
+    )?;
+    let sys = fem::assembly::assemble(&model);
+    let mut table = format!("Lanczos settings vs time and residual, cantilevered sandwich panel, {} DOF. Residual: max over modes of ||K phi - lambda M phi|| / ||K phi|| (floor ~ eps ||K|| / lambda).\n\n| modes | block | tol | eigensolve s | restarts | block applications | max residual |\n|---:|---:|---:|---:|---:|---:|---:|\n", sys.dofs.free);
+    let mut rows = Vec::new();
+    let mut by_tol = Series {
+        label: "tolerance sweep (30 modes, block 8)".into(),
+        points: vec![],
+    };
+    let configs: Vec<(usize, usize, f64)> = vec![
+        (10, 8, 1e-11),
+        (30, 8, 1e-11),
+        (60, 8, 1e-11),
+        (30, 4, 1e-11),
+        (30, 16, 1e-11),
+        (30, 8, 1e-5),
+        (30, 8, 1e-8),
+    ];
+    for (modes, block, tol) in configs {
+        let opts = fem::eigen::EigenOptions {
+            modes,
+            lanczos: fem::eigen::LanczosSettings {
+                block,
+                tol,
+                ..Default::default()
+            },
+            dense_below: 0,
+            sturm_check: false,
+            ..Default::default()
+        };
+        let sol = fem::eigen::solve(&sys.k, &sys.m, &opts)?;
+        let res = sol.residuals.iter().fold(0.0f64, |m, v| m.max(*v));
+        let t = sol.timing.eigensolve + sol.timing.factorization + sol.timing.symbolic;
+        table.push_str(&format!(
+            "| {modes} | {block} | {tol:.0e} | {t:.3} | {} | {} | {res:.2e} |\n",
+            sol.restarts, sol.operator_applications
+        ));
+        if modes == 30 && block == 8 {
+            by_tol.points.push((t, res));
+        }
+        rows.push(json!({"modes": modes, "block": block, "tol": tol, "time_s": t, "restarts": sol.restarts, "applications": sol.operator_applications, "max_residual": res}));
+    }
+    by_tol.points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    save(dir, &rows)?;
+    loglog(
+        &dir.join("plot.png"),
+        "Eigen: residual vs time (tolerance sweep)",
+        "factor + Lanczos time [s]",
+        "max residual",
+        &[by_tol],
+        true,
+    )?;
+    Ok(table)
+}
+
+fn simulate_scene(toml: &str) -> AnyResult<(mbd::simulate::Summary, Vec<f64>, Vec<String>)> {
+    let scene = mbd::scene::Scene::from_toml(toml, Path::new("study.toml"))?;
+    let (model, init) = scene.build("study.toml")?;
+    let settings = mbd::simulate::Settings::from_spec(&scene.simulation);
+    let mut last = Vec::new();
+    let summary = mbd::simulate::run(&model, &init, &settings, &mut |r| {
+        last = r.to_vec();
+        Ok(())
+    })?;
+    Ok((summary, last, mbd::simulate::columns(&model)))
+}
+
+/// Work-precision diagram: error of the last body's position at t_end vs wall time, for
+/// DOPRI5 over tolerances and SDIRK2 over steps, on the smooth chain and on a stiff scene.
+fn integrator(dir: &Path, quick: bool) -> AnyResult<String> {
+    let n = if quick { 3 } else { 10 };
+    let t_end = 2.0;
+    let pos = |last: &[f64], cols: &[String], body: &str| -> [f64; 3] {
+        let c = |s: &str| {
+            last[cols
+                .iter()
+                .position(|x| x == &format!("{body}.{s}"))
+                .unwrap()]
+        };
+        [c("x"), c("y"), c("z")]
+    };
+    let dist = |a: [f64; 3], b: [f64; 3]| {
+        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+    };
+    let last_body = format!("link{}", n - 1);
+    let base = crate::bench::chain_scene(n, t_end, 1e-12);
+    let (_, last, cols) = simulate_scene(&base)?;
+    let reference = pos(&last, &cols, &last_body);
+    let mut table = format!("Work-precision, {n}-link chain, {t_end} s: error = |last body position - reference| (m); reference: DOPRI5 at rtol 1e-12.\n\n| scene | integrator | setting | steps | wall s | error m |\n|---|---|---:|---:|---:|---:|\n");
+    let mut rows = Vec::new();
+    let mut sd = Series {
+        label: "DOPRI5 (rtol 1e-3 .. 1e-10)".into(),
+        points: vec![],
+    };
+    let mut ss = Series {
+        label: "SDIRK2 (fixed step)".into(),
+        points: vec![],
+    };
+    let rtols: &[f64] = if quick {
+        &[1e-3, 1e-5, 1e-7, 1e-9]
+    } else {
+        &[1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10]
+    };
+    for &rtol in rtols {
+        let (s, last, cols) = simulate_scene(&crate::bench::chain_scene(n, t_end, rtol))?;
+        let e = dist(pos(&last, &cols, &last_body), reference);
+        table.push_str(&format!(
+            "| chain | dopri5 | rtol {rtol:.0e} | {} | {:.4} | {e:.3e} |\n",
+            s.steps, s.wall_s
+        ));
+        sd.points.push((s.wall_s, e));
+        rows.push(json!({"scene": "chain", "integrator": "dopri5", "rtol": rtol, "steps": s.steps, "wall_s": s.wall_s, "error": e}));
+    }
+    let steps: &[f64] = if quick {
+        &[4e-3, 2e-3, 1e-3]
+    } else {
+        &[8e-3, 4e-3, 2e-3, 1e-3]
+    };
+    for &h in steps {
+        let scene = crate::bench::chain_scene(n, t_end, 1e-8).replace(
+            "max_step = 0.05",
+            &format!("max_step = {h}\nintegrator = \"sdirk2\""),
+        );
+        let (s, last, cols) = simulate_scene(&scene)?;
+        let e = dist(pos(&last, &cols, &last_body), reference);
+        table.push_str(&format!(
+            "| chain | sdirk2 | h {h:.1e} | {} | {:.4} | {e:.3e} |\n",
+            s.steps, s.wall_s
+        ));
+        ss.points.push((s.wall_s, e));
+        rows.push(json!({"scene": "chain", "integrator": "sdirk2", "h": h, "steps": s.steps, "wall_s": s.wall_s, "error": e}));
+    }
+    // Stiff scene: a rod on a pivot held by a spring 1e6 x stiffer than gravity's m g / L.
+    // DOPRI5's step count stops falling as the tolerance loosens: it is then limited by
+    // stability (h ~ 3.3 / omega), not accuracy.
+    let k: f64 = 1e6 * 2.0 * 9.81 / 1.2;
+    let omega = (k * 0.36 / (2.0 * 1.44 / 3.0)).sqrt();
+    table.push_str(&format!("\nStiff scene: rod pendulum with a spring of stiffness {k:.2e} N/m (fast mode omega ~ {omega:.0} rad/s, explicit stability limit ~ {:.1e} s, {:.0} steps per second of simulated time).\n\n| integrator | setting | steps (1 s) | wall s | stability-limited |\n|---|---:|---:|---:|:-:|\n", 3.3 / omega, omega / 3.3));
+    let stiff = |integrator: &str, setting: &str| {
+        format!("[simulation]\nend_time = 1.0\noutput_step = 0.01\nintegrator = \"{integrator}\"\n{setting}\n[effects]\ngravity = [0.0, 0.0, -9.81]\n[[body]]\nname = \"rod\"\nmass = 2.0\ninertia = [0.24, 0.24, 1e-4]\nposition = [0.0, 0.0, -0.6]\nangular_velocity = [0.0, 0.5, 0.0]\nvelocity = [-0.3, 0.0, 0.0]\n[[joint]]\nname = \"pivot\"\nkind = \"revolute\"\nbody1 = \"ground\"\nbody2 = \"rod\"\npoint = [0.0, 0.0, 0.0]\naxis = [0.0, 1.0, 0.0]\n[[force]]\nkind = \"tsda\"\nbody1 = \"ground\"\nbody2 = \"rod\"\npoint1 = [0.3, 0.0, -0.6]\npoint2 = [0.0, 0.0, -0.6]\nstiffness = {k}\nfree_length = 0.3\n")
+    };
+    for rtol in [1e-2, 1e-4, 1e-6] {
+        let (s, _, _) = simulate_scene(&stiff(
+            "dopri5",
+            &format!("rtol = {rtol}\natol = {}", rtol * 1e-2),
+        ))?;
+        // Within 3x of the stability count: the step is set by stability, not accuracy.
+        let limited = (s.steps as f64) < 3.0 * omega / 3.3;
+        table.push_str(&format!(
+            "| dopri5 | rtol {rtol:.0e} | {} | {:.4} | {} |\n",
+            s.steps,
+            s.wall_s,
+            if limited { "yes" } else { "no" }
+        ));
+        rows.push(json!({"scene": "stiff", "integrator": "dopri5", "rtol": rtol, "steps": s.steps, "wall_s": s.wall_s, "stability_limited": limited}));
+    }
+    for h in [1e-2, 1e-3] {
+        let (s, _, _) = simulate_scene(&stiff("sdirk2", &format!("max_step = {h}")))?;
+        table.push_str(&format!(
+            "| sdirk2 | h {h:.0e} | {} | {:.4} | no |\n",
+            s.steps, s.wall_s
+        ));
+        rows.push(json!({"scene": "stiff", "integrator": "sdirk2", "h": h, "steps": s.steps, "wall_s": s.wall_s}));
+    }
+    save(dir, &rows)?;
+    loglog(
+        &dir.join("plot.png"),
+        "Integrators: work-precision (chain)",
+        "wall time [s]",
+        "error [m]",
+        &[sd, ss],
+        true,
+    )?;
+    Ok(table)
+}
+
+/// Baumgarte alpha = beta and projection vs constraint drift and step count (3-link chain,
+/// loose tolerance rtol 1e-5, 5 s).
+fn baumgarte(dir: &Path, quick: bool) -> AnyResult<String> {
+    let t_end = if quick { 2.0 } else { 10.0 };
+    let mut table = format!("Baumgarte stabilisation vs constraint drift, 3-link chain, {t_end} s, DOPRI5 rtol 1e-5. Drift: max |Phi| over the output rows.\n\n| alpha = beta 1/s | projection | steps | max violation | wall s |\n|---:|:-:|---:|---:|---:|\n");
+    let mut rows = Vec::new();
+    let mut sv = Series {
+        label: "max violation".into(),
+        points: vec![],
+    };
+    for (alpha, proj) in [
+        (0.0, false),
+        (1.0, false),
+        (10.0, false),
+        (100.0, false),
+        (1000.0, false),
+        (0.0, true),
+    ] {
+        let mut scene = crate::bench::chain_scene(3, t_end, 1e-5).replace("max_step = 0.05", &format!("max_step = 0.05\nbaumgarte_alpha = {alpha}\nbaumgarte_beta = {alpha}\nprojection = {proj}"));
+        scene = scene.replace(&format!("output_step = {t_end}"), "output_step = 0.01");
+        let (s, _, _) = simulate_scene(&scene)?;
+        table.push_str(&format!(
+            "| {alpha} | {} | {} | {:.3e} | {:.4} |\n",
+            if proj { "on" } else { "off" },
+            s.steps,
+            s.max_constraint_violation,
+            s.wall_s
+        ));
+        if !proj && alpha > 0.0 {
+            sv.points.push((alpha, s.max_constraint_violation));
+        }
+        rows.push(json!({"alpha": alpha, "projection": proj, "steps": s.steps, "max_violation": s.max_constraint_violation, "wall_s": s.wall_s}));
+    }
+    save(dir, &rows)?;
+    loglog(
+        &dir.join("plot.png"),
+        "Baumgarte: drift vs alpha = beta",
+        "alpha = beta [1/s]",
+        "max constraint violation",
+        &[sv],
+        true,
+    )?;
+    Ok(table)
+}
