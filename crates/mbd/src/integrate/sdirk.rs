@@ -1,13 +1,16 @@
 //! 2-stage L-stable SDIRK, order 2 (Alexander, *SIAM J. Numer. Anal.* 14, 1977):
 //! `gamma = 1 - 1/sqrt(2)`, `k1 = f(y + h gamma k1)`, `k2 = f(y + h (1 - gamma) k1 + h gamma k2)`,
 //! `y1 = y + h (1 - gamma) k1 + h gamma k2`. Fixed step; the Jacobian is formed by forward
-//! differences once per step and `I - h gamma J` is LU-factored (faer) for both stages'
-//! simplified Newton iterations. Dense output: cubic Hermite from y0, f0, y1, f1.
+//! differences and `I - h gamma J` is LU-factored (faer) for both stages' simplified
+//! Newton iterations, reused for up to 20 steps (refreshed at once when Newton fails). Dense output: cubic Hermite from y0, f0, y1, f1.
 
 use super::{Stats, Step, StepError, System};
 use faer::linalg::solvers::PartialPivLu;
 use faer::linalg::solvers::Solve;
 use faer::Mat;
+
+/// Steps between refreshes of the iteration matrix.
+const REFRESH: usize = 20;
 
 pub struct Sdirk2 {
     pub h: f64,
@@ -23,6 +26,9 @@ pub struct Sdirk2 {
     tmp: Vec<f64>,
     tmp2: Vec<f64>,
     rhs: Mat<f64>,
+    lu: Option<PartialPivLu<f64>>,
+    lu_h: f64,
+    lu_age: usize,
     t0: f64,
     t1: f64,
     pub stats: Stats,
@@ -45,6 +51,9 @@ impl Sdirk2 {
             tmp: v(),
             tmp2: v(),
             rhs: Mat::zeros(n, 1),
+            lu: None,
+            lu_h: 0.0,
+            lu_age: 0,
             t0: 0.0,
             t1: 0.0,
             stats: Stats::default(),
@@ -68,7 +77,69 @@ impl Sdirk2 {
         if !sys.rhs(t, y, &mut self.f0) {
             return Err(StepError::Evaluation(t));
         }
-        // Forward-difference Jacobian.
+        self.stats.evaluations += 1;
+        // The iteration matrix I - h gamma J is kept across steps (simplified Newton):
+        // refreshed when h changes, every REFRESH steps, or when Newton fails with a stale
+        // one. A finite-difference Jacobian costs n + 1 evaluations and an n x n LU.
+        let hg = h * self.gamma;
+        let mut fresh = false;
+        if self.lu.is_none() || self.lu_h != h || self.lu_age >= REFRESH {
+            self.refresh(sys, t, y, h)?;
+            fresh = true;
+        }
+        // Stage 1: k1 = f(t + gamma h, y + h gamma k1), start from f0.
+        self.k1.copy_from_slice(&self.f0);
+        let lu = self.lu.take().expect("iteration matrix");
+        let mut r = self.newton(sys, &lu, t + hg, h, true);
+        self.lu = Some(lu);
+        if r.is_err() && !fresh {
+            self.refresh(sys, t, y, h)?;
+            fresh = true;
+            self.k1.copy_from_slice(&self.f0);
+            let lu = self.lu.take().expect("iteration matrix");
+            r = self.newton(sys, &lu, t + hg, h, true);
+            self.lu = Some(lu);
+        }
+        r?;
+        self.lu_age += 1;
+        // Stage 2.
+        self.k2.copy_from_slice(&self.k1);
+        let lu = self.lu.take().expect("iteration matrix");
+        let mut r = self.newton(sys, &lu, t + h, h, false);
+        self.lu = Some(lu);
+        if r.is_err() && !fresh {
+            // Redo the whole step with a fresh iteration matrix.
+            self.refresh(sys, t, y, h)?;
+            self.k1.copy_from_slice(&self.f0);
+            let lu = self.lu.take().expect("iteration matrix");
+            self.newton(sys, &lu, t + hg, h, true)?;
+            self.k2.copy_from_slice(&self.k1);
+            r = self.newton(sys, &lu, t + h, h, false);
+            self.lu = Some(lu);
+        }
+        r?;
+        for i in 0..n {
+            self.y1[i] =
+                self.y0[i] + h * ((1.0 - self.gamma) * self.k1[i] + self.gamma * self.k2[i]);
+        }
+        y.copy_from_slice(&self.y1);
+        // f1 = k2 (the stage ends at y1: stiffly accurate).
+        self.f1.copy_from_slice(&self.k2);
+        self.t0 = t;
+        self.t1 = t + h;
+        self.stats.steps += 1;
+        Ok(())
+    }
+
+    /// f0 at (t, y), the forward-difference Jacobian and the LU of `I - h gamma J`.
+    fn refresh(
+        &mut self,
+        sys: &mut dyn System,
+        t: f64,
+        y: &[f64],
+        h: f64,
+    ) -> Result<(), StepError> {
+        let n = y.len();
         for c in 0..n {
             let d = 1e-7 * y[c].abs().max(1e-5);
             self.tmp.copy_from_slice(y);
@@ -80,7 +151,7 @@ impl Sdirk2 {
                 self.jac[(r, c)] = (self.tmp2[r] - self.f0[r]) / d;
             }
         }
-        self.stats.evaluations += n + 1;
+        self.stats.evaluations += n;
         self.stats.jacobians += 1;
         let hg = h * self.gamma;
         let iter = Mat::<f64>::from_fn(
@@ -88,23 +159,9 @@ impl Sdirk2 {
             n,
             |r, c| if r == c { 1.0 } else { 0.0 } - hg * self.jac[(r, c)],
         );
-        let lu = PartialPivLu::new(iter.as_ref());
-        // Stage 1: k1 = f(t + gamma h, y + h gamma k1), start from f0.
-        self.k1.copy_from_slice(&self.f0);
-        self.newton(sys, &lu, t + hg, h, true)?;
-        // Stage 2.
-        self.k2.copy_from_slice(&self.k1);
-        self.newton(sys, &lu, t + h, h, false)?;
-        for i in 0..n {
-            self.y1[i] =
-                self.y0[i] + h * ((1.0 - self.gamma) * self.k1[i] + self.gamma * self.k2[i]);
-        }
-        y.copy_from_slice(&self.y1);
-        // f1 = k2 (the stage ends at y1: stiffly accurate).
-        self.f1.copy_from_slice(&self.k2);
-        self.t0 = t;
-        self.t1 = t + h;
-        self.stats.steps += 1;
+        self.lu = Some(PartialPivLu::new(iter.as_ref()));
+        self.lu_h = h;
+        self.lu_age = 0;
         Ok(())
     }
 
