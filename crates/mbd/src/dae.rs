@@ -96,6 +96,8 @@ pub struct Workspace {
     pub n_active: usize,
     /// Rows of kinematic latches in effect.
     pub lock_on: Vec<bool>,
+    /// The (at most two) bodies each row touches, `usize::MAX` for ground.
+    pub row_bodies: Vec<[usize; 2]>,
     stack: MemBuffer,
     /// Unwrapped joint angles from the last accepted step (RSDA, latches, output).
     pub angle_ref: Vec<f64>,
@@ -142,6 +144,7 @@ impl Workspace {
             active: (0..rows).collect(),
             n_active: model.rows,
             lock_on: vec![false; model.latches.len()],
+            row_bodies: row_bodies(model, rows),
             stack: MemBuffer::new(req),
             angle_ref: vec![0.0; model.joints.len()],
             effect_time: vec![0.0; model.forces.len() + 2],
@@ -224,36 +227,56 @@ fn solve_accelerations(
     ws: &mut Workspace,
 ) -> bool {
     let l = ws.layout;
-    let nb = l.bodies;
-    let n = 6 * nb;
     ws.lambda.iter_mut().for_each(|v| *v = 0.0);
     let m = ws.n_active;
     if m > 0 {
         constraints(model, t, y, ws);
         let baum = model.baumgarte;
-        // M^-1 Phi_a^T (column buffer of the workspace, no allocation).
-        minv_phi_t(model, &ws.phi_q, &ws.active[..m], ws.minv_phit.as_mut());
-        // S = Phi_a M^-1 Phi_a^T; rhs = Phi_a M^-1 Q - gamma_stab.
+        // Each row touches at most two bodies (`row_bodies`): M^-1 Phi_a^T, Phi_dot, the
+        // Schur complement and Phi M^-1 Q are formed on those 6-column blocks only (the
+        // rest of Phi_q is zero), O(m^2) instead of O(m^2 n).
+        for (c, &row) in ws.active[..m].iter().enumerate() {
+            for &b in ws.row_bodies[row].iter().filter(|&&b| b != usize::MAX) {
+                let body = &model.bodies[b];
+                for k in 0..3 {
+                    ws.minv_phit[(6 * b + k, c)] = ws.phi_q[(row, 6 * b + k)] / body.mass;
+                }
+                let rot = Vector3::new(
+                    ws.phi_q[(row, 6 * b + 3)],
+                    ws.phi_q[(row, 6 * b + 4)],
+                    ws.phi_q[(row, 6 * b + 5)],
+                );
+                let x = body.inertia_b_inv * rot;
+                for k in 0..3 {
+                    ws.minv_phit[(6 * b + 3 + k, c)] = x[k];
+                }
+            }
+        }
         for (r, &row) in ws.active[..m].iter().enumerate() {
             let mut phidot = ws.phi_t[row];
             let mut pq = 0.0;
-            for d in 0..n {
-                let vd = if d % 6 < 3 {
-                    y[l.v(d / 6) + d % 6]
-                } else {
-                    y[l.w(d / 6) + d % 6 - 3]
-                };
-                phidot += ws.phi_q[(row, d)] * vd;
-            }
-            for c in 0..m {
-                let mut s = 0.0;
-                for d in 0..n {
-                    s += ws.phi_q[(row, d)] * ws.minv_phit[(d, c)];
+            let br = ws.row_bodies[row];
+            for &b in br.iter().filter(|&&b| b != usize::MAX) {
+                for k in 0..3 {
+                    phidot += ws.phi_q[(row, 6 * b + k)] * y[l.v(b) + k]
+                        + ws.phi_q[(row, 6 * b + 3 + k)] * y[l.w(b) + k];
                 }
-                ws.schur[(r, c)] = s;
+                for d in 6 * b..6 * b + 6 {
+                    pq += ws.minv_phit[(d, r)] * ws.q[d];
+                }
             }
-            for d in 0..n {
-                pq += ws.minv_phit[(d, r)] * ws.q[d];
+            for (c, &col) in ws.active[..m].iter().enumerate() {
+                let bc = ws.row_bodies[col];
+                let mut sum = 0.0;
+                for &b in br
+                    .iter()
+                    .filter(|&&b| b != usize::MAX && (b == bc[0] || b == bc[1]))
+                {
+                    for d in 6 * b..6 * b + 6 {
+                        sum += ws.phi_q[(row, d)] * ws.minv_phit[(d, c)];
+                    }
+                }
+                ws.schur[(r, c)] = sum;
             }
             let gamma =
                 ws.gamma[row] - 2.0 * baum.alpha * phidot - baum.beta * baum.beta * ws.phi[row];
@@ -396,4 +419,26 @@ pub fn minv_phi_t(model: &Model, phi_q: &Mat<f64>, rows: &[usize], mut out: faer
             }
         }
     }
+}
+
+fn row_bodies(model: &Model, rows: usize) -> Vec<[usize; 2]> {
+    let id = |b: BodyRef| match b {
+        BodyRef::Body(i) => i,
+        BodyRef::Ground => usize::MAX,
+    };
+    let mut out = vec![[usize::MAX; 2]; rows];
+    for j in &model.joints {
+        for r in j.row0..j.row0 + j.rows() {
+            out[r] = [id(j.m1.body), id(j.m2.body)];
+        }
+    }
+    let mut r = model.rows;
+    for latch in &model.latches {
+        if latch.kind == crate::model::LatchKind::Kinematic {
+            let j = &model.joints[latch.joint];
+            out[r] = [id(j.m1.body), id(j.m2.body)];
+            r += 1;
+        }
+    }
+    out
 }
