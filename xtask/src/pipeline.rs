@@ -1,7 +1,7 @@
 //! `cargo xtask pipeline`: the main job. Today it runs stage 1 of the paper's procedure
 //! that exists so far, the `fem` modal analysis of the default satellite panel, and says
 //! so in its report; the modal body file, the multibody runs and the studies join as the
-//! `modes` and `mbd` crates land (issues 3 to 6).
+//! crates join the pipeline (issues 5 and 6: flexible bodies in `mbd`, the deployment).
 
 use crate::util::{write_text, AnyResult};
 use clap::Args;
@@ -91,7 +91,7 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
     let t = Instant::now();
     let mut md = String::new();
     md.push_str("# flexmb pipeline report\n\n");
-    md.push_str("**Status:** only stage 1 of the paper's procedure (Fig. 2) runs today: the `fem` modal analysis of the default panel with its hinge nodes held (fixed-interface normal modes). The modal body file (`modes`), the rigid and flexible multibody runs (`mbd`), static-mode selection and the convergence test come with issues 3 to 6.\n\n");
+    md.push_str("**Status:** only stage 1 of the paper's procedure (Fig. 2) runs today: the `fem` modal analysis of the default panel with its hinge nodes held (fixed-interface normal modes). The modal body file (`cargo xtask modes`) and rigid multibody simulation (`cargo xtask simulate`) exist as commands; the rigid and flexible satellite runs, static-mode selection and the convergence test join the pipeline with issues 5 and 6.\n\n");
     md.push_str(&format!(
         "Model: `{}` ({} nodes, {} elements, {} free DOFs, units {}).\n\n",
         model_file.display(),
@@ -145,6 +145,6 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
         a.out.join("report.md").display(),
         t0.elapsed().as_secs_f64()
     );
-    eprintln!("note: only the fem modal stage exists so far; the multibody simulation arrives with issues 3-6");
+    eprintln!("note: only the fem modal stage exists so far; the satellite multibody stages join with issues 5-6");
     Ok(())
 }

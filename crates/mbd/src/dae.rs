@@ -235,23 +235,13 @@ fn solve_accelerations(
         // Each row touches at most two bodies (`row_bodies`): M^-1 Phi_a^T, Phi_dot, the
         // Schur complement and Phi M^-1 Q are formed on those 6-column blocks only (the
         // rest of Phi_q is zero), O(m^2) instead of O(m^2 n).
-        for (c, &row) in ws.active[..m].iter().enumerate() {
-            for &b in ws.row_bodies[row].iter().filter(|&&b| b != usize::MAX) {
-                let body = &model.bodies[b];
-                for k in 0..3 {
-                    ws.minv_phit[(6 * b + k, c)] = ws.phi_q[(row, 6 * b + k)] / body.mass;
-                }
-                let rot = Vector3::new(
-                    ws.phi_q[(row, 6 * b + 3)],
-                    ws.phi_q[(row, 6 * b + 4)],
-                    ws.phi_q[(row, 6 * b + 5)],
-                );
-                let x = body.inertia_b_inv * rot;
-                for k in 0..3 {
-                    ws.minv_phit[(6 * b + 3 + k, c)] = x[k];
-                }
-            }
-        }
+        minv_phi_t(
+            model,
+            &ws.phi_q,
+            &ws.row_bodies,
+            &ws.active[..m],
+            ws.minv_phit.as_mut(),
+        );
         for (r, &row) in ws.active[..m].iter().enumerate() {
             let mut phidot = ws.phi_t[row];
             let mut pq = 0.0;
@@ -399,14 +389,22 @@ pub fn dependency_partners(
         .collect()
 }
 
-/// `M^-1 Phi_a^T` for the given rows into `out` (n x m or larger): translational
-/// rows divided by the mass, rotational ones through the inverse body inertia.
-pub fn minv_phi_t(model: &Model, phi_q: &Mat<f64>, rows: &[usize], mut out: faer::MatMut<'_, f64>) {
+/// `M^-1 Phi_a^T` for the given rows into `out` (column c for `rows[c]`): translational
+/// entries divided by the mass, rotational ones through the inverse body inertia. Only
+/// the 6-entry blocks of each row's (at most two) bodies are written; the rest of the
+/// column is zero in `Phi_q` and left as it is in `out`.
+pub fn minv_phi_t(
+    model: &Model,
+    phi_q: &Mat<f64>,
+    row_bodies: &[[usize; 2]],
+    rows: &[usize],
+    mut out: faer::MatMut<'_, f64>,
+) {
     for (c, &row) in rows.iter().enumerate() {
-        for (b, body) in model.bodies.iter().enumerate() {
-            let inv_m = 1.0 / body.mass;
+        for &b in row_bodies[row].iter().filter(|&&b| b != usize::MAX) {
+            let body = &model.bodies[b];
             for k in 0..3 {
-                out[(6 * b + k, c)] = inv_m * phi_q[(row, 6 * b + k)];
+                out[(6 * b + k, c)] = phi_q[(row, 6 * b + k)] / body.mass;
             }
             let rot = Vector3::new(
                 phi_q[(row, 6 * b + 3)],

@@ -216,6 +216,27 @@ fn normalize_quaternions(model: &Model, y: &mut [f64], ws: &Workspace) {
     }
 }
 
+/// `S = Phi_a M^-1 Phi_a^T` on the active rows and `M^-1 Phi_a^T` (zero-initialised, so
+/// every entry is defined), for the projections. Events and projections are rare: these
+/// small buffers may allocate.
+fn active_schur(model: &Model, ws: &Workspace) -> (faer::Mat<f64>, faer::Mat<f64>) {
+    let (m, n) = (ws.n_active, model.dofs());
+    let mut minv_phit = faer::Mat::<f64>::zeros(n, m);
+    dae::minv_phi_t(
+        model,
+        &ws.phi_q,
+        &ws.row_bodies,
+        &ws.active[..m],
+        minv_phit.as_mut(),
+    );
+    let s = faer::Mat::<f64>::from_fn(m, m, |r, c| {
+        (0..n)
+            .map(|d| ws.phi_q[(ws.active[r], d)] * minv_phit[(d, c)])
+            .sum()
+    });
+    (s, minv_phit)
+}
+
 /// Velocity projection onto the active constraints: `v <- v - M^-1 Phi^T S^-1 Phi v`
 /// (mass-weighted least change: a perfectly plastic impact when a lock engages).
 fn project_velocities(model: &Model, t: f64, y: &mut [f64], ws: &mut Workspace) {
@@ -233,17 +254,12 @@ fn project_velocities(model: &Model, t: f64, y: &mut [f64], ws: &mut Workspace) 
             y[l.w(d / 6) + d % 6 - 3]
         }
     };
-    // Events and projections are rare: these small buffers may allocate.
-    let mut s = faer::Mat::<f64>::zeros(m, m);
-    let mut rhs = faer::Mat::<f64>::zeros(m, 1);
-    let mut minv_phit = faer::Mat::<f64>::zeros(n, m);
-    dae::minv_phi_t(model, &ws.phi_q, &ws.active[..m], minv_phit.as_mut());
-    for (r, &row) in ws.active[..m].iter().enumerate() {
-        rhs[(r, 0)] = (0..n).map(|d| ws.phi_q[(row, d)] * vel(y, d)).sum();
-        for c in 0..m {
-            s[(r, c)] = (0..n).map(|d| ws.phi_q[(row, d)] * minv_phit[(d, c)]).sum();
-        }
-    }
+    let (s, minv_phit) = active_schur(model, ws);
+    let rhs = faer::Mat::<f64>::from_fn(m, 1, |r, _| {
+        (0..n)
+            .map(|d| ws.phi_q[(ws.active[r], d)] * vel(y, d))
+            .sum()
+    });
     if let Ok(f) = s.llt(faer::Side::Lower) {
         let x = faer::linalg::solvers::Solve::solve(&f, rhs.as_ref());
         for d in 0..n {
@@ -263,23 +279,14 @@ fn project_velocities(model: &Model, t: f64, y: &mut [f64], ws: &mut Workspace) 
 /// `dpi` (`p <- p + 1/2 L(p)^T dpi`, renormalised).
 fn project_positions(model: &Model, t: f64, y: &mut [f64], ws: &mut Workspace) {
     let l = ws.layout;
-    let n = model.dofs();
     for _ in 0..2 {
         dae::constraints(model, t, y, ws);
         let m = ws.n_active;
         if m == 0 {
             return;
         }
-        let mut s = faer::Mat::<f64>::zeros(m, m);
-        let mut rhs = faer::Mat::<f64>::zeros(m, 1);
-        let mut minv_phit = faer::Mat::<f64>::zeros(n, m);
-        dae::minv_phi_t(model, &ws.phi_q, &ws.active[..m], minv_phit.as_mut());
-        for (r, &row) in ws.active[..m].iter().enumerate() {
-            rhs[(r, 0)] = ws.phi[row];
-            for c in 0..m {
-                s[(r, c)] = (0..n).map(|d| ws.phi_q[(row, d)] * minv_phit[(d, c)]).sum();
-            }
-        }
+        let (s, minv_phit) = active_schur(model, ws);
+        let rhs = faer::Mat::<f64>::from_fn(m, 1, |r, _| ws.phi[ws.active[r]]);
         let Ok(f) = s.llt(faer::Side::Lower) else {
             return;
         };
@@ -465,7 +472,7 @@ pub fn run_until(
         }
         let ke = force::kinetic(model, yv, ws);
         let pe = force::potential(model, yv, ws);
-        dae::constraints(model, t, yv, ws);
+        // `derivative` above evaluated the constraints at (t, yv) for the active rows.
         let viol = ws.active[..ws.n_active]
             .iter()
             .map(|&r| ws.phi[r].abs())

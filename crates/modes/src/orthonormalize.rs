@@ -130,24 +130,7 @@ pub fn orthonormalize(
     let w = Mat::<f64>::from_fn(p, q, |i, j| {
         d[i] * gvecs[(i, keep[j])] / gvals[keep[j]].sqrt()
     });
-    let mut kw = Mat::<f64>::zeros(p, q);
-    matmul(
-        kw.as_mut(),
-        Accum::Replace,
-        kr.as_ref(),
-        w.as_ref(),
-        1.0,
-        par,
-    );
-    let mut kq = Mat::<f64>::zeros(q, q);
-    matmul(
-        kq.as_mut(),
-        Accum::Replace,
-        w.transpose(),
-        kw.as_ref(),
-        1.0,
-        par,
-    );
+    let mut kq = congruence(kr.as_ref(), w.as_ref());
     symmetrize(&mut kq);
     let stiff = kq
         .self_adjoint_eigen(Side::Lower)
@@ -202,42 +185,8 @@ pub fn orthonormalize(
     let eigenvalues: Vec<f64> = elastic.iter().map(|&i| lam[i]).collect();
     // Check through the reduced matrices: Phi^T M Phi = x^T Mr x (no extra pass over the
     // sparse matrices; the tests also check against the assembled K and M).
-    let mut t = Mat::<f64>::zeros(p, x.ncols());
-    let mut g = Mat::<f64>::zeros(x.ncols(), x.ncols());
-    matmul(
-        t.as_mut(),
-        Accum::Replace,
-        mr.as_ref(),
-        x.as_ref(),
-        1.0,
-        Par::Seq,
-    );
-    matmul(
-        g.as_mut(),
-        Accum::Replace,
-        x.transpose(),
-        t.as_ref(),
-        1.0,
-        Par::Seq,
-    );
-    let orthonormality_error = max_identity_error(&g);
-    matmul(
-        t.as_mut(),
-        Accum::Replace,
-        kr.as_ref(),
-        x.as_ref(),
-        1.0,
-        Par::Seq,
-    );
-    matmul(
-        g.as_mut(),
-        Accum::Replace,
-        x.transpose(),
-        t.as_ref(),
-        1.0,
-        Par::Seq,
-    );
-    let k_offdiagonal = max_offdiagonal(&g);
+    let orthonormality_error = max_identity_error(&congruence(mr.as_ref(), x.as_ref()));
+    let k_offdiagonal = max_offdiagonal(&congruence(kr.as_ref(), x.as_ref()));
     Ok(Orthonormal {
         vectors,
         eigenvalues,
@@ -294,6 +243,22 @@ pub fn check(
         Par::Seq,
     );
     (ortho, max_offdiagonal(&g))
+}
+
+/// `X^T A X` for small dense matrices.
+fn congruence(a: faer::MatRef<'_, f64>, x: faer::MatRef<'_, f64>) -> Mat<f64> {
+    let mut t = Mat::<f64>::zeros(a.nrows(), x.ncols());
+    let mut g = Mat::<f64>::zeros(x.ncols(), x.ncols());
+    matmul(t.as_mut(), Accum::Replace, a, x, 1.0, Par::Seq);
+    matmul(
+        g.as_mut(),
+        Accum::Replace,
+        x.transpose(),
+        t.as_ref(),
+        1.0,
+        Par::Seq,
+    );
+    g
 }
 
 fn max_identity_error(g: &Mat<f64>) -> f64 {
