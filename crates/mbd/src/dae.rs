@@ -6,13 +6,17 @@
 //! [ Phi_q   0  ] [ lambda ] = [ gamma - 2 alpha Phi_dot - beta^2 Phi ]
 //! ```
 //!
-//! with `M = diag(m I, J_B)` and Q the applied forces plus the gyroscopic torque
-//! `-w_B x J_B w_B`. M is block diagonal, so the system is solved through the Schur
+//! with `M = diag(m I, J_B)` for a rigid body and Q the applied forces plus the
+//! gyroscopic torque `-w_B x J_B w_B`; a flexible body adds its modal rates and brings
+//! its own dense `M(eta)` block and quadratic-velocity forces ([`crate::flexible`]).
+//! M is block diagonal by body, so the system is solved through the Schur
 //! complement `S = Phi_q M^-1 Phi_q^T` on the independent constraint rows (a rank-revealing
 //! selection made at set-up: dependent rows of redundant joints get lambda = 0 and are
 //! reported indeterminate). Every buffer lives in [`Workspace`]: an evaluation allocates
 //! nothing.
 
+use crate::flexible::inertia::{self, FlexWork};
+use crate::flexible::FlexibleBody;
 use crate::force;
 use crate::joint;
 use crate::kinematics::{l_matrix, rotation};
@@ -22,16 +26,37 @@ use faer::linalg::cholesky::llt;
 use faer::{Conj, Mat, Par};
 use nalgebra::{Vector3, Vector4};
 
-/// Layout of the ODE vector y: per body r (3) and p (4), then per body v (3) and w_B (3),
-/// then the energy dissipated so far.
+/// Layout of the ODE vector y: per body r (3) and p (4), then every flexible body's
+/// eta; then the generalised velocities in column order (per body v (3) and w_B (3),
+/// then every flexible body's eta_dot); then the energy dissipated so far.
 #[derive(Clone, Copy, Debug)]
 pub struct Layout {
     pub bodies: usize,
+    /// Total number of modal coordinates.
+    pub modal: usize,
 }
 
 impl Layout {
     pub fn len(&self) -> usize {
-        13 * self.bodies + 1
+        13 * self.bodies + 2 * self.modal + 1
+    }
+    /// Index in y of generalised velocity 0 (velocity column d is at `vel0() + d`).
+    pub fn vel0(&self) -> usize {
+        7 * self.bodies + self.modal
+    }
+    /// First position index of a flexible body's eta.
+    pub fn eta(&self, fb: &FlexibleBody) -> usize {
+        7 * self.bodies + fb.eta0
+    }
+    /// First index of a flexible body's eta_dot.
+    pub fn eta_dot(&self, fb: &FlexibleBody) -> usize {
+        self.vel0() + 6 * self.bodies + fb.eta0
+    }
+    /// A flexible body's (eta, eta_dot) in y.
+    pub fn modal<'y>(&self, y: &'y [f64], fb: &FlexibleBody) -> (&'y [f64], &'y [f64]) {
+        let n = fb.modes();
+        let (e, ed) = (self.eta(fb), self.eta_dot(fb));
+        (&y[e..e + n], &y[ed..ed + n])
     }
     pub fn is_empty(&self) -> bool {
         false
@@ -43,17 +68,17 @@ impl Layout {
         7 * b + 3
     }
     pub fn v(&self, b: usize) -> usize {
-        7 * self.bodies + 6 * b
+        self.vel0() + 6 * b
     }
     pub fn w(&self, b: usize) -> usize {
-        7 * self.bodies + 6 * b + 3
+        self.vel0() + 6 * b + 3
     }
     pub fn dissipated(&self) -> usize {
-        13 * self.bodies
+        13 * self.bodies + 2 * self.modal
     }
-    pub fn view(&self, y: &[f64], b: BodyRef) -> joint::BodyView {
+    pub fn view(&self, y: &[f64], b: BodyRef) -> BodyView {
         match b {
-            BodyRef::Ground => joint::BodyView::GROUND,
+            BodyRef::Ground => BodyView::GROUND,
             BodyRef::Body(i) => {
                 let p = Vector4::new(
                     y[self.p(i)],
@@ -61,7 +86,7 @@ impl Layout {
                     y[self.p(i) + 2],
                     y[self.p(i) + 3],
                 );
-                joint::BodyView {
+                BodyView {
                     r: Vector3::new(y[self.r(i)], y[self.r(i) + 1], y[self.r(i) + 2]),
                     a: rotation(&(p / p.norm())),
                     v: Vector3::new(y[self.v(i)], y[self.v(i) + 1], y[self.v(i) + 2]),
@@ -70,6 +95,25 @@ impl Layout {
             }
         }
     }
+}
+
+/// The state of one body's frame: `A`, position, world velocity of its origin, body
+/// angular velocity.
+#[derive(Clone, Copy, Debug)]
+pub struct BodyView {
+    pub r: Vector3<f64>,
+    pub a: nalgebra::Matrix3<f64>,
+    pub v: Vector3<f64>,
+    pub w_b: Vector3<f64>,
+}
+
+impl BodyView {
+    pub const GROUND: Self = Self {
+        r: Vector3::new(0.0, 0.0, 0.0),
+        a: nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0),
+        v: Vector3::new(0.0, 0.0, 0.0),
+        w_b: Vector3::new(0.0, 0.0, 0.0),
+    };
 }
 
 /// Preallocated buffers of one evaluation.
@@ -105,12 +149,17 @@ pub struct Workspace {
     pub effect_time: Vec<f64>,
     pub constraint_time: f64,
     pub timing: bool,
+    /// Per flexible body: its factored mass matrix.
+    pub flex: Vec<FlexWork>,
+    /// Index in `effect_time` of the flexible bodies' inertia and elastic terms.
+    pub flex_time: usize,
 }
 
 impl Workspace {
     pub fn new(model: &Model) -> Self {
         let layout = Layout {
             bodies: model.bodies.len(),
+            modal: model.modal_dofs,
         };
         let n = model.dofs();
         let locks = model
@@ -150,6 +199,8 @@ impl Workspace {
             effect_time: vec![0.0; model.forces.len() + 2],
             constraint_time: 0.0,
             timing: false,
+            flex: model.flexible.iter().map(FlexWork::new).collect(),
+            flex_time: model.forces.len() + 1,
         }
     }
 }
@@ -180,6 +231,10 @@ pub fn derivative(model: &Model, t: f64, y: &[f64], dy: &mut [f64], ws: &mut Wor
             dy[l.p(b) + k] = pd[k];
         }
     }
+    for fb in &model.flexible {
+        let (e, ed, n) = (l.eta(fb), l.eta_dot(fb), fb.modes());
+        dy[e..e + n].copy_from_slice(&y[ed..ed + n]);
+    }
     // Applied forces (only the effects in the model) and gyroscopic torques.
     ws.q.iter_mut().for_each(|v| *v = 0.0);
     let mut power_dissipated = 0.0;
@@ -188,6 +243,23 @@ pub fn derivative(model: &Model, t: f64, y: &[f64], dy: &mut [f64], ws: &mut Wor
         for (b, body) in model.bodies.iter().enumerate() {
             for k in 0..3 {
                 ws.q[6 * b + k] += body.mass * g[k];
+            }
+            if let Some(f) = body.flex {
+                let fb = &model.flexible[f];
+                let a = rotation(&quat(y, l.p(b)).normalize());
+                let (eta, _) = l.modal(y, fb);
+                let mut q_w = Vector3::zeros();
+                let c0 = 6 * nb + fb.eta0;
+                inertia::add_gravity(
+                    fb,
+                    eta,
+                    &(a.transpose() * g),
+                    &mut q_w,
+                    &mut ws.q[c0..c0 + fb.modes()],
+                );
+                for k in 0..3 {
+                    ws.q[6 * b + 3 + k] += q_w[k];
+                }
             }
         }
         if let Some(t0) = t0 {
@@ -203,10 +275,23 @@ pub fn derivative(model: &Model, t: f64, y: &[f64], dy: &mut [f64], ws: &mut Wor
     }
     power_dissipated += force::latch_springs(model, y, ws);
     for (b, body) in model.bodies.iter().enumerate() {
+        if body.flex.is_some() {
+            continue;
+        }
         let w = Vector3::new(y[l.w(b)], y[l.w(b) + 1], y[l.w(b) + 2]);
         let gyro = -w.cross(&(body.inertia_b * w));
         for k in 0..3 {
             ws.q[6 * b + 3 + k] += gyro[k];
+        }
+    }
+    if !model.flexible.is_empty() {
+        let t0 = ws.timing.then(std::time::Instant::now);
+        match flexible_terms(model, y, ws) {
+            Some(p) => power_dissipated += p,
+            None => return false,
+        }
+        if let Some(t0) = t0 {
+            ws.effect_time[ws.flex_time] += t0.elapsed().as_secs_f64();
         }
     }
     dy[l.dissipated()] = power_dissipated;
@@ -240,6 +325,7 @@ fn solve_accelerations(
             &ws.phi_q,
             &ws.row_bodies,
             &ws.active[..m],
+            &mut ws.flex,
             ws.minv_phit.as_mut(),
         );
         for (r, &row) in ws.active[..m].iter().enumerate() {
@@ -247,11 +333,9 @@ fn solve_accelerations(
             let mut pq = 0.0;
             let br = ws.row_bodies[row];
             for &b in br.iter().filter(|&&b| b != usize::MAX) {
-                for k in 0..3 {
-                    phidot += ws.phi_q[(row, 6 * b + k)] * y[l.v(b) + k]
-                        + ws.phi_q[(row, 6 * b + 3 + k)] * y[l.w(b) + k];
-                }
-                for d in 6 * b..6 * b + 6 {
+                let (rigid, modal) = model.body_dofs(b);
+                for d in rigid.chain(modal) {
+                    phidot += ws.phi_q[(row, d)] * y[l.vel0() + d];
                     pq += ws.minv_phit[(d, r)] * ws.q[d];
                 }
             }
@@ -262,7 +346,8 @@ fn solve_accelerations(
                     .iter()
                     .filter(|&&b| b != usize::MAX && (b == bc[0] || b == bc[1]))
                 {
-                    for d in 6 * b..6 * b + 6 {
+                    let (rigid, modal) = model.body_dofs(b);
+                    for d in rigid.chain(modal) {
                         sum += ws.phi_q[(row, d)] * ws.minv_phit[(d, c)];
                     }
                 }
@@ -299,6 +384,31 @@ fn solve_accelerations(
     }
     // v_dot = M^-1 (Q - Phi_q^T lambda).
     for (b, body) in model.bodies.iter().enumerate() {
+        if let Some(fi) = body.flex {
+            let fb = &model.flexible[fi];
+            let fw = &mut ws.flex[fi];
+            let a = rotation(&quat(y, l.p(b)).normalize());
+            let (rigid, modal) = model.body_dofs(b);
+            for (i, d) in rigid.chain(modal).enumerate() {
+                let mut s = ws.q[d];
+                for &row in &ws.active[..m] {
+                    s -= ws.phi_q[(row, d)] * ws.lambda[row];
+                }
+                fw.rhs[(i, 0)] = s;
+            }
+            to_body_axes(&a, &mut fw.rhs);
+            fw.solve_rhs();
+            from_body_axes(&a, &mut fw.rhs);
+            for k in 0..3 {
+                dy[l.v(b) + k] = fw.rhs[(k, 0)];
+                dy[l.w(b) + k] = fw.rhs[(3 + k, 0)];
+            }
+            let ed = l.eta_dot(fb);
+            for a in 0..fb.modes() {
+                dy[ed + a] = fw.rhs[(6 + a, 0)];
+            }
+            continue;
+        }
         let mut f = [0.0; 6];
         for k in 0..6 {
             let mut s = ws.q[6 * b + k];
@@ -328,8 +438,12 @@ pub fn independent_rows(
     candidates: &[usize],
 ) -> (Vec<usize>, Vec<usize>) {
     let n = model.dofs();
+    let nb6 = 6 * model.bodies.len();
     let scale: Vec<f64> = (0..n)
         .map(|d| {
+            if d >= nb6 {
+                return 1.0; // modal coordinates have unit modal mass
+            }
             let b = &model.bodies[d / 6];
             if d % 6 < 3 {
                 1.0 / b.mass.sqrt()
@@ -389,20 +503,37 @@ pub fn dependency_partners(
         .collect()
 }
 
-/// `M^-1 Phi_a^T` for the given rows into `out` (column c for `rows[c]`): translational
-/// entries divided by the mass, rotational ones through the inverse body inertia. Only
-/// the 6-entry blocks of each row's (at most two) bodies are written; the rest of the
-/// column is zero in `Phi_q` and left as it is in `out`.
+/// `M^-1 Phi_a^T` for the given rows into `out` (column c for `rows[c]`): for a rigid
+/// body translational entries divided by the mass, rotational ones through the inverse
+/// body inertia; for a flexible body through its factored `M(eta)` (in `flex`, set by
+/// [`update_flexible_mass`]). Only the blocks of each row's (at most two) bodies are
+/// written; the rest of the column is zero in `Phi_q` and left as it is in `out`.
 pub fn minv_phi_t(
     model: &Model,
     phi_q: &Mat<f64>,
     row_bodies: &[[usize; 2]],
     rows: &[usize],
+    flex: &mut [FlexWork],
     mut out: faer::MatMut<'_, f64>,
 ) {
     for (c, &row) in rows.iter().enumerate() {
         for &b in row_bodies[row].iter().filter(|&&b| b != usize::MAX) {
             let body = &model.bodies[b];
+            if let Some(fi) = body.flex {
+                let fw = &mut flex[fi];
+                let (rigid, modal) = model.body_dofs(b);
+                for (i, d) in rigid.clone().chain(modal.clone()).enumerate() {
+                    fw.rhs[(i, 0)] = phi_q[(row, d)];
+                }
+                let a = fw.rotation;
+                to_body_axes(&a, &mut fw.rhs);
+                fw.solve_rhs();
+                from_body_axes(&a, &mut fw.rhs);
+                for (i, d) in rigid.chain(modal).enumerate() {
+                    out[(d, c)] = fw.rhs[(i, 0)];
+                }
+                continue;
+            }
             for k in 0..3 {
                 out[(6 * b + k, c)] = phi_q[(row, 6 * b + k)] / body.mass;
             }
@@ -439,4 +570,68 @@ fn row_bodies(model: &Model, rows: usize) -> Vec<[usize; 2]> {
         }
     }
     out
+}
+
+fn quat(y: &[f64], i: usize) -> Vector4<f64> {
+    Vector4::new(y[i], y[i + 1], y[i + 2], y[i + 3])
+}
+
+/// `x_r <- A^T x_r` on the first three entries (W to B axes).
+fn to_body_axes(a: &nalgebra::Matrix3<f64>, x: &mut Mat<f64>) {
+    let v = a.transpose() * Vector3::new(x[(0, 0)], x[(1, 0)], x[(2, 0)]);
+    for k in 0..3 {
+        x[(k, 0)] = v[k];
+    }
+}
+
+/// `x_r <- A x_r` on the first three entries (B to W axes).
+fn from_body_axes(a: &nalgebra::Matrix3<f64>, x: &mut Mat<f64>) {
+    let v = a * Vector3::new(x[(0, 0)], x[(1, 0)], x[(2, 0)]);
+    for k in 0..3 {
+        x[(k, 0)] = v[k];
+    }
+}
+
+/// Forms and factors every flexible body's `M(eta)` at y (and keeps its A); false if
+/// one is not positive definite.
+pub fn update_flexible_mass(model: &Model, y: &[f64], ws: &mut Workspace) -> bool {
+    let l = ws.layout;
+    let mut ok = true;
+    for (fi, fb) in model.flexible.iter().enumerate() {
+        let (eta, _) = l.modal(y, fb);
+        let fw = &mut ws.flex[fi];
+        fw.rotation = rotation(&quat(y, l.p(fb.body)).normalize());
+        ok &= fw.factor(fb, eta);
+    }
+    ok
+}
+
+/// The flexible bodies' quadratic-velocity, elastic and damping forces into `ws.q`, and
+/// their factored mass matrices; returns the modal damping power, `None` if a mass
+/// matrix is not positive definite.
+fn flexible_terms(model: &Model, y: &[f64], ws: &mut Workspace) -> Option<f64> {
+    let l = ws.layout;
+    let nb = l.bodies;
+    let mut power = 0.0;
+    for fb in &model.flexible {
+        let b = fb.body;
+        let (eta, eta_dot) = l.modal(y, fb);
+        let a = rotation(&quat(y, l.p(b)).normalize());
+        let w = Vector3::new(y[l.w(b)], y[l.w(b) + 1], y[l.w(b) + 2]);
+        let (mut q_r, mut q_w) = (Vector3::zeros(), Vector3::zeros());
+        let c0 = 6 * nb + fb.eta0;
+        let q_eta = &mut ws.q[c0..c0 + fb.modes()];
+        inertia::add_quadratic_velocity_forces(fb, eta, eta_dot, &w, &mut q_r, &mut q_w, q_eta);
+        for a in 0..fb.modes() {
+            let fd = fb.damping[a] * eta_dot[a];
+            q_eta[a] -= fb.stiffness[a] * eta[a] + fd;
+            power += fd * eta_dot[a];
+        }
+        let q_r = a * q_r;
+        for k in 0..3 {
+            ws.q[6 * b + k] += q_r[k];
+            ws.q[6 * b + 3 + k] += q_w[k];
+        }
+    }
+    update_flexible_mass(model, y, ws).then_some(power)
 }

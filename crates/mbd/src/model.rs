@@ -3,14 +3,23 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-/// A rigid body: mass and inertia about its centre of mass in body axes. The body frame
-/// B has its origin at the centre of mass.
+/// A body's rigid part. For a rigid body: mass and inertia about its centre of mass in
+/// body axes, the body frame B at the centre of mass. For a flexible body (`flex` set),
+/// B is the floating frame at the FE model's origin and `inertia_b` is the undeformed
+/// inertia about that origin (used only to scale the rank test); the mass matrix is the
+/// flexible body's own ([`crate::flexible`]).
 #[derive(Clone, Debug)]
 pub struct RigidBody {
     pub name: String,
     pub mass: f64,
     pub inertia_b: Matrix3<f64>,
     pub inertia_b_inv: Matrix3<f64>,
+    /// The reported reference point in body axes: the outputs give the position and
+    /// velocity of `r + A * output_point_b` (zero for a rigid body; minus the centre of
+    /// mass for a flexible body simulated as rigid, so it reports its FE origin).
+    pub output_point_b: Vector3<f64>,
+    /// Index into [`Model::flexible`] if this body carries modal coordinates.
+    pub flex: Option<usize>,
 }
 
 /// Which body a marker sits on.
@@ -20,13 +29,17 @@ pub enum BodyRef {
     Body(usize),
 }
 
-/// A point and frame fixed on a body: `s_b` from the body origin, `frame_b` columns
-/// x, y, z of the joint frame J in body axes (`R_BJ`).
+/// A point and frame on a body: `s_b` from the body origin, `frame_b` columns x, y, z
+/// of the joint frame J in body axes (`R_BJ`), both in the undeformed body. On a
+/// flexible body a marker at an interface (`interface = Some(k)`, the k-th interface of
+/// the body's [`crate::flexible::FlexibleBody`]) moves with the interface node:
+/// `s = s_b + Phi_t eta`, axes `f = f_b + (Phi_r eta) x f_b` (DESIGN.md 5).
 #[derive(Clone, Copy, Debug)]
 pub struct Marker {
     pub body: BodyRef,
     pub s_b: Vector3<f64>,
     pub frame_b: Matrix3<f64>,
+    pub interface: Option<usize>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -193,6 +206,10 @@ pub struct Baumgarte {
 #[derive(Clone, Debug)]
 pub struct Model {
     pub bodies: Vec<RigidBody>,
+    /// The flexible bodies' modal data (each names its entry in `bodies`).
+    pub flexible: Vec<crate::flexible::FlexibleBody>,
+    /// Total number of modal coordinates.
+    pub modal_dofs: usize,
     pub joints: Vec<Joint>,
     pub forces: Vec<ForceElement>,
     pub latches: Vec<Latch>,
@@ -208,8 +225,21 @@ impl Model {
     pub fn body_index(&self, name: &str) -> Option<usize> {
         self.bodies.iter().position(|b| b.name == name)
     }
-    /// Generalised velocity count: 6 per body.
+    /// Generalised velocity count: 6 per body, then every flexible body's modal rates.
     pub fn dofs(&self) -> usize {
-        6 * self.bodies.len()
+        6 * self.bodies.len() + self.modal_dofs
+    }
+    /// The generalised-velocity columns of body b: its six rigid ones and, for a
+    /// flexible body, its modal ones (empty range otherwise).
+    pub fn body_dofs(&self, b: usize) -> (std::ops::Range<usize>, std::ops::Range<usize>) {
+        let modal = match self.bodies[b].flex {
+            Some(f) => {
+                let fb = &self.flexible[f];
+                let c0 = 6 * self.bodies.len() + fb.eta0;
+                c0..c0 + fb.modes()
+            }
+            None => 0..0,
+        };
+        (6 * b..6 * b + 6, modal)
     }
 }

@@ -134,6 +134,16 @@ pub fn columns(model: &Model) -> Vec<String> {
             c.push(format!("{}.{s}", b.name));
         }
     }
+    for fb in &model.flexible {
+        for k in &fb.mode_numbers {
+            c.push(format!("{}.q{k}", fb.name));
+        }
+        for i in &fb.interfaces {
+            for s in ["ux", "uy", "uz", "rx", "ry", "rz"] {
+                c.push(format!("{}.{}.{s}", fb.name, i.name));
+            }
+        }
+    }
     for j in &model.joints {
         for s in [
             "fx", "fy", "fz", "tx", "ty", "tz", "jfx", "jfy", "jfz", "jtx", "jty", "jtz",
@@ -149,6 +159,12 @@ pub fn columns(model: &Model) -> Vec<String> {
         "energy.potential",
         "energy.dissipated",
         "constraint.violation",
+        "momentum.px",
+        "momentum.py",
+        "momentum.pz",
+        "momentum.hx",
+        "momentum.hy",
+        "momentum.hz",
     ] {
         c.push(s.to_string());
     }
@@ -168,6 +184,11 @@ pub fn initial_vector(model: &Model, init: &InitialState, ws: &Workspace) -> Vec
         for k in 0..4 {
             y[l.p(b) + k] = init.p[b][k];
         }
+    }
+    for (f, fb) in model.flexible.iter().enumerate() {
+        let (e, ed, n) = (l.eta(fb), l.eta_dot(fb), fb.modes());
+        y[e..e + n].copy_from_slice(&init.eta[f]);
+        y[ed..ed + n].copy_from_slice(&init.eta_dot[f]);
     }
     y
 }
@@ -196,12 +217,13 @@ pub fn reaction(
         Some((fw, t_cm))
     };
     let (b1, b2) = (l.view(y, joint.m1.body), l.view(y, joint.m2.body));
-    let p_w = b2.point(&joint.m2.s_b);
+    // The joint point where it is now (on a flexible body: the deformed interface).
+    let p2 = crate::joint::marker_state(model, &l, y, &joint.m2).0.p;
     if let Some((f, t_cm)) = on(joint.m2.body) {
-        (f, t_cm - (p_w - b2.r).cross(&f))
+        (f, t_cm - (p2 - b2.r).cross(&f))
     } else {
         let (f, t_cm) = on(joint.m1.body).expect("a joint has a body");
-        let p1 = b1.point(&joint.m1.s_b);
+        let p1 = crate::joint::marker_state(model, &l, y, &joint.m1).0.p;
         (-f, -(t_cm - (p1 - b1.r).cross(&f)))
     }
 }
@@ -219,14 +241,16 @@ fn normalize_quaternions(model: &Model, y: &mut [f64], ws: &Workspace) {
 /// `S = Phi_a M^-1 Phi_a^T` on the active rows and `M^-1 Phi_a^T` (zero-initialised, so
 /// every entry is defined), for the projections. Events and projections are rare: these
 /// small buffers may allocate.
-fn active_schur(model: &Model, ws: &Workspace) -> (faer::Mat<f64>, faer::Mat<f64>) {
+fn active_schur(model: &Model, y: &[f64], ws: &mut Workspace) -> (faer::Mat<f64>, faer::Mat<f64>) {
     let (m, n) = (ws.n_active, model.dofs());
     let mut minv_phit = faer::Mat::<f64>::zeros(n, m);
+    dae::update_flexible_mass(model, y, ws);
     dae::minv_phi_t(
         model,
         &ws.phi_q,
         &ws.row_bodies,
         &ws.active[..m],
+        &mut ws.flex,
         minv_phit.as_mut(),
     );
     let s = faer::Mat::<f64>::from_fn(m, m, |r, c| {
@@ -245,31 +269,19 @@ fn project_velocities(model: &Model, t: f64, y: &mut [f64], ws: &mut Workspace) 
     if m == 0 {
         return;
     }
-    let l = ws.layout;
+    let v0 = ws.layout.vel0();
     let n = model.dofs();
-    let vel = |y: &[f64], d: usize| {
-        if d % 6 < 3 {
-            y[l.v(d / 6) + d % 6]
-        } else {
-            y[l.w(d / 6) + d % 6 - 3]
-        }
-    };
-    let (s, minv_phit) = active_schur(model, ws);
+    let (s, minv_phit) = active_schur(model, y, ws);
     let rhs = faer::Mat::<f64>::from_fn(m, 1, |r, _| {
         (0..n)
-            .map(|d| ws.phi_q[(ws.active[r], d)] * vel(y, d))
+            .map(|d| ws.phi_q[(ws.active[r], d)] * y[v0 + d])
             .sum()
     });
     if let Ok(f) = s.llt(faer::Side::Lower) {
         let x = faer::linalg::solvers::Solve::solve(&f, rhs.as_ref());
         for d in 0..n {
             let dv: f64 = (0..m).map(|c| minv_phit[(d, c)] * x[(c, 0)]).sum();
-            let idx = if d % 6 < 3 {
-                l.v(d / 6) + d % 6
-            } else {
-                l.w(d / 6) + d % 6 - 3
-            };
-            y[idx] -= dv;
+            y[v0 + d] -= dv;
         }
     }
 }
@@ -285,7 +297,7 @@ fn project_positions(model: &Model, t: f64, y: &mut [f64], ws: &mut Workspace) {
         if m == 0 {
             return;
         }
-        let (s, minv_phit) = active_schur(model, ws);
+        let (s, minv_phit) = active_schur(model, y, ws);
         let rhs = faer::Mat::<f64>::from_fn(m, 1, |r, _| ws.phi[ws.active[r]]);
         let Ok(f) = s.llt(faer::Side::Lower) else {
             return;
@@ -310,6 +322,14 @@ fn project_positions(model: &Model, t: f64, y: &mut [f64], ws: &mut Workspace) {
             let pn = pn / pn.norm();
             for k in 0..4 {
                 y[i + k] = pn[k];
+            }
+        }
+        let nb6 = 6 * model.bodies.len();
+        for fb in &model.flexible {
+            let e = l.eta(fb);
+            for a in 0..fb.modes() {
+                let d = nb6 + fb.eta0 + a;
+                y[e + a] -= (0..m).map(|c| minv_phit[(d, c)] * x[(c, 0)]).sum::<f64>();
             }
         }
     }
@@ -383,7 +403,7 @@ pub fn run_until(
     ws.n_active = ind.len();
     for (k, j) in model.joints.iter().enumerate() {
         if j.kind.has_angle() {
-            ws.angle_ref[k] = joint_angle(j, &y, &ws, 0.0).0;
+            ws.angle_ref[k] = joint_angle(model, j, &y, &ws, 0.0).0;
         }
     }
     let mut integ = match settings.integrator.as_str() {
@@ -396,6 +416,7 @@ pub fn run_until(
         )),
     };
     let cols = columns(model);
+    let energy_col = cols.iter().position(|c| c == "energy.kinetic").unwrap();
     let mut out = vec![0.0; cols.len()];
     let mut yi = vec![0.0; y.len()];
     let mut dy = vec![0.0; y.len()];
@@ -433,22 +454,38 @@ pub fn run_until(
         out[k] = t;
         k += 1;
         let l = ws.layout;
-        for b in 0..model.bodies.len() {
-            for q in 0..3 {
-                out[k + q] = yv[l.r(b) + q];
-            }
+        for (b, body) in model.bodies.iter().enumerate() {
+            let view = l.view(yv, BodyRef::Body(b));
+            // The reported point: the body origin (a flexible body's FE origin).
+            let off = view.a * body.output_point_b;
+            let w = view.a * view.w_b;
+            let (r, v) = (view.r + off, view.v + w.cross(&off));
             let p = Vector4::new(yv[l.p(b)], yv[l.p(b) + 1], yv[l.p(b) + 2], yv[l.p(b) + 3])
                 .normalize();
+            for q in 0..3 {
+                out[k + q] = r[q];
+                out[k + 7 + q] = v[q];
+                out[k + 10 + q] = w[q];
+            }
             for q in 0..4 {
                 out[k + 3 + q] = p[q];
             }
-            let view = l.view(yv, BodyRef::Body(b));
-            let w = view.a * view.w_b;
-            for q in 0..3 {
-                out[k + 7 + q] = view.v[q];
-                out[k + 10 + q] = w[q];
-            }
             k += 13;
+        }
+        for fb in &model.flexible {
+            let (eta, _) = l.modal(yv, fb);
+            out[k..k + eta.len()].copy_from_slice(eta);
+            k += eta.len();
+            for i in &fb.interfaces {
+                let (mut u, mut th) = (Vector3::zeros(), Vector3::zeros());
+                for a in 0..eta.len() {
+                    u += i.phi_t[a] * eta[a];
+                    th += i.phi_r[a] * eta[a];
+                }
+                out[k..k + 3].copy_from_slice(u.as_slice());
+                out[k + 3..k + 6].copy_from_slice(th.as_slice());
+                k += 6;
+            }
         }
         let mut peak = 0.0f64;
         for (jn, j) in model.joints.iter().enumerate() {
@@ -466,7 +503,9 @@ pub fn run_until(
             peak = peak.max(f.norm());
             k += 12;
             if j.kind.has_angle() {
-                out[k] = joint_angle(j, yv, ws, ws.angle_ref[jn]).0.to_degrees();
+                out[k] = joint_angle(model, j, yv, ws, ws.angle_ref[jn])
+                    .0
+                    .to_degrees();
                 k += 1;
             }
         }
@@ -482,10 +521,13 @@ pub fn run_until(
         out[k + 1] = pe;
         out[k + 2] = yv[l.dissipated()];
         out[k + 3] = viol;
+        let (pm, hm) = force::momentum(model, yv, ws);
+        out[k + 4..k + 7].copy_from_slice(pm.as_slice());
+        out[k + 7..k + 10].copy_from_slice(hm.as_slice());
         Ok(peak)
     };
     emit(0.0, &y, &mut ws, &mut summary, &mut out, &mut dy)?;
-    summary.energy_initial = out[out.len() - 4] + out[out.len() - 3];
+    summary.energy_initial = out[energy_col] + out[energy_col + 1];
     row(&out)?;
     let mut t = 0.0;
     let mut next_out = 1usize;
@@ -512,8 +554,8 @@ pub fn run_until(
                 continue;
             }
             let j = &model.joints[latch.joint];
-            let a0 = joint_angle(j, &y_prev, &ws, ws.angle_ref[latch.joint]).0 - latch.angle;
-            let a1 = joint_angle(j, &y, &ws, ws.angle_ref[latch.joint]).0 - latch.angle;
+            let a0 = joint_angle(model, j, &y_prev, &ws, ws.angle_ref[latch.joint]).0 - latch.angle;
+            let a1 = joint_angle(model, j, &y, &ws, ws.angle_ref[latch.joint]).0 - latch.angle;
             if a0 == 0.0 || a0.signum() == a1.signum() {
                 continue;
             }
@@ -521,7 +563,7 @@ pub fn run_until(
             for _ in 0..100 {
                 let mid = 0.5 * (lo + hi);
                 integ.dense().interpolate(mid, &mut yi);
-                let am = joint_angle(j, &yi, &ws, ws.angle_ref[latch.joint]).0 - latch.angle;
+                let am = joint_angle(model, j, &yi, &ws, ws.angle_ref[latch.joint]).0 - latch.angle;
                 if am.signum() == a0.signum() {
                     lo = mid;
                 } else {
@@ -619,7 +661,7 @@ pub fn run_until(
         }
         for (k, j) in model.joints.iter().enumerate() {
             if j.kind.has_angle() {
-                ws.angle_ref[k] = joint_angle(j, &y, &ws, ws.angle_ref[k]).0;
+                ws.angle_ref[k] = joint_angle(model, j, &y, &ws, ws.angle_ref[k]).0;
             }
         }
     }
@@ -628,7 +670,7 @@ pub fn run_until(
     summary.steps = stats.steps;
     summary.rejected_steps = stats.rejected_steps;
     summary.evaluations = stats.evaluations;
-    summary.energy_final = out[out.len() - 4] + out[out.len() - 3];
+    summary.energy_final = out[energy_col] + out[energy_col + 1];
     summary.wall_s = wall.elapsed().as_secs_f64();
     if model.gravity.is_some() {
         summary
@@ -642,6 +684,11 @@ pub fn run_until(
             | crate::model::ForceElement::Cable { name, .. } => name.clone(),
         };
         summary.effects_wall_s.insert(name, ws.effect_time[1 + e]);
+    }
+    if !model.flexible.is_empty() {
+        summary
+            .effects_wall_s
+            .insert("flexible bodies".into(), ws.effect_time[ws.flex_time]);
     }
     summary
         .effects_wall_s

@@ -2,50 +2,51 @@
 //! centre of mass, torque in B) and returns the power its dampers dissipate.
 
 use crate::dae::Workspace;
-use crate::joint::{joint_angle, BodyView};
-use crate::model::{BodyRef, ForceElement, LatchKind, Marker, Model};
+use crate::flexible::inertia;
+use crate::joint::{for_each_dof, joint_angle, joint_angle_full, marker_state, MarkerGrad};
+use crate::model::{ForceElement, LatchKind, Marker, Model};
 use nalgebra::Vector3;
 
-/// Adds a world force `f_w` applied at body point `s_b` of `body`.
-fn add_point_force(
-    ws: &mut Workspace,
-    body: BodyRef,
-    view: &BodyView,
-    s_b: &Vector3<f64>,
-    f_w: &Vector3<f64>,
-) {
-    if let BodyRef::Body(i) = body {
-        let torque_b = s_b.cross(&(view.a.transpose() * f_w));
-        for k in 0..3 {
-            ws.q[6 * i + k] += f_w[k];
-            ws.q[6 * i + 3 + k] += torque_b[k];
-        }
-    }
-}
-
-/// Adds a world torque to a body.
-fn add_torque(ws: &mut Workspace, body: BodyRef, view: &BodyView, t_w: &Vector3<f64>) {
-    if let BodyRef::Body(i) = body {
-        let t_b = view.a.transpose() * t_w;
-        for k in 0..3 {
-            ws.q[6 * i + 3 + k] += t_b[k];
-        }
-    }
+/// Adds the generalised force of a world force `f_w` applied at a marker's point.
+fn add_point_force(model: &Model, ws: &mut Workspace, y: &[f64], m: &Marker, f_w: &Vector3<f64>) {
+    let (_, frame) = marker_state(model, &ws.layout, y, m);
+    let g = MarkerGrad {
+        dp: *f_w,
+        ..Default::default()
+    };
+    let q = &mut ws.q;
+    for_each_dof(model, m, &frame, &g, 1.0, |c, v| q[c] += v);
 }
 
 /// Length, rate and unit vector of the line from marker point 1 to point 2.
 fn line(
+    model: &Model,
     ws: &Workspace,
     y: &[f64],
     m1: &Marker,
     m2: &Marker,
-) -> (f64, f64, Vector3<f64>, BodyView, BodyView) {
-    let (b1, b2) = (ws.layout.view(y, m1.body), ws.layout.view(y, m2.body));
-    let d = b2.point(&m2.s_b) - b1.point(&m1.s_b);
+) -> (f64, f64, Vector3<f64>) {
+    let (s1, _) = marker_state(model, &ws.layout, y, m1);
+    let (s2, _) = marker_state(model, &ws.layout, y, m2);
+    let d = s2.p - s1.p;
     let len = d.norm();
     let u = if len > 0.0 { d / len } else { Vector3::zeros() };
-    let rate = u.dot(&(b2.point_velocity(&m2.s_b) - b1.point_velocity(&m1.s_b)));
-    (len, rate, u, b1, b2)
+    (len, u.dot(&(s2.pd - s1.pd)), u)
+}
+
+/// Length and rate of a cable from a world anchor to a marker point.
+fn cable_line(
+    model: &Model,
+    ws: &Workspace,
+    y: &[f64],
+    anchor: &Vector3<f64>,
+    m: &Marker,
+) -> (f64, f64, Vector3<f64>) {
+    let (st, _) = marker_state(model, &ws.layout, y, m);
+    let d = st.p - anchor;
+    let len = d.norm();
+    let u = if len > 0.0 { d / len } else { Vector3::zeros() };
+    (len, u.dot(&st.pd), u)
 }
 
 pub fn apply(model: &Model, fe: &ForceElement, y: &[f64], ws: &mut Workspace) -> f64 {
@@ -59,10 +60,10 @@ pub fn apply(model: &Model, fe: &ForceElement, y: &[f64], ws: &mut Workspace) ->
             actuator,
             ..
         } => {
-            let (len, rate, u, b1, b2) = line(ws, y, m1, m2);
+            let (len, rate, u) = line(model, ws, y, m1, m2);
             let tension = stiffness * (len - free_length) + damping * rate - actuator;
-            add_point_force(ws, m1.body, &b1, &m1.s_b, &(tension * u));
-            add_point_force(ws, m2.body, &b2, &m2.s_b, &(-tension * u));
+            add_point_force(model, ws, y, m1, &(tension * u));
+            add_point_force(model, ws, y, m2, &(-tension * u));
             damping * rate * rate
         }
         ForceElement::Cable {
@@ -73,16 +74,12 @@ pub fn apply(model: &Model, fe: &ForceElement, y: &[f64], ws: &mut Workspace) ->
             length,
             ..
         } => {
-            let b = ws.layout.view(y, m.body);
-            let d = b.point(&m.s_b) - anchor_w;
-            let len = d.norm();
+            let (len, rate, u) = cable_line(model, ws, y, anchor_w, m);
             if len <= *length || len == 0.0 {
                 return 0.0; // slack
             }
-            let u = d / len;
-            let rate = u.dot(&b.point_velocity(&m.s_b));
             let tension = (ea / length * (len - length) + damping * rate).max(0.0);
-            add_point_force(ws, m.body, &b, &m.s_b, &(-tension * u));
+            add_point_force(model, ws, y, m, &(-tension * u));
             if tension > 0.0 {
                 damping * rate * rate
             } else {
@@ -98,23 +95,33 @@ pub fn apply(model: &Model, fe: &ForceElement, y: &[f64], ws: &mut Workspace) ->
             ..
         } => {
             let j = &model.joints[*joint];
-            let (theta, rate, _) = joint_angle(j, y, ws, ws.angle_ref[*joint]);
+            let reference = ws.angle_ref[*joint];
+            let (theta, rate) = joint_angle(model, j, y, ws, reference);
             let mut torque = -stiffness * (theta - angle0) - damping * rate;
             if let Some(tab) = table {
                 torque += tab.eval(theta);
             }
-            axis_torque(ws, y, j, torque);
+            axis_torque(model, ws, y, j, torque, reference);
             damping * rate * rate
         }
     }
 }
 
-/// Equal and opposite torques about the joint axis (marker 1's z): +torque on body2.
-fn axis_torque(ws: &mut Workspace, y: &[f64], j: &crate::model::Joint, torque: f64) {
-    let (b1, b2) = (ws.layout.view(y, j.m1.body), ws.layout.view(y, j.m2.body));
-    let z = b1.vector(&j.m1.frame_b.column(2).into_owned());
-    add_torque(ws, j.m2.body, &b2, &(torque * z));
-    add_torque(ws, j.m1.body, &b1, &(-torque * z));
+/// A torque driving the joint angle: generalised force `torque * d theta / d q` (equal
+/// and opposite torques about the axis on rigid bodies; on a flexible body it also
+/// loads the modes through the interface rotation).
+fn axis_torque(
+    model: &Model,
+    ws: &mut Workspace,
+    y: &[f64],
+    j: &crate::model::Joint,
+    torque: f64,
+    reference: f64,
+) {
+    let (_, _, row, f) = joint_angle_full(model, j, y, ws, reference);
+    let q = &mut ws.q;
+    for_each_dof(model, &j.m1, &f[0], &row.g1, torque, |c, v| q[c] += v);
+    for_each_dof(model, &j.m2, &f[1], &row.g2, torque, |c, v| q[c] += v);
 }
 
 /// Torques of spring latches that have locked; returns their damping power.
@@ -124,9 +131,10 @@ pub fn latch_springs(model: &Model, y: &[f64], ws: &mut Workspace) -> f64 {
         if let LatchKind::Spring { stiffness, damping } = latch.kind {
             if ws.lock_on[k] {
                 let j = &model.joints[latch.joint];
-                let (theta, rate, _) = joint_angle(j, y, ws, ws.angle_ref[latch.joint]);
+                let reference = ws.angle_ref[latch.joint];
+                let (theta, rate) = joint_angle(model, j, y, ws, reference);
                 let torque = -stiffness * (theta - latch.angle) - damping * rate;
-                axis_torque(ws, y, j, torque);
+                axis_torque(model, ws, y, j, torque, reference);
                 power += damping * rate * rate;
             }
         }
@@ -137,11 +145,26 @@ pub fn latch_springs(model: &Model, y: &[f64], ws: &mut Workspace) -> f64 {
 /// Potential energy of the springs, gravity and torque tables at state y.
 pub fn potential(model: &Model, y: &[f64], ws: &Workspace) -> f64 {
     let mut v = 0.0;
+    let l = ws.layout;
     if let Some(g) = model.gravity {
         for (b, body) in model.bodies.iter().enumerate() {
-            let r = ws.layout.r(b);
+            let r = l.r(b);
             v -= body.mass * (g[0] * y[r] + g[1] * y[r + 1] + g[2] * y[r + 2]);
+            if let Some(f) = body.flex {
+                let fb = &model.flexible[f];
+                let view = l.view(y, crate::model::BodyRef::Body(b));
+                v -= g.dot(&(view.a * inertia::first_moment(fb, l.modal(y, fb).0)));
+            }
         }
+    }
+    for fb in &model.flexible {
+        let (eta, _) = l.modal(y, fb);
+        v += 0.5
+            * eta
+                .iter()
+                .zip(&fb.stiffness)
+                .map(|(e, k)| k * e * e)
+                .sum::<f64>();
     }
     for fe in &model.forces {
         match fe {
@@ -153,7 +176,7 @@ pub fn potential(model: &Model, y: &[f64], ws: &Workspace) -> f64 {
                 actuator,
                 ..
             } => {
-                let (len, ..) = line(ws, y, m1, m2);
+                let (len, ..) = line(model, ws, y, m1, m2);
                 v += 0.5 * stiffness * (len - free_length).powi(2) - actuator * len;
             }
             ForceElement::Cable {
@@ -163,8 +186,7 @@ pub fn potential(model: &Model, y: &[f64], ws: &Workspace) -> f64 {
                 length,
                 ..
             } => {
-                let b = ws.layout.view(y, m.body);
-                let len = (b.point(&m.s_b) - anchor_w).norm();
+                let (len, ..) = cable_line(model, ws, y, anchor_w, m);
                 if len > *length {
                     v += 0.5 * ea / length * (len - length).powi(2);
                 }
@@ -176,7 +198,8 @@ pub fn potential(model: &Model, y: &[f64], ws: &Workspace) -> f64 {
                 table,
                 ..
             } => {
-                let (theta, ..) = joint_angle(&model.joints[*joint], y, ws, ws.angle_ref[*joint]);
+                let (theta, _) =
+                    joint_angle(model, &model.joints[*joint], y, ws, ws.angle_ref[*joint]);
                 v += 0.5 * stiffness * (theta - angle0).powi(2);
                 if let Some(tab) = table {
                     v -= tab.integral(theta);
@@ -187,8 +210,13 @@ pub fn potential(model: &Model, y: &[f64], ws: &Workspace) -> f64 {
     for (k, latch) in model.latches.iter().enumerate() {
         if let LatchKind::Spring { stiffness, .. } = latch.kind {
             if ws.lock_on[k] {
-                let (theta, ..) =
-                    joint_angle(&model.joints[latch.joint], y, ws, ws.angle_ref[latch.joint]);
+                let (theta, _) = joint_angle(
+                    model,
+                    &model.joints[latch.joint],
+                    y,
+                    ws,
+                    ws.angle_ref[latch.joint],
+                );
                 v += 0.5 * stiffness * (theta - latch.angle).powi(2);
             }
         }
@@ -196,14 +224,50 @@ pub fn potential(model: &Model, y: &[f64], ws: &Workspace) -> f64 {
     v
 }
 
-/// Kinetic energy `sum 1/2 m v^2 + 1/2 w_B^T J_B w_B`.
+/// Kinetic energy: `1/2 m v^2 + 1/2 w_B^T J_B w_B` per rigid body, `1/2 v^T M(eta) v`
+/// per flexible body.
 pub fn kinetic(model: &Model, y: &[f64], ws: &Workspace) -> f64 {
     let l = ws.layout;
     let mut e = 0.0;
     for (b, body) in model.bodies.iter().enumerate() {
         let v = Vector3::new(y[l.v(b)], y[l.v(b) + 1], y[l.v(b) + 2]);
         let w = Vector3::new(y[l.w(b)], y[l.w(b) + 1], y[l.w(b) + 2]);
-        e += 0.5 * body.mass * v.norm_squared() + 0.5 * w.dot(&(body.inertia_b * w));
+        match body.flex {
+            None => e += 0.5 * body.mass * v.norm_squared() + 0.5 * w.dot(&(body.inertia_b * w)),
+            Some(f) => {
+                let fb = &model.flexible[f];
+                let (eta, eta_dot) = l.modal(y, fb);
+                let a = l.view(y, crate::model::BodyRef::Body(b)).a;
+                e += inertia::kinetic_energy(fb, eta, eta_dot, &(a.transpose() * v), &w);
+            }
+        }
     }
     e
+}
+
+/// Total linear momentum and angular momentum about the W origin, both in W.
+pub fn momentum(model: &Model, y: &[f64], ws: &Workspace) -> (Vector3<f64>, Vector3<f64>) {
+    let l = ws.layout;
+    let (mut p, mut h) = (Vector3::zeros(), Vector3::zeros());
+    for (b, body) in model.bodies.iter().enumerate() {
+        let view = l.view(y, crate::model::BodyRef::Body(b));
+        let (pb, hb) = match body.flex {
+            None => (body.mass * view.v, view.a * (body.inertia_b * view.w_b)),
+            Some(f) => {
+                let fb = &model.flexible[f];
+                let (eta, eta_dot) = l.modal(y, fb);
+                let (pb, hb) = inertia::momentum_b(
+                    fb,
+                    eta,
+                    eta_dot,
+                    &(view.a.transpose() * view.v),
+                    &view.w_b,
+                );
+                (view.a * pb, view.a * hb)
+            }
+        };
+        p += pb;
+        h += view.r.cross(&pb) + hb;
+    }
+    (p, h)
 }

@@ -13,81 +13,77 @@
 //! vector from point 1 to point 2. A driver adds the angle (revolute) or the axial
 //! displacement (translational) as a function of time.
 
+pub mod marker;
 pub mod primitives;
 
-pub use primitives::{BodyView, Row};
+pub use marker::{for_each_dof, marker_state, MarkerFrame};
+pub use primitives::{MarkerGrad, MarkerState, Row};
 
 use crate::dae::Workspace;
-use crate::model::{BodyRef, Joint, JointKind, LatchKind, Marker, Model};
-use nalgebra::Vector3;
+use crate::model::{Joint, JointKind, LatchKind, Model};
 
-fn col(m: &Marker, k: usize) -> Vector3<f64> {
-    m.frame_b.column(k).into_owned()
-}
-
-/// The constraint rows of one joint, unscattered.
-pub fn joint_rows(j: &Joint, b1: &BodyView, b2: &BodyView, t: f64, out: &mut [Row; 7]) -> usize {
-    let (m1, m2) = (&j.m1, &j.m2);
-    let (x1, y1, z1) = (col(m1, 0), col(m1, 1), col(m1, 2));
-    let (y2, z2) = (col(m2, 1), col(m2, 2));
+/// The constraint rows of one joint, unscattered, from the two markers' states.
+pub fn joint_rows(
+    j: &Joint,
+    m1: &MarkerState,
+    m2: &MarkerState,
+    t: f64,
+    out: &mut [Row; 7],
+) -> usize {
+    use primitives::{dot1, dot2, spherical};
+    const X: usize = 0;
+    const Y: usize = 1;
+    const Z: usize = 2;
     let mut n = 0;
-    let mut push = |r: Row, out: &mut [Row; 7]| {
+    let mut push = |r: Row| {
         out[n] = r;
         n += 1;
     };
-    use primitives::{dot1, dot2, spherical};
-    let sph = |out: &mut [Row; 7], push: &mut dyn FnMut(Row, &mut [Row; 7])| {
-        for r in spherical(b1, &m1.s_b, b2, &m2.s_b) {
-            push(r, out);
-        }
-    };
     match j.kind {
-        JointKind::Spherical => sph(out, &mut push),
+        JointKind::Spherical => spherical(m1, m2).into_iter().for_each(&mut push),
         JointKind::Revolute => {
-            sph(out, &mut push);
-            push(dot1(b1, &x1, b2, &z2), out);
-            push(dot1(b1, &y1, b2, &z2), out);
+            spherical(m1, m2).into_iter().for_each(&mut push);
+            push(dot1(m1, X, m2, Z));
+            push(dot1(m1, Y, m2, Z));
         }
         JointKind::Cylindrical | JointKind::Translational => {
-            push(dot1(b1, &x1, b2, &z2), out);
-            push(dot1(b1, &y1, b2, &z2), out);
-            push(dot2(b1, &x1, &m1.s_b, b2, &m2.s_b), out);
-            push(dot2(b1, &y1, &m1.s_b, b2, &m2.s_b), out);
+            push(dot1(m1, X, m2, Z));
+            push(dot1(m1, Y, m2, Z));
+            push(dot2(m1, X, m2));
+            push(dot2(m1, Y, m2));
             if j.kind == JointKind::Translational {
-                push(dot1(b1, &x1, b2, &y2), out);
+                push(dot1(m1, X, m2, Y));
             }
         }
         JointKind::Universal => {
-            sph(out, &mut push);
-            push(dot1(b1, &z1, b2, &z2), out);
+            spherical(m1, m2).into_iter().for_each(&mut push);
+            push(dot1(m1, Z, m2, Z));
         }
         JointKind::Fixed => {
-            sph(out, &mut push);
-            push(dot1(b1, &x1, b2, &z2), out);
-            push(dot1(b1, &y1, b2, &z2), out);
-            push(dot1(b1, &x1, b2, &y2), out);
+            spherical(m1, m2).into_iter().for_each(&mut push);
+            push(dot1(m1, X, m2, Z));
+            push(dot1(m1, Y, m2, Z));
+            push(dot1(m1, X, m2, Y));
         }
     }
     if let Some(d) = j.driver {
         let (value, rate, acc) = d.value(t);
-        match j.kind {
+        let mut r = match j.kind {
+            // s = z1 . d - s(t).
             JointKind::Translational => {
-                // s = z1 . d - s(t); Jacobian of dot2 with a = z1.
-                let mut r = dot2(b1, &z1, &m1.s_b, b2, &m2.s_b);
+                let mut r = dot2(m1, Z, m2);
                 r.phi -= value;
-                r.phi_t = -rate;
-                r.gamma += acc;
-                push(r, out);
+                r
             }
             _ => {
-                let x2 = col(m2, 0);
-                let (theta, mut r) = primitives::angle(b1, &x1, &y1, &z1, b2, &x2);
+                let (theta, mut r) = primitives::angle(m1, m2);
                 r.phi = wrap(theta - value);
-                r.phi_t = -rate;
-                r.gamma += acc;
-                push(r, out);
+                r
             }
-        }
+        };
+        r.phi_t = -rate;
+        r.gamma += acc;
+        push(r);
     }
     n
 }
@@ -107,44 +103,58 @@ pub fn wrap(a: f64) -> f64 {
 /// Scatters a joint's rows into the workspace (Phi, Phi_q, gamma).
 pub fn rows(model: &Model, j: &Joint, t: f64, y: &[f64], ws: &mut Workspace) {
     let l = ws.layout;
-    let (b1, b2) = (l.view(y, j.m1.body), l.view(y, j.m2.body));
+    let (s1, f1) = marker_state(model, &l, y, &j.m1);
+    let (s2, f2) = marker_state(model, &l, y, &j.m2);
     let mut buf = [Row::default(); 7];
-    let n = joint_rows(j, &b1, &b2, t, &mut buf);
-    scatter(ws, j.row0, &buf[..n], j.m1.body, j.m2.body);
-    let _ = model;
-}
-
-fn scatter(ws: &mut Workspace, row0: usize, rows: &[Row], b1: BodyRef, b2: BodyRef) {
-    for (k, r) in rows.iter().enumerate() {
-        let row = row0 + k;
-        ws.phi[row] = r.phi;
-        ws.phi_t[row] = r.phi_t;
-        ws.gamma[row] = r.gamma;
-        if let BodyRef::Body(i) = b1 {
-            for c in 0..3 {
-                ws.phi_q[(row, 6 * i + c)] += r.dr_i[c];
-                ws.phi_q[(row, 6 * i + 3 + c)] += r.dpi_i[c];
-            }
-        }
-        if let BodyRef::Body(i) = b2 {
-            for c in 0..3 {
-                ws.phi_q[(row, 6 * i + c)] += r.dr_j[c];
-                ws.phi_q[(row, 6 * i + 3 + c)] += r.dpi_j[c];
-            }
-        }
+    let n = joint_rows(j, &s1, &s2, t, &mut buf);
+    for (k, r) in buf[..n].iter().enumerate() {
+        scatter(model, ws, j, j.row0 + k, r, (&f1, &f2));
     }
 }
 
-/// The unwrapped angle of an angle joint (revolute, cylindrical): the branch of
-/// `atan2(y1 . x2, x1 . x2)` nearest `reference`, with its rate.
-pub fn joint_angle(j: &Joint, y: &[f64], ws: &Workspace, reference: f64) -> (f64, f64, Row) {
+fn scatter(
+    model: &Model,
+    ws: &mut Workspace,
+    j: &Joint,
+    row: usize,
+    r: &Row,
+    f: (&MarkerFrame, &MarkerFrame),
+) {
+    ws.phi[row] = r.phi;
+    ws.phi_t[row] = r.phi_t;
+    ws.gamma[row] = r.gamma;
+    let phi_q = &mut ws.phi_q;
+    for_each_dof(model, &j.m1, f.0, &r.g1, 1.0, |c, v| phi_q[(row, c)] += v);
+    for_each_dof(model, &j.m2, f.1, &r.g2, 1.0, |c, v| phi_q[(row, c)] += v);
+}
+
+/// The angle of an angle joint (revolute, cylindrical): the branch of
+/// `atan2(y1 . x2, x1 . x2)` nearest `reference`, its rate, its row and the markers.
+pub fn joint_angle_full(
+    model: &Model,
+    j: &Joint,
+    y: &[f64],
+    ws: &Workspace,
+    reference: f64,
+) -> (f64, f64, Row, [MarkerFrame; 2]) {
     let l = ws.layout;
-    let (b1, b2) = (l.view(y, j.m1.body), l.view(y, j.m2.body));
-    let (x1, y1, z1, x2) = (col(&j.m1, 0), col(&j.m1, 1), col(&j.m1, 2), col(&j.m2, 0));
-    let (theta, row) = primitives::angle(&b1, &x1, &y1, &z1, &b2, &x2);
+    let (s1, f1) = marker_state(model, &l, y, &j.m1);
+    let (s2, f2) = marker_state(model, &l, y, &j.m2);
+    let (theta, row) = primitives::angle(&s1, &s2);
     let unwrapped = reference + wrap(theta - reference);
-    let rate = row.dpi_i.dot(&b1.w_b.transpose()) + row.dpi_j.dot(&b2.w_b.transpose());
-    (unwrapped, rate, row)
+    (unwrapped, row.rate(&s1, &s2), row, [f1, f2])
+}
+
+/// The unwrapped angle of an angle joint nearest `reference` and its rate.
+pub fn joint_angle(
+    model: &Model,
+    j: &Joint,
+    y: &[f64],
+    ws: &Workspace,
+    reference: f64,
+) -> (f64, f64) {
+    let (a, r, ..) = joint_angle_full(model, j, y, ws, reference);
+    (a, r)
 }
 
 /// Rows of kinematic latches that have locked: `theta - theta_lock = 0`.
@@ -156,9 +166,9 @@ pub fn lock_rows(model: &Model, y: &[f64], ws: &mut Workspace) {
         }
         if ws.lock_on[k] {
             let j = &model.joints[latch.joint];
-            let (theta, _, mut r) = joint_angle(j, y, ws, ws.angle_ref[latch.joint]);
+            let (theta, _, mut r, f) = joint_angle_full(model, j, y, ws, ws.angle_ref[latch.joint]);
             r.phi = theta - latch.angle;
-            scatter(ws, row, &[r], j.m1.body, j.m2.body);
+            scatter(model, ws, j, row, &r, (&f[0], &f[1]));
         }
         row += 1;
     }

@@ -1,83 +1,71 @@
-//! The basic constraint equations of Nikravesh (1988, ch. 7) between two bodies i and j,
-//! with Jacobian rows with respect to each body's `(delta r_W, delta pi_B)` (translation
-//! in world axes, virtual rotation in body axes) and the acceleration right-hand side
-//! gamma with `Phi_q v_dot = gamma`.
-//!
-//! For a body point with body vector s_B: `p_W = r + A s_B`, `delta p_W = delta r - A s~ delta pi`,
-//! `p_W'' = r'' - A s~ w_dot + A w~ w~ s`. For a body vector a_B: `delta a_W = -A a~ delta pi`,
-//! `a_W' = A w~ a`, `a_W'' = -A a~ w_dot + A w~ w~ a`.
+//! The basic constraint equations of Nikravesh (1988, ch. 7), written on marker
+//! kinematics: each is a scalar function of the two markers' points and axes in W, and
+//! returns its value, its gradient with respect to those points and axes
+//! ([`MarkerGrad`]) and the acceleration right-hand side gamma with
+//! `Phi_q v_dot = gamma`. How a point or axis moves with a body's coordinates (rigid or
+//! flexible) is [`super::marker`]'s business, so every joint works on every body.
 
-use nalgebra::{Matrix3, RowVector3, Vector3};
+use nalgebra::Vector3;
 
-/// The state of one body as seen by a constraint: `A`, position, body angular velocity,
-/// world velocity of its origin.
-#[derive(Clone, Copy, Debug)]
-pub struct BodyView {
-    pub r: Vector3<f64>,
-    pub a: Matrix3<f64>,
-    pub v: Vector3<f64>,
-    pub w_b: Vector3<f64>,
+/// A marker's point and axes in W, their rates, and the velocity-dependent part of
+/// their accelerations (`p'' = J v_dot + pq`).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct MarkerState {
+    pub p: Vector3<f64>,
+    pub pd: Vector3<f64>,
+    pub pq: Vector3<f64>,
+    /// Joint-frame axes x, y, z.
+    pub axes: [Vector3<f64>; 3],
+    pub axes_d: [Vector3<f64>; 3],
+    pub axes_q: [Vector3<f64>; 3],
 }
 
-impl BodyView {
-    pub const GROUND: Self = Self {
-        r: Vector3::new(0.0, 0.0, 0.0),
-        a: Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0),
-        v: Vector3::new(0.0, 0.0, 0.0),
-        w_b: Vector3::new(0.0, 0.0, 0.0),
-    };
-
-    pub fn point(&self, s_b: &Vector3<f64>) -> Vector3<f64> {
-        self.r + self.a * s_b
-    }
-    pub fn point_velocity(&self, s_b: &Vector3<f64>) -> Vector3<f64> {
-        self.v + self.a * self.w_b.cross(s_b)
-    }
-    /// `A w~ w~ s`: the velocity-dependent acceleration of a body point.
-    pub fn centripetal(&self, s_b: &Vector3<f64>) -> Vector3<f64> {
-        self.a * self.w_b.cross(&self.w_b.cross(s_b))
-    }
-    pub fn vector(&self, a_b: &Vector3<f64>) -> Vector3<f64> {
-        self.a * a_b
-    }
-    pub fn vector_rate(&self, a_b: &Vector3<f64>) -> Vector3<f64> {
-        self.a * self.w_b.cross(a_b)
-    }
+/// Gradient of a scalar with respect to a marker's point (`dp`) and axes (`da`), W.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct MarkerGrad {
+    pub dp: Vector3<f64>,
+    pub da: [Vector3<f64>; 3],
 }
 
-/// One scalar constraint row: value, Jacobian blocks for bodies i and j, gamma.
+/// One scalar constraint row.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Row {
     pub phi: f64,
-    pub dr_i: RowVector3<f64>,
-    pub dpi_i: RowVector3<f64>,
-    pub dr_j: RowVector3<f64>,
-    pub dpi_j: RowVector3<f64>,
+    pub g1: MarkerGrad,
+    pub g2: MarkerGrad,
     pub gamma: f64,
     /// Explicit time derivative of phi (non-zero for drivers): `Phi_dot = Phi_q v + phi_t`.
     pub phi_t: f64,
 }
 
-fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
-    crate::kinematics::skew(a)
+impl Row {
+    /// `Phi_dot - phi_t` from the markers' rates.
+    pub fn rate(&self, m1: &MarkerState, m2: &MarkerState) -> f64 {
+        let side = |g: &MarkerGrad, m: &MarkerState| {
+            g.dp.dot(&m.pd) + (0..3).map(|k| g.da[k].dot(&m.axes_d[k])).sum::<f64>()
+        };
+        side(&self.g1, m1) + side(&self.g2, m2)
+    }
 }
 
-/// Spherical: `p_j - p_i = 0`, three rows (world x, y, z).
-pub fn spherical(bi: &BodyView, si: &Vector3<f64>, bj: &BodyView, sj: &Vector3<f64>) -> [Row; 3] {
-    let d = bj.point(sj) - bi.point(si);
-    let ji = bi.a * skew(si); // d/d pi_i of +p_i is -A s~; of -p_i is +A s~
-    let jj = -(bj.a * skew(sj));
-    let g = -(bj.centripetal(sj) - bi.centripetal(si));
+/// Spherical: `p2 - p1 = 0`, three rows (world x, y, z).
+pub fn spherical(m1: &MarkerState, m2: &MarkerState) -> [Row; 3] {
+    let d = m2.p - m1.p;
+    let g = -(m2.pq - m1.pq);
     let mut rows = [Row::default(); 3];
     for k in 0..3 {
-        let mut e = RowVector3::zeros();
+        let mut e = Vector3::zeros();
         e[k] = 1.0;
         rows[k] = Row {
             phi: d[k],
-            dr_i: -e,
-            dpi_i: ji.row(k).into_owned(),
-            dr_j: e,
-            dpi_j: jj.row(k).into_owned(),
+            g1: MarkerGrad {
+                dp: -e,
+                ..Default::default()
+            },
+            g2: MarkerGrad {
+                dp: e,
+                ..Default::default()
+            },
             gamma: g[k],
             phi_t: 0.0,
         };
@@ -85,151 +73,155 @@ pub fn spherical(bi: &BodyView, si: &Vector3<f64>, bj: &BodyView, sj: &Vector3<f
     rows
 }
 
-/// Dot-1: `a_i . b_j = 0` for body vectors a (on i) and b (on j).
-pub fn dot1(bi: &BodyView, a_b: &Vector3<f64>, bj: &BodyView, b_b: &Vector3<f64>) -> Row {
-    let (a, b) = (bi.vector(a_b), bj.vector(b_b));
-    let (ad, bd) = (bi.vector_rate(a_b), bj.vector_rate(b_b));
-    let dpi_i = -(b.transpose() * bi.a * skew(a_b));
-    let dpi_j = -(a.transpose() * bj.a * skew(b_b));
-    let gamma = -(b.dot(&bi.centripetal(a_b)) + a.dot(&bj.centripetal(b_b)) + 2.0 * ad.dot(&bd));
+/// Dot-1: `a . b = 0` for axis `i` of marker 1 and axis `j` of marker 2.
+pub fn dot1(m1: &MarkerState, i: usize, m2: &MarkerState, j: usize) -> Row {
+    let (a, b) = (m1.axes[i], m2.axes[j]);
+    let mut g1 = MarkerGrad::default();
+    let mut g2 = MarkerGrad::default();
+    g1.da[i] = b;
+    g2.da[j] = a;
     Row {
-        phi_t: 0.0,
         phi: a.dot(&b),
-        dr_i: RowVector3::zeros(),
-        dpi_i,
-        dr_j: RowVector3::zeros(),
-        dpi_j,
-        gamma,
+        g1,
+        g2,
+        gamma: -(m1.axes_q[i].dot(&b)
+            + a.dot(&m2.axes_q[j])
+            + 2.0 * m1.axes_d[i].dot(&m2.axes_d[j])),
+        phi_t: 0.0,
     }
 }
 
-/// Dot-2: `a_i . d = 0`, `d = p_j - p_i` between body points.
-pub fn dot2(
-    bi: &BodyView,
-    a_b: &Vector3<f64>,
-    si: &Vector3<f64>,
-    bj: &BodyView,
-    sj: &Vector3<f64>,
-) -> Row {
-    let a = bi.vector(a_b);
-    let ad = bi.vector_rate(a_b);
-    let d = bj.point(sj) - bi.point(si);
-    let dd = bj.point_velocity(sj) - bi.point_velocity(si);
-    let at = a.transpose();
-    let dpi_i = -(d.transpose() * bi.a * skew(a_b)) + at * bi.a * skew(si);
-    let dpi_j = -(at * bj.a * skew(sj));
-    let gamma = -(d.dot(&bi.centripetal(a_b))
-        + 2.0 * ad.dot(&dd)
-        + a.dot(&(bj.centripetal(sj) - bi.centripetal(si))));
-    Row {
-        phi_t: 0.0,
-        phi: a.dot(&d),
-        dr_i: -at,
-        dpi_i,
-        dr_j: at,
-        dpi_j,
-        gamma,
-    }
-}
-
-/// Relative rotation angle about the joint axis: `theta = atan2(y_i . x_j, x_i . x_j)` with
-/// x_i, y_i, z_i on body i and x_j on body j; Jacobian `z_W . (A_j d pi_j - A_i d pi_i)`;
-/// gamma for the prescribed `theta''`: `-(w_i x z) . (w_j - w_i)` (world angular velocities).
-pub fn angle(
-    bi: &BodyView,
-    x_i: &Vector3<f64>,
-    y_i: &Vector3<f64>,
-    z_i: &Vector3<f64>,
-    bj: &BodyView,
-    x_j: &Vector3<f64>,
-) -> (f64, Row) {
-    let (xi, yi, zi, xj) = (
-        bi.vector(x_i),
-        bi.vector(y_i),
-        bi.vector(z_i),
-        bj.vector(x_j),
-    );
-    let theta = yi.dot(&xj).atan2(xi.dot(&xj));
-    let wi = bi.a * bi.w_b;
-    let wj = bj.a * bj.w_b;
-    let zt = zi.transpose();
-    let row = Row {
-        phi_t: 0.0,
-        phi: theta,
-        dr_i: RowVector3::zeros(),
-        dpi_i: -(zt * bi.a),
-        dr_j: RowVector3::zeros(),
-        dpi_j: zt * bj.a,
-        gamma: -(wi.cross(&zi)).dot(&(wj - wi)),
+/// Dot-2: `a . d = 0` for axis `i` of marker 1 and `d = p2 - p1`.
+pub fn dot2(m1: &MarkerState, i: usize, m2: &MarkerState) -> Row {
+    let a = m1.axes[i];
+    let d = m2.p - m1.p;
+    let dd = m2.pd - m1.pd;
+    let mut g1 = MarkerGrad {
+        dp: -a,
+        ..Default::default()
     };
-    (theta, row)
+    g1.da[i] = d;
+    let g2 = MarkerGrad {
+        dp: a,
+        ..Default::default()
+    };
+    Row {
+        phi: a.dot(&d),
+        g1,
+        g2,
+        gamma: -(m1.axes_q[i].dot(&d) + a.dot(&(m2.pq - m1.pq)) + 2.0 * m1.axes_d[i].dot(&dd)),
+        phi_t: 0.0,
+    }
+}
+
+/// Relative rotation angle about the joint axis, `theta = atan2(s, c)` with
+/// `s = y1 . x2`, `c = x1 . x2`: exact gradient and gamma from the second derivatives of
+/// atan2 (`theta'' = (c s'' - s c'')/n - 2 (c s' - s c')(c c' + s s')/n^2`, `n = c^2 + s^2`).
+pub fn angle(m1: &MarkerState, m2: &MarkerState) -> (f64, Row) {
+    let (x1, y1, x2) = (m1.axes[0], m1.axes[1], m2.axes[0]);
+    let (x1d, y1d, x2d) = (m1.axes_d[0], m1.axes_d[1], m2.axes_d[0]);
+    let (s, c) = (y1.dot(&x2), x1.dot(&x2));
+    let n = (s * s + c * c).max(1e-300);
+    let theta = s.atan2(c);
+    let sd = y1d.dot(&x2) + y1.dot(&x2d);
+    let cd = x1d.dot(&x2) + x1.dot(&x2d);
+    let sq = m1.axes_q[1].dot(&x2) + y1.dot(&m2.axes_q[0]) + 2.0 * y1d.dot(&x2d);
+    let cq = m1.axes_q[0].dot(&x2) + x1.dot(&m2.axes_q[0]) + 2.0 * x1d.dot(&x2d);
+    let quad = (c * sq - s * cq) / n - 2.0 * (c * sd - s * cd) * (c * cd + s * sd) / (n * n);
+    let mut g1 = MarkerGrad::default();
+    let mut g2 = MarkerGrad::default();
+    g1.da[0] = -s / n * x2;
+    g1.da[1] = c / n * x2;
+    g2.da[0] = (c * y1 - s * x1) / n;
+    (
+        theta,
+        Row {
+            phi: theta,
+            g1,
+            g2,
+            gamma: -quad,
+            phi_t: 0.0,
+        },
+    )
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematics::{p_dot, rotation};
-    use nalgebra::Vector4;
+    use nalgebra::{Matrix3, UnitQuaternion};
 
-    /// A body moving with constant body rates: positions and velocities at t from exact
-    /// integration are compared with Phi, Phi_q v and gamma by finite differences.
-    fn body_at(
+    /// A marker moving with constant body rates: its state at t from the exact rotation
+    /// `exp(t w~)`; points accelerate only through the rotation.
+    fn marker_at(
         t: f64,
         r0: Vector3<f64>,
         v: Vector3<f64>,
-        p0: Vector4<f64>,
-        w_b: Vector3<f64>,
-    ) -> BodyView {
-        // Constant w_B: p(t) by RK4 substeps (exact enough for differences).
-        let mut p = p0;
-        let n = 200;
-        let h = t / n as f64;
-        for _ in 0..n {
-            let k1 = p_dot(&p, &w_b);
-            let k2 = p_dot(&(p + 0.5 * h * k1), &w_b);
-            let k3 = p_dot(&(p + 0.5 * h * k2), &w_b);
-            let k4 = p_dot(&(p + h * k3), &w_b);
-            p += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+        q0: UnitQuaternion<f64>,
+        w_w: Vector3<f64>,
+        s: Vector3<f64>,
+    ) -> MarkerState {
+        let rot = UnitQuaternion::from_scaled_axis(w_w * t) * q0;
+        let a: Matrix3<f64> = rot.to_rotation_matrix().into_inner();
+        let sw = a * s;
+        let mut m = MarkerState {
+            p: r0 + v * t + sw,
+            pd: v + w_w.cross(&sw),
+            pq: w_w.cross(&w_w.cross(&sw)),
+            ..Default::default()
+        };
+        for k in 0..3 {
+            let f = a.column(k).into_owned();
+            m.axes[k] = f;
+            m.axes_d[k] = w_w.cross(&f);
+            m.axes_q[k] = w_w.cross(&w_w.cross(&f));
         }
-        BodyView {
-            r: r0 + v * t,
-            a: rotation(&p.normalize()),
-            v,
-            w_b,
-        }
+        m
     }
 
     #[test]
-    fn gamma_and_jacobian_match_finite_differences() {
-        // With constant velocities (zero accelerations), Phi'' = -gamma and Phi' = Phi_q v.
-        let p0 = Vector4::new(0.9, 0.1, -0.3, 0.2).normalize();
-        let q0 = Vector4::new(0.7, -0.4, 0.5, 0.3).normalize();
-        let (wi, wj) = (Vector3::new(0.3, -0.8, 1.1), Vector3::new(-0.5, 0.2, 0.9));
-        let (vi, vj) = (Vector3::new(0.1, 0.2, -0.3), Vector3::new(-0.2, 0.4, 0.1));
-        let bi = |t| body_at(t, Vector3::new(0.1, 0.2, 0.3), vi, p0, wi);
-        let bj = |t| body_at(t, Vector3::new(-0.4, 0.5, 0.2), vj, q0, wj);
-        let (si, sj) = (Vector3::new(0.3, -0.2, 0.5), Vector3::new(-0.1, 0.4, 0.2));
-        let (a, b) = (Vector3::new(0.0, 0.6, 0.8), Vector3::new(1.0, 0.0, 0.0));
+    fn gamma_and_gradients_match_finite_differences() {
+        // With constant velocities, Phi'' = -gamma and Phi' = gradient . rates.
+        let q1 = UnitQuaternion::from_euler_angles(0.3, -0.7, 1.1);
+        let q2 = UnitQuaternion::from_euler_angles(-0.4, 0.2, 0.9);
+        let m1 = |t| {
+            marker_at(
+                t,
+                Vector3::new(0.1, 0.2, 0.3),
+                Vector3::new(0.1, 0.2, -0.3),
+                q1,
+                Vector3::new(0.3, -0.8, 1.1),
+                Vector3::new(0.3, -0.2, 0.5),
+            )
+        };
+        let m2 = |t| {
+            marker_at(
+                t,
+                Vector3::new(-0.4, 0.5, 0.2),
+                Vector3::new(-0.2, 0.4, 0.1),
+                q2,
+                Vector3::new(-0.5, 0.2, 0.9),
+                Vector3::new(-0.1, 0.4, 0.2),
+            )
+        };
         let rows = |t: f64| -> Vec<Row> {
-            let (x, y) = (bi(t), bj(t));
-            let mut v = spherical(&x, &si, &y, &sj).to_vec();
-            v.push(dot1(&x, &a, &y, &b));
-            v.push(dot2(&x, &a, &si, &y, &sj));
+            let (a, b) = (m1(t), m2(t));
+            let mut v = spherical(&a, &b).to_vec();
+            v.push(dot1(&a, 0, &b, 2));
+            v.push(dot1(&a, 1, &b, 1));
+            v.push(dot2(&a, 0, &b));
+            v.push(dot2(&a, 2, &b));
+            v.push(angle(&a, &b).1);
             v
         };
         let h = 1e-4;
         let (r0, rp, rm) = (rows(0.0), rows(h), rows(-h));
-        let b0 = bi(0.0);
-        let c0 = bj(0.0);
+        let (a0, b0) = (m1(0.0), m2(0.0));
         for (k, row) in r0.iter().enumerate() {
             let rate = (rp[k].phi - rm[k].phi) / (2.0 * h);
-            let jv = row.dr_i.dot(&b0.v.transpose())
-                + row.dpi_i.dot(&b0.w_b.transpose())
-                + row.dr_j.dot(&c0.v.transpose())
-                + row.dpi_j.dot(&c0.w_b.transpose());
+            let jv = row.rate(&a0, &b0);
             assert!(
                 (rate - jv).abs() < 1e-7,
-                "row {k}: Phi' {rate} vs Phi_q v {jv}"
+                "row {k}: Phi' {rate} vs gradient . rates {jv}"
             );
             let acc = (rp[k].phi - 2.0 * row.phi + rm[k].phi) / (h * h);
             assert!(

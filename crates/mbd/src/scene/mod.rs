@@ -2,12 +2,16 @@
 //! elements, latches, effects, simulation settings. [`Scene::build`] validates it and
 //! returns the immutable [`Model`] with only the effects the scene names.
 
+use crate::flexible::{FlexibleBody, ModeSelection};
 use crate::kinematics::{frame_from_axis, rotation};
 use crate::model::*;
 use crate::{MbdError, Result};
+use modes::modal_file::ModalBody;
 use nalgebra::{Matrix3, Vector3, Vector4};
 use serde::Deserialize;
-use std::path::Path;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -25,6 +29,9 @@ pub struct Scene {
     pub force: Vec<ForceSpec>,
     #[serde(default)]
     pub latch: Vec<LatchSpec>,
+    /// Folder that `modal` paths are relative to (the scene file's folder).
+    #[serde(skip)]
+    pub base_dir: PathBuf,
 }
 
 fn default_units() -> String {
@@ -66,6 +73,26 @@ fn default_atol() -> f64 {
 #[serde(deny_unknown_fields)]
 pub struct EffectsSpec {
     pub gravity: Option<[f64; 3]>,
+    /// false: every flexible body moves as the rigid body of its mass properties.
+    pub flexibility: Option<bool>,
+    /// false: the inertia terms quadratic in the deformation are left out.
+    pub second_order_coupling: Option<bool>,
+}
+
+/// `modes = "all"` or a list of 1-based mode numbers.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(untagged)]
+pub enum ModesSpec {
+    Named(String),
+    List(Vec<usize>),
+}
+
+/// One damping ratio for every mode or one per active mode.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(untagged)]
+pub enum RatioSpec {
+    One(f64),
+    List(Vec<f64>),
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -74,12 +101,21 @@ pub struct BodySpec {
     pub name: String,
     #[serde(default = "default_kind")]
     pub kind: String,
-    pub mass: f64,
-    pub inertia: Vec<f64>,
+    /// Rigid bodies: mass and inertia about the centre of mass (body axes).
+    pub mass: Option<f64>,
+    pub inertia: Option<Vec<f64>>,
+    /// Rigid: the centre of mass; flexible: where the FE model's origin goes (W).
     pub position: [f64; 3],
     pub orientation: Option<[f64; 4]>,
     pub velocity: Option<[f64; 3]>,
     pub angular_velocity: Option<[f64; 3]>,
+    /// Flexible bodies: the `.modal` file, relative to the scene file.
+    pub modal: Option<String>,
+    pub modes: Option<ModesSpec>,
+    pub damping_ratio: Option<RatioSpec>,
+    /// Initial modal coordinates and rates, one per active mode (default zero).
+    pub modal_coordinates: Option<Vec<f64>>,
+    pub modal_velocities: Option<Vec<f64>>,
 }
 
 fn default_kind() -> String {
@@ -93,7 +129,11 @@ pub struct JointSpec {
     pub kind: String,
     pub body1: String,
     pub body2: String,
-    pub point: [f64; 3],
+    /// Joint point (W, t = 0); optional when an interface gives it.
+    pub point: Option<[f64; 3]>,
+    /// Interface names on flexible bodies (the joint sits on that interface node).
+    pub interface1: Option<String>,
+    pub interface2: Option<String>,
     #[serde(default = "default_axis")]
     pub axis: [f64; 3],
     /// Second axis (on body2) for universal joints.
@@ -118,6 +158,10 @@ pub struct ForceSpec {
     pub point1: Option<[f64; 3]>,
     pub point2: Option<[f64; 3]>,
     pub point: Option<[f64; 3]>,
+    /// Interfaces of flexible bodies carrying the points (tsda: 1 and 2; cable: one).
+    pub interface1: Option<String>,
+    pub interface2: Option<String>,
+    pub interface: Option<String>,
     pub anchor: Option<[f64; 3]>,
     #[serde(default)]
     pub stiffness: f64,
@@ -150,13 +194,27 @@ fn default_latch() -> String {
     "spring".into()
 }
 
-/// Initial state of each body: position, orientation, velocity, angular velocity (body axes).
+/// Initial state of each body: position, orientation, velocity, angular velocity (body
+/// axes); per flexible body its modal coordinates and rates.
 #[derive(Clone, Debug)]
 pub struct InitialState {
     pub r: Vec<Vector3<f64>>,
     pub p: Vec<Vector4<f64>>,
     pub v: Vec<Vector3<f64>>,
     pub w_b: Vec<Vector3<f64>>,
+    pub eta: Vec<Vec<f64>>,
+    pub eta_dot: Vec<Vec<f64>>,
+}
+
+/// A body as the scene builder sees it: its file data when flexible and how its
+/// reference frame sits relative to the FE origin (the centre of mass when simulated as
+/// rigid).
+struct BodyInfo {
+    modal: Option<Arc<ModalBody>>,
+    /// FE-origin to body-frame offset in body axes (c when rigidised, else 0).
+    frame_offset: Vector3<f64>,
+    /// Whether the body keeps modal coordinates.
+    flexible: bool,
 }
 
 fn bad(ctx: &str, msg: impl Into<String>) -> MbdError {
@@ -184,13 +242,16 @@ impl Scene {
         Self::from_toml(&text, path)
     }
 
+    /// Parses a scene; `path` labels errors and its folder anchors `modal` paths.
     pub fn from_toml(text: &str, path: &Path) -> Result<Self> {
-        toml::from_str(text).map_err(|e| {
+        let mut scene: Self = toml::from_str(text).map_err(|e| {
             bad(
                 &path.display().to_string(),
                 e.to_string().trim_end().to_string(),
             )
-        })
+        })?;
+        scene.base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Ok(scene)
     }
 
     /// Validates the scene and builds the model and the initial state. `file` labels errors.
@@ -221,12 +282,20 @@ impl Scene {
                 ),
             ));
         }
-        let mut bodies = Vec::new();
+        let mut bodies: Vec<RigidBody> = Vec::new();
+        let mut infos: Vec<BodyInfo> = Vec::new();
+        let mut flexible: Vec<FlexibleBody> = Vec::new();
+        let mut modal_dofs = 0;
+        let mut files: BTreeMap<PathBuf, Arc<ModalBody>> = BTreeMap::new();
+        let flexibility = self.effects.flexibility.unwrap_or(true);
+        let second_order = self.effects.second_order_coupling.unwrap_or(true);
         let mut init = InitialState {
             r: vec![],
             p: vec![],
             v: vec![],
             w_b: vec![],
+            eta: vec![],
+            eta_dot: vec![],
         };
         for (i, b) in self.body.iter().enumerate() {
             let ctx = c(&format!("body[{i}] \"{}\"", b.name));
@@ -235,60 +304,6 @@ impl Scene {
             }
             if bodies.iter().any(|x: &RigidBody| x.name == b.name) {
                 return Err(bad(&ctx, "a body of this name already exists"));
-            }
-            if b.kind != "rigid" {
-                return Err(bad(
-                    &ctx,
-                    format!(
-                        "kind \"{}\" is not available yet; this build simulates rigid bodies",
-                        b.kind
-                    ),
-                ));
-            }
-            if !(b.mass.is_finite() && b.mass > 0.0) {
-                return Err(bad(&ctx, format!("mass must be positive, got {}", b.mass)));
-            }
-            let j = match b.inertia.len() {
-                3 => {
-                    Matrix3::from_diagonal(&Vector3::new(b.inertia[0], b.inertia[1], b.inertia[2]))
-                }
-                6 => {
-                    let (xx, yy, zz, xy, yz, zx) = (
-                        b.inertia[0],
-                        b.inertia[1],
-                        b.inertia[2],
-                        b.inertia[3],
-                        b.inertia[4],
-                        b.inertia[5],
-                    );
-                    Matrix3::new(xx, xy, zx, xy, yy, yz, zx, yz, zz)
-                }
-                n => {
-                    return Err(bad(
-                        &ctx,
-                        format!(
-                        "inertia needs 3 (Ixx, Iyy, Izz) or 6 (+ Ixy, Iyz, Izx) values, got {n}"
-                    ),
-                    ))
-                }
-            };
-            finite(&ctx, "inertia", &b.inertia)?;
-            let eig = j.symmetric_eigenvalues();
-            if eig.iter().any(|&l| l <= 0.0) {
-                return Err(bad(
-                    &ctx,
-                    format!(
-                        "inertia is not positive definite (principal moments {:?})",
-                        eig.as_slice()
-                    ),
-                ));
-            }
-            let (e1, e2, e3) = (eig[0], eig[1], eig[2]);
-            if e1 + e2 < e3 * (1.0 - 1e-12)
-                || e2 + e3 < e1 * (1.0 - 1e-12)
-                || e1 + e3 < e2 * (1.0 - 1e-12)
-            {
-                return Err(bad(&ctx, "inertia violates the triangle inequality (no physical body has these principal moments)"));
             }
             let p = match b.orientation {
                 None => Vector4::new(1.0, 0.0, 0.0, 0.0),
@@ -309,16 +324,174 @@ impl Scene {
             let w = b.angular_velocity.unwrap_or([0.0; 3]);
             finite(&ctx, "velocity", &v)?;
             finite(&ctx, "angular_velocity", &w)?;
-            init.r.push(Vector3::from(b.position));
-            init.p.push(p);
-            init.v.push(Vector3::from(v));
-            init.w_b.push(a.transpose() * Vector3::from(w));
-            bodies.push(RigidBody {
-                name: b.name.clone(),
-                mass: b.mass,
-                inertia_b: j,
-                inertia_b_inv: j.try_inverse().unwrap(),
-            });
+            let (r0, v0, w_w) = (
+                Vector3::from(b.position),
+                Vector3::from(v),
+                Vector3::from(w),
+            );
+            match b.kind.as_str() {
+                "rigid" => {
+                    for key in [
+                        ("modal", b.modal.is_some()),
+                        ("modes", b.modes.is_some()),
+                        ("damping_ratio", b.damping_ratio.is_some()),
+                        ("modal_coordinates", b.modal_coordinates.is_some()),
+                        ("modal_velocities", b.modal_velocities.is_some()),
+                    ] {
+                        if key.1 {
+                            return Err(bad(
+                                &ctx,
+                                format!(
+                                    "{} is a key of flexible bodies (kind = \"flexible\")",
+                                    key.0
+                                ),
+                            ));
+                        }
+                    }
+                    let mass = b.mass.ok_or_else(|| bad(&ctx, "a rigid body needs mass"))?;
+                    let inertia = b.inertia.as_ref().ok_or_else(|| bad(&ctx, "a rigid body needs inertia = [Ixx, Iyy, Izz] (about the centre of mass)"))?;
+                    let j = rigid_inertia(&ctx, mass, inertia)?;
+                    init.r.push(r0);
+                    init.p.push(p);
+                    init.v.push(v0);
+                    init.w_b.push(a.transpose() * w_w);
+                    bodies.push(RigidBody {
+                        name: b.name.clone(),
+                        mass,
+                        inertia_b: j,
+                        inertia_b_inv: j.try_inverse().unwrap(),
+                        output_point_b: Vector3::zeros(),
+                        flex: None,
+                    });
+                    infos.push(BodyInfo {
+                        modal: None,
+                        frame_offset: Vector3::zeros(),
+                        flexible: false,
+                    });
+                }
+                "flexible" => {
+                    for key in [("mass", b.mass.is_some()), ("inertia", b.inertia.is_some())] {
+                        if key.1 {
+                            return Err(bad(&ctx, format!("{}: a flexible body's mass properties come from its modal file", key.0)));
+                        }
+                    }
+                    let rel = b.modal.as_deref().ok_or_else(|| bad(&ctx, "a flexible body needs modal = \"FILE.modal\" (relative to the scene file)"))?;
+                    let path = self.base_dir.join(rel);
+                    let file = match files.get(&path) {
+                        Some(f) => f.clone(),
+                        None => {
+                            let f = Arc::new(
+                                modes::modal_file::codec::read(&path)
+                                    .map_err(|e| bad(&format!("{ctx}.modal"), e.to_string()))?,
+                            );
+                            files.insert(path.clone(), f.clone());
+                            f
+                        }
+                    };
+                    let modes_sel = match &b.modes {
+                        None => None,
+                        Some(ModesSpec::Named(n)) if n == "all" => None,
+                        Some(ModesSpec::Named(n)) => {
+                            return Err(bad(
+                                &format!("{ctx}.modes"),
+                                format!(
+                                    "\"{n}\": give \"all\" or a list of mode numbers (1-based)"
+                                ),
+                            ))
+                        }
+                        Some(ModesSpec::List(l)) => Some(l.clone()),
+                    };
+                    let sel = ModeSelection {
+                        modes: modes_sel,
+                        damping_ratio: b.damping_ratio.as_ref().map(|r| match r {
+                            RatioSpec::One(x) => vec![*x],
+                            RatioSpec::List(l) => l.clone(),
+                        }),
+                        second_order,
+                    };
+                    let fb = FlexibleBody::from_modal(
+                        &b.name,
+                        bodies.len(),
+                        modal_dofs,
+                        &file,
+                        &sel,
+                        &ctx,
+                    )?;
+                    let n = fb.modes();
+                    let eta0 = b.modal_coordinates.clone().unwrap_or(vec![0.0; n]);
+                    let etad0 = b.modal_velocities.clone().unwrap_or(vec![0.0; n]);
+                    for (key, vals) in [("modal_coordinates", &eta0), ("modal_velocities", &etad0)]
+                    {
+                        if vals.len() != n {
+                            return Err(bad(
+                                &format!("{ctx}.{key}"),
+                                format!(
+                                    "needs one value per active mode ({n}), got {}",
+                                    vals.len()
+                                ),
+                            ));
+                        }
+                        finite(&ctx, key, vals)?;
+                    }
+                    let inv = &file.invariants;
+                    if flexibility && n > 0 {
+                        init.r.push(r0);
+                        init.p.push(p);
+                        init.v.push(v0);
+                        init.w_b.push(a.transpose() * w_w);
+                        init.eta.push(eta0);
+                        init.eta_dot.push(etad0);
+                        bodies.push(RigidBody {
+                            name: b.name.clone(),
+                            mass: inv.mass,
+                            inertia_b: fb.j0,
+                            inertia_b_inv: fb.j0.try_inverse().unwrap_or(Matrix3::identity()),
+                            output_point_b: Vector3::zeros(),
+                            flex: Some(flexible.len()),
+                        });
+                        modal_dofs += n;
+                        flexible.push(fb);
+                        infos.push(BodyInfo {
+                            modal: Some(file),
+                            frame_offset: Vector3::zeros(),
+                            flexible: true,
+                        });
+                    } else {
+                        // Simulated as the rigid body of the file's mass properties: frame
+                        // at the centre of mass, axes parallel to the FE axes.
+                        let cm = Vector3::from(inv.center_of_mass);
+                        let j = Matrix3::from_fn(|r, c| inv.inertia_cm[r][c]);
+                        init.r.push(r0 + a * cm);
+                        init.p.push(p);
+                        init.v.push(v0 + w_w.cross(&(a * cm)));
+                        init.w_b.push(a.transpose() * w_w);
+                        bodies.push(RigidBody {
+                            name: b.name.clone(),
+                            mass: inv.mass,
+                            inertia_b: j,
+                            inertia_b_inv: j.try_inverse().ok_or_else(|| {
+                                bad(
+                                    &ctx,
+                                    "the modal file's inertia about the centre of mass is singular",
+                                )
+                            })?,
+                            output_point_b: -cm,
+                            flex: None,
+                        });
+                        infos.push(BodyInfo {
+                            modal: Some(file),
+                            frame_offset: cm,
+                            flexible: false,
+                        });
+                    }
+                }
+                k => {
+                    return Err(bad(
+                        &ctx,
+                        format!("unknown kind \"{k}\"; available: rigid, flexible"),
+                    ))
+                }
+            }
         }
         let body_ref = |name: &str, ctx: &str| -> Result<BodyRef> {
             if name == "ground" {
@@ -348,6 +521,7 @@ impl Scene {
                     body: b,
                     s_b: p_w,
                     frame_b: frame_w,
+                    interface: None,
                 },
                 BodyRef::Body(i) => {
                     let a = rotation(&init.p[i]);
@@ -355,10 +529,53 @@ impl Scene {
                         body: b,
                         s_b: a.transpose() * (p_w - init.r[i]),
                         frame_b: a.transpose() * frame_w,
+                        interface: None,
                     }
                 }
             }
         };
+        // An interface of a flexible body: its world point at t = 0 (deformed by the
+        // initial modal coordinates) and the marker on it for a given world frame.
+        let interface_marker = |b: BodyRef,
+                                name: &str,
+                                key: &str,
+                                frame_w: Matrix3<f64>,
+                                ctx: &str|
+         -> Result<(Vector3<f64>, Marker)> {
+            let BodyRef::Body(i) = b else {
+                return Err(bad(
+                    ctx,
+                    format!("{key} = \"{name}\": ground has no interfaces"),
+                ));
+            };
+            let Some(file) = &infos[i].modal else {
+                return Err(bad(ctx, format!("{key} = \"{name}\": body \"{}\" is rigid; interfaces belong to flexible bodies", bodies[i].name)));
+            };
+            let Some(k) = file.interfaces.iter().position(|f| f.name == name) else {
+                return Err(bad(ctx, format!("{key} = \"{name}\": the modal file of \"{}\" has no such interface (interfaces: {})", bodies[i].name, file.interfaces.iter().map(|f| f.name.as_str()).collect::<Vec<_>>().join(", "))));
+            };
+            let a = rotation(&init.p[i]);
+            let s0 = Vector3::from(file.interfaces[k].position) - infos[i].frame_offset;
+            if let (true, Some(f)) = (infos[i].flexible, bodies[i].flex) {
+                let fb = &flexible[f];
+                let eta = &init.eta[f];
+                let mut s = s0;
+                for a_ in 0..fb.modes() {
+                    s += fb.interfaces[k].phi_t[a_] * eta[a_];
+                }
+                let m = Marker {
+                    body: b,
+                    s_b: s0,
+                    frame_b: a.transpose() * frame_w,
+                    interface: Some(k),
+                };
+                Ok((init.r[i] + a * s, m))
+            } else {
+                let p_w = init.r[i] + a * s0;
+                Ok((p_w, marker(b, p_w, frame_w)))
+            }
+        };
+        let tol = |p: &Vector3<f64>| 1e-6 * p.norm().max(1.0);
         let mut joints: Vec<Joint> = Vec::new();
         let mut row = 0;
         for (i, js) in self.joint.iter().enumerate() {
@@ -379,7 +596,6 @@ impl Scene {
             if b1 == b2 {
                 return Err(bad(&ctx, "body1 and body2 are the same body"));
             }
-            finite(&ctx, "point", &js.point)?;
             let axis = Vector3::from(js.axis);
             if !(axis.norm() > 1e-12) || !axis.iter().all(|x| x.is_finite()) {
                 return Err(bad(&ctx, "axis must be a non-zero finite vector"));
@@ -405,7 +621,34 @@ impl Scene {
                 }
                 _ => f1,
             };
-            let p = Vector3::from(js.point);
+            if let Some(p) = &js.point {
+                finite(&ctx, "point", p)?;
+            }
+            let sides = [
+                (b1, js.interface1.as_deref(), "interface1", f1),
+                (b2, js.interface2.as_deref(), "interface2", f2),
+            ];
+            let mut placed: [Option<(Vector3<f64>, Marker)>; 2] = [None, None];
+            for (k, (b, iface, key, f)) in sides.iter().enumerate() {
+                if let Some(name) = iface {
+                    placed[k] = Some(interface_marker(*b, name, key, *f, &ctx)?);
+                }
+            }
+            let p = match (js.point.map(Vector3::from), &placed[0], &placed[1]) {
+                (Some(p), ..) => p,
+                (None, Some((q, _)), _) | (None, None, Some((q, _))) => *q,
+                (None, None, None) => return Err(bad(
+                    &ctx,
+                    "needs point = [x, y, z] (W, t = 0) or an interface1/interface2 that gives it",
+                )),
+            };
+            for (k, pl) in placed.iter().enumerate() {
+                if let Some((q, _)) = pl {
+                    if (q - p).norm() > tol(&p) {
+                        return Err(bad(&ctx, format!("{} sits at [{:.6}, {:.6}, {:.6}] at t = 0, {:.3e} away from the joint point [{:.6}, {:.6}, {:.6}]", sides[k].2, q[0], q[1], q[2], (q - p).norm(), p[0], p[1], p[2])));
+                    }
+                }
+            }
             let driver = match js.driver {
                 None => None,
                 Some(d) => {
@@ -423,8 +666,8 @@ impl Scene {
             let j = Joint {
                 name: js.name.clone(),
                 kind,
-                m1: marker(b1, p, f1),
-                m2: marker(b2, p, f2),
+                m1: placed[0].map_or_else(|| marker(b1, p, f1), |x| x.1),
+                m2: placed[1].map_or_else(|| marker(b2, p, f2), |x| x.1),
                 driver,
                 row0: row,
             };
@@ -491,16 +734,39 @@ impl Scene {
                             .ok_or_else(|| bad(&ctx, "a tsda needs body2"))?,
                         &ctx,
                     )?;
-                    let (p1, p2) = (
-                        f.point1.ok_or_else(|| bad(&ctx, "a tsda needs point1"))?,
-                        f.point2.ok_or_else(|| bad(&ctx, "a tsda needs point2"))?,
-                    );
-                    let (p1, p2) = (Vector3::from(p1), Vector3::from(p2));
+                    let end = |b: BodyRef,
+                               point: Option<[f64; 3]>,
+                               iface: Option<&str>,
+                               key: &str|
+                     -> Result<(Vector3<f64>, Marker)> {
+                        match (point, iface) {
+                            (_, Some(name)) => interface_marker(
+                                b,
+                                name,
+                                &format!("interface{key}"),
+                                Matrix3::identity(),
+                                &ctx,
+                            ),
+                            (Some(p), None) => {
+                                finite(&ctx, &format!("point{key}"), &p)?;
+                                Ok((
+                                    Vector3::from(p),
+                                    marker(b, Vector3::from(p), Matrix3::identity()),
+                                ))
+                            }
+                            (None, None) => Err(bad(
+                                &ctx,
+                                format!("a tsda needs point{key} or interface{key}"),
+                            )),
+                        }
+                    };
+                    let (p1, mk1) = end(b1, f.point1, f.interface1.as_deref(), "1")?;
+                    let (p2, mk2) = end(b2, f.point2, f.interface2.as_deref(), "2")?;
                     let l0 = f.free_length.unwrap_or((p2 - p1).norm());
                     forces.push(ForceElement::Tsda {
                         name,
-                        m1: marker(b1, p1, Matrix3::identity()),
-                        m2: marker(b2, p2, Matrix3::identity()),
+                        m1: mk1,
+                        m2: mk2,
                         stiffness: f.stiffness,
                         damping: f.damping,
                         free_length: l0,
@@ -518,9 +784,23 @@ impl Scene {
                         Vector3::from(f.anchor.ok_or_else(|| {
                             bad(&ctx, "a cable needs anchor = [x, y, z] (world)")
                         })?);
-                    let p = Vector3::from(f.point.ok_or_else(|| {
-                        bad(&ctx, "a cable needs point (on the body, world at t = 0)")
-                    })?);
+                    let (p, mk) =
+                        match (f.point, f.interface.as_deref()) {
+                            (_, Some(name)) => {
+                                interface_marker(b, name, "interface", Matrix3::identity(), &ctx)?
+                            }
+                            (Some(p), None) => {
+                                finite(&ctx, "point", &p)?;
+                                (
+                                    Vector3::from(p),
+                                    marker(b, Vector3::from(p), Matrix3::identity()),
+                                )
+                            }
+                            (None, None) => return Err(bad(
+                                &ctx,
+                                "a cable needs point (on the body, world at t = 0) or interface",
+                            )),
+                        };
                     let ea =
                         f.ea.ok_or_else(|| bad(&ctx, "a cable needs ea (axial stiffness E A)"))?;
                     let length = f.length.unwrap_or((p - anchor).norm());
@@ -530,7 +810,7 @@ impl Scene {
                     forces.push(ForceElement::Cable {
                         name,
                         anchor_w: anchor,
-                        m: marker(b, p, Matrix3::identity()),
+                        m: mk,
                         ea,
                         damping: f.damping,
                         length,
@@ -585,6 +865,8 @@ impl Scene {
         let beta = sim.baumgarte_beta.unwrap_or(alpha);
         let model = Model {
             bodies,
+            flexible,
+            modal_dofs,
             joints,
             forces,
             latches,
@@ -595,4 +877,44 @@ impl Scene {
         };
         Ok((model, init))
     }
+}
+
+/// The inertia matrix of a rigid body from 3 or 6 values, checked: positive mass,
+/// positive definite, the triangle inequality.
+fn rigid_inertia(ctx: &str, mass: f64, inertia: &[f64]) -> Result<Matrix3<f64>> {
+    if !(mass.is_finite() && mass > 0.0) {
+        return Err(bad(ctx, format!("mass must be positive, got {mass}")));
+    }
+    let j = match inertia.len() {
+        3 => Matrix3::from_diagonal(&Vector3::new(inertia[0], inertia[1], inertia[2])),
+        6 => {
+            let (xx, yy, zz, xy, yz, zx) = (
+                inertia[0], inertia[1], inertia[2], inertia[3], inertia[4], inertia[5],
+            );
+            Matrix3::new(xx, xy, zx, xy, yy, yz, zx, yz, zz)
+        }
+        n => {
+            return Err(bad(
+                ctx,
+                format!("inertia needs 3 (Ixx, Iyy, Izz) or 6 (+ Ixy, Iyz, Izx) values, got {n}"),
+            ))
+        }
+    };
+    finite(ctx, "inertia", inertia)?;
+    let eig = j.symmetric_eigenvalues();
+    if eig.iter().any(|&l| l <= 0.0) {
+        return Err(bad(
+            ctx,
+            format!(
+                "inertia is not positive definite (principal moments {:?})",
+                eig.as_slice()
+            ),
+        ));
+    }
+    let (e1, e2, e3) = (eig[0], eig[1], eig[2]);
+    if e1 + e2 < e3 * (1.0 - 1e-12) || e2 + e3 < e1 * (1.0 - 1e-12) || e1 + e3 < e2 * (1.0 - 1e-12)
+    {
+        return Err(bad(ctx, "inertia violates the triangle inequality (no physical body has these principal moments)"));
+    }
+    Ok(j)
 }

@@ -1,0 +1,245 @@
+//! Flexible bodies in the floating frame of reference (Shabana, *Dynamics of Multibody
+//! Systems*, 3rd ed., ch. 5; Wallrapp's SID): a body frame B (r, Euler parameters p) plus
+//! modal coordinates eta on the modes of a `.modal` file.
+//!
+//! - [`FlexibleBody`] (this file): the immutable model of one body, the file's invariants
+//!   restricted to the active modes, its interfaces and its modal stiffness and damping;
+//! - [`inertia`]: the mass matrix `M(eta)`, the quadratic-velocity forces, gravity,
+//!   kinetic energy and momentum from those invariants.
+
+pub mod inertia;
+
+use crate::{MbdError, Result};
+use modes::modal_file::ModalBody;
+use nalgebra::{Matrix3, Vector3};
+use std::sync::Arc;
+
+/// An interface node of a flexible body: undeformed position and its mode rows.
+#[derive(Clone, Debug)]
+pub struct Interface {
+    pub name: String,
+    /// Undeformed position in B.
+    pub s0_b: Vector3<f64>,
+    /// Translation of the node in mode a (B axes): `phi_t[a]`.
+    pub phi_t: Vec<Vector3<f64>>,
+    /// Small rotation of the node in mode a (B axes): `phi_r[a]`.
+    pub phi_r: Vec<Vector3<f64>>,
+}
+
+/// The second-order (mode-mode) inertia invariants of the active modes, present only
+/// when the scene keeps second-order coupling.
+#[derive(Clone, Debug)]
+pub struct SecondOrder {
+    /// `s[a * n + b][(k, l)] = integral rho Phi_a,k Phi_b,l` (translations).
+    pub s: Vec<Matrix3<f64>>,
+    /// `trace(s[a * n + b])`.
+    pub trace: Vec<f64>,
+    /// `cross[a * n + b] = integral rho Phi_a x Phi_b`.
+    pub cross: Vec<Vector3<f64>>,
+}
+
+/// What `--vtk` needs to draw the deformed mesh: nodes, quads and the active mode shapes.
+#[derive(Clone, Debug)]
+pub struct VisualMesh {
+    pub nodes: Vec<[f64; 3]>,
+    pub elements: Vec<[u32; 4]>,
+    /// `shapes[(a * nodes + i) * 6 + q]`: DOF q of node i in active mode a.
+    pub shapes: Vec<f64>,
+}
+
+/// One flexible body of the model.
+#[derive(Clone, Debug)]
+pub struct FlexibleBody {
+    /// Index in [`crate::model::Model::bodies`].
+    pub body: usize,
+    pub name: String,
+    /// First modal coordinate of this body among all modal coordinates.
+    pub eta0: usize,
+    /// The active modes by their 1-based number in the file (output names `NAME.qN`).
+    pub mode_numbers: Vec<usize>,
+    pub mass: f64,
+    /// Undeformed first moment `S0 = integral rho s` (B axes, about the B origin).
+    pub s0: Vector3<f64>,
+    /// Undeformed inertia about the B origin (with the shell's rotary inertia).
+    pub j0: Matrix3<f64>,
+    /// `L_t[a] = integral rho Phi_a` (translations).
+    pub lt: Vec<Vector3<f64>>,
+    /// `L_r[a] = integral rho s x Phi_a` + rotary inertia of the nodal rotations.
+    pub lr: Vec<Vector3<f64>>,
+    /// The rotary-inertia part of `L_r` (`L_r` minus the translational `eps : P_a`).
+    pub lr_rotary: Vec<Vector3<f64>>,
+    /// `P[a][(k, l)] = integral rho s_k Phi_a,l`.
+    pub p: Vec<Matrix3<f64>>,
+    pub p_trace: Vec<f64>,
+    pub second_order: Option<SecondOrder>,
+    /// Modal stiffness omega_a^2 (mass-normalised modes).
+    pub stiffness: Vec<f64>,
+    /// Modal damping `2 zeta_a omega_a`.
+    pub damping: Vec<f64>,
+    pub interfaces: Vec<Interface>,
+    pub mesh: Arc<VisualMesh>,
+}
+
+/// How a scene selects and damps a body's modes.
+#[derive(Clone, Debug, Default)]
+pub struct ModeSelection {
+    /// 1-based mode numbers; `None` = all.
+    pub modes: Option<Vec<usize>>,
+    /// Damping ratio per active mode (one value = all); `None` = the file's.
+    pub damping_ratio: Option<Vec<f64>>,
+    pub second_order: bool,
+}
+
+impl FlexibleBody {
+    /// Builds the model of body `name` from a modal file. `ctx` labels errors.
+    pub fn from_modal(
+        name: &str,
+        body: usize,
+        eta0: usize,
+        file: &ModalBody,
+        sel: &ModeSelection,
+        ctx: &str,
+    ) -> Result<Self> {
+        let bad = |m: String| MbdError::Input {
+            context: ctx.to_string(),
+            message: m,
+        };
+        let total = file.modes.len();
+        let numbers: Vec<usize> = match &sel.modes {
+            None => (1..=total).collect(),
+            Some(list) => {
+                for &k in list {
+                    if k == 0 || k > total {
+                        return Err(bad(format!(
+                            "mode number {k} is out of range: the file has modes 1..={total}"
+                        )));
+                    }
+                }
+                let mut seen = list.clone();
+                seen.sort_unstable();
+                seen.dedup();
+                if seen.len() != list.len() {
+                    return Err(bad("modes lists a mode twice".into()));
+                }
+                list.clone()
+            }
+        };
+        let idx: Vec<usize> = numbers.iter().map(|k| k - 1).collect();
+        let n = idx.len();
+        let inv = &file.invariants;
+        let v3 = |a: [f64; 3]| Vector3::from(a);
+        let m3 = |a: &[[f64; 3]; 3]| Matrix3::from_fn(|i, j| a[i][j]);
+        let lt: Vec<Vector3<f64>> = idx.iter().map(|&a| v3(inv.participation[a])).collect();
+        let lr: Vec<Vector3<f64>> = idx.iter().map(|&a| v3(inv.rotation_coupling[a])).collect();
+        let p: Vec<Matrix3<f64>> = idx
+            .iter()
+            .map(|&a| m3(&inv.position_mode_moments[a]))
+            .collect();
+        let lr_rotary = (0..n)
+            .map(|a| {
+                let pa = &p[a];
+                // (integral rho s x Phi_a)_k = eps_klm P_a[(l, m)].
+                let trans = Vector3::new(
+                    pa[(1, 2)] - pa[(2, 1)],
+                    pa[(2, 0)] - pa[(0, 2)],
+                    pa[(0, 1)] - pa[(1, 0)],
+                );
+                lr[a] - trans
+            })
+            .collect();
+        let second_order = sel.second_order.then(|| {
+            let mut s = Vec::with_capacity(n * n);
+            for &a in &idx {
+                for &b in &idx {
+                    s.push(Matrix3::from_fn(|k, l| inv.mode_mode(k, l, a, b)));
+                }
+            }
+            let trace = s.iter().map(|m| m.trace()).collect();
+            let cross = s
+                .iter()
+                .map(|m| {
+                    Vector3::new(
+                        m[(1, 2)] - m[(2, 1)],
+                        m[(2, 0)] - m[(0, 2)],
+                        m[(0, 1)] - m[(1, 0)],
+                    )
+                })
+                .collect();
+            SecondOrder { s, trace, cross }
+        });
+        let ratios: Vec<f64> = match &sel.damping_ratio {
+            None => idx.iter().map(|&a| file.modes[a].damping_ratio).collect(),
+            Some(r) if r.len() == 1 => vec![r[0]; n],
+            Some(r) if r.len() == n => r.clone(),
+            Some(r) => return Err(bad(format!(
+                "damping_ratio has {} values; give one for all modes or one per active mode ({n})",
+                r.len()
+            ))),
+        };
+        if ratios.iter().any(|z| !(z.is_finite() && *z >= 0.0)) {
+            return Err(bad("damping_ratio values must be zero or positive".into()));
+        }
+        let stiffness: Vec<f64> = idx.iter().map(|&a| file.modes[a].eigenvalue).collect();
+        if stiffness.iter().any(|k| !(k.is_finite() && *k >= 0.0)) {
+            return Err(bad("the file holds a mode with negative or non-finite stiffness (rigid combinations must be removed by the orthonormalisation)".into()));
+        }
+        let damping = stiffness
+            .iter()
+            .zip(&ratios)
+            .map(|(k, z)| 2.0 * z * k.sqrt())
+            .collect();
+        let interfaces = file
+            .interfaces
+            .iter()
+            .map(|i| Interface {
+                name: i.name.clone(),
+                s0_b: v3(i.position),
+                phi_t: idx
+                    .iter()
+                    .map(|&a| Vector3::new(i.rows[a][0], i.rows[a][1], i.rows[a][2]))
+                    .collect(),
+                phi_r: idx
+                    .iter()
+                    .map(|&a| Vector3::new(i.rows[a][3], i.rows[a][4], i.rows[a][5]))
+                    .collect(),
+            })
+            .collect();
+        let nn = file.mesh.nodes.len();
+        let mut shapes = Vec::with_capacity(n * nn * 6);
+        for &a in &idx {
+            shapes.extend_from_slice(&file.mesh.shapes[a * nn * 6..(a + 1) * nn * 6]);
+        }
+        Ok(Self {
+            body,
+            name: name.to_string(),
+            eta0,
+            mode_numbers: numbers,
+            mass: inv.mass,
+            s0: v3(inv.first_moment),
+            j0: m3(&inv.inertia_origin),
+            lt,
+            lr,
+            lr_rotary,
+            p_trace: p.iter().map(|m| m.trace()).collect(),
+            p,
+            second_order,
+            stiffness,
+            damping,
+            interfaces,
+            mesh: Arc::new(VisualMesh {
+                nodes: file.mesh.nodes.clone(),
+                elements: file.mesh.elements.clone(),
+                shapes,
+            }),
+        })
+    }
+
+    /// Number of active modes.
+    pub fn modes(&self) -> usize {
+        self.lt.len()
+    }
+
+    pub fn interface(&self, name: &str) -> Option<usize> {
+        self.interfaces.iter().position(|i| i.name == name)
+    }
+}

@@ -1,0 +1,130 @@
+//! Marker kinematics: where a marker's point and axes are, how fast they move, and how a
+//! gradient with respect to them maps onto the generalised coordinates of its body.
+//!
+//! Rigid body (or a body point off any interface): `p = r + A s`, axes `f = A f_B`.
+//! Flexible body at interface I (small nodal rotations, DESIGN.md 5):
+//!
+//! ```text
+//! s = s0 + Phi_t eta,     p   = r + A s,      p_dot = r_dot + A (w x s + Phi_t eta_dot)
+//! f = f0 + theta x f0,    theta = Phi_r eta,  f_dot = A (w x f + theta_dot x f0)
+//! ```
+//!
+//! and the velocity-dependent accelerations `A (w x (w x s) + 2 w x s_dot)`,
+//! `A (w x (w x f) + 2 w x f_dot_B)`. A gradient `(dp, da_k)` in W maps to
+//!
+//! ```text
+//! r: dp     pi (B axes): s x A^T dp + sum_k f_k x A^T da_k
+//! eta_a: (A^T dp) . Phi_t[a] + (sum_k f0_k x A^T da_k) . Phi_r[a]
+//! ```
+
+use super::primitives::{MarkerGrad, MarkerState};
+use crate::dae::Layout;
+use crate::model::{BodyRef, Marker, Model};
+use nalgebra::{Matrix3, Vector3};
+
+/// What the gradient mapping needs besides the state: the body's A and the marker's
+/// current and undeformed body-axes point and axes.
+#[derive(Clone, Copy, Debug)]
+pub struct MarkerFrame {
+    pub a: Matrix3<f64>,
+    pub s_b: Vector3<f64>,
+    pub axes_b: [Vector3<f64>; 3],
+}
+
+/// State and mapping frame of marker `m` at y.
+pub fn marker_state(
+    model: &Model,
+    l: &Layout,
+    y: &[f64],
+    m: &Marker,
+) -> (MarkerState, MarkerFrame) {
+    let view = l.view(y, m.body);
+    let w = view.w_b;
+    let f0 = [
+        m.frame_b.column(0).into_owned(),
+        m.frame_b.column(1).into_owned(),
+        m.frame_b.column(2).into_owned(),
+    ];
+    let (mut s, mut sd) = (m.s_b, Vector3::zeros());
+    let (mut f, mut fd) = (f0, [Vector3::zeros(); 3]);
+    if let (Some(k), BodyRef::Body(b)) = (m.interface, m.body) {
+        let fb = &model.flexible[model.bodies[b]
+            .flex
+            .expect("interface markers sit on flexible bodies")];
+        let ifc = &fb.interfaces[k];
+        let (eta, eta_dot) = l.modal(y, fb);
+        let (mut th, mut thd) = (Vector3::zeros(), Vector3::zeros());
+        for a in 0..eta.len() {
+            s += ifc.phi_t[a] * eta[a];
+            sd += ifc.phi_t[a] * eta_dot[a];
+            th += ifc.phi_r[a] * eta[a];
+            thd += ifc.phi_r[a] * eta_dot[a];
+        }
+        for k in 0..3 {
+            f[k] = f0[k] + th.cross(&f0[k]);
+            fd[k] = thd.cross(&f0[k]);
+        }
+    }
+    let a = view.a;
+    let mut st = MarkerState {
+        p: view.r + a * s,
+        pd: view.v + a * (w.cross(&s) + sd),
+        pq: a * (w.cross(&w.cross(&s)) + 2.0 * w.cross(&sd)),
+        ..Default::default()
+    };
+    for k in 0..3 {
+        st.axes[k] = a * f[k];
+        st.axes_d[k] = a * (w.cross(&f[k]) + fd[k]);
+        st.axes_q[k] = a * (w.cross(&w.cross(&f[k])) + 2.0 * w.cross(&fd[k]));
+    }
+    (
+        st,
+        MarkerFrame {
+            a,
+            s_b: s,
+            axes_b: f,
+        },
+    )
+}
+
+/// Calls `put(column, value)` for every generalised-velocity column of the marker's body
+/// that the gradient `g` (scaled by `scale`) touches. Nothing for ground.
+pub fn for_each_dof(
+    model: &Model,
+    m: &Marker,
+    frame: &MarkerFrame,
+    g: &MarkerGrad,
+    scale: f64,
+    mut put: impl FnMut(usize, f64),
+) {
+    let BodyRef::Body(b) = m.body else { return };
+    let at = frame.a.transpose();
+    let x = at * g.dp;
+    let mut dpi = frame.s_b.cross(&x);
+    let mut dth = Vector3::zeros();
+    for k in 0..3 {
+        let yk = at * g.da[k];
+        dpi += frame.axes_b[k].cross(&yk);
+        if m.interface.is_some() {
+            dth += m.frame_b.column(k).into_owned().cross(&yk);
+        }
+    }
+    for c in 0..3 {
+        put(6 * b + c, scale * g.dp[c]);
+        put(6 * b + 3 + c, scale * dpi[c]);
+    }
+    if let Some(k) = m.interface {
+        let f = model.bodies[b]
+            .flex
+            .expect("interface markers sit on flexible bodies");
+        let fb = &model.flexible[f];
+        let ifc = &fb.interfaces[k];
+        let c0 = 6 * model.bodies.len() + fb.eta0;
+        for a in 0..fb.modes() {
+            put(
+                c0 + a,
+                scale * (x.dot(&ifc.phi_t[a]) + dth.dot(&ifc.phi_r[a])),
+            );
+        }
+    }
+}
