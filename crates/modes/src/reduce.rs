@@ -137,13 +137,20 @@ pub fn reduce(spec: &BodySpec) -> Result<Reduction> {
     }
     if !space.b.is_empty() && (spec.craig_bampton || !spec.cases.is_empty()) {
         let cond = Condensation::new(&factor, &k_ib, &k_bb);
-        rigid_count = cond.rigid_body_freedom();
         let mut modes = if spec.craig_bampton {
             craig_bampton(&space, &cond)
         } else {
             Vec::new()
         };
         modes.extend(solve_cases(&space, &cond, &factor, &spec.cases, &ctx)?);
+        // Fixed-interface normal modes vanish on the interfaces, so the rigid motions in
+        // the basis are those the static modes span; free-interface normal modes may
+        // carry the rest of the body's rigid freedom.
+        rigid_count = if nm.interfaces == InterfaceCondition::Fixed || normal_count == 0 {
+            cond.rigid_motions_in_span(&space, &modes)
+        } else {
+            cond.rigid_body_freedom()
+        };
         static_count = modes.len();
         for m in modes {
             labels.push(if m.inertia_relief {

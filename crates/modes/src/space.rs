@@ -164,6 +164,19 @@ impl BodySpace {
                 n += 1;
             }
         }
+        // Single-node interfaces were resolved to model equations; the space renumbers
+        // them once spider members are gone.
+        for itf in resolved.iter_mut().filter(|i| i.spider.is_none()) {
+            for d in itf.dofs.iter_mut().flatten() {
+                if index[*d] == usize::MAX {
+                    return Err(ModesError::input(
+                        format!("{context}: interface \"{}\"", itf.name),
+                        "its node is also a member of a spider; give it its own node",
+                    ));
+                }
+                *d = index[*d];
+            }
+        }
         for &r in &spiders {
             resolved[r].dofs = [0, 1, 2, 3, 4, 5].map(|q| Some(n + q));
             n += 6;

@@ -455,3 +455,37 @@ fn averaging_spider_adds_no_stiffness_and_moves_as_the_mean() {
     assert_eq!(r.static_count, 6);
     assert!(r.orthonormality_error < 1e-12);
 }
+
+#[test]
+fn interface_rows_are_the_mode_shapes_at_the_interface_node_beside_a_spider() {
+    // A single-node interface next to a rigid spider (whose members leave the DOF
+    // space): the file's interface rows must be the mode shapes at that node, and its
+    // constraint modes must move that node. Reference: the expanded shapes on the mesh.
+    let dir = temp_dir("rows");
+    let spec = body(
+        &dir,
+        &plate_model(""),
+        "[[interface]]\nname = \"root\"\nnodes = \"x0\"\nspider = \"rigid\"\n[[interface]]\nname = \"R3\"\nnodes = \"hinge3\"\n[normal_modes]\ncount = 6\n[[static_mode]]\nkind = \"constraint\"\nR3 = [\"fixed\", \"fixed\", \"unit\", \"fixed\", \"fixed\", \"fixed\"]\n",
+    );
+    let r = reduce(&spec).unwrap();
+    let b = &r.body;
+    let nn = b.mesh.nodes.len();
+    let itf = b.interface("R3").unwrap();
+    let node = itf.node.unwrap() as usize;
+    // The root is held in every vector: nothing rigid to remove.
+    assert_eq!(b.rigid_removed, 0);
+    assert_eq!(b.modes.len(), 7);
+    let mut moved = 0.0f64;
+    for a in 0..b.modes.len() {
+        for q in 0..6 {
+            let shape = b.mesh.shapes[(a * nn + node) * 6 + q];
+            assert!(
+                (itf.rows[a][q] - shape).abs() <= 1e-14 * shape.abs().max(1.0),
+                "mode {a} dof {q}: row {} vs shape {shape}",
+                itf.rows[a][q]
+            );
+        }
+        moved = moved.max(itf.rows[a][2].abs());
+    }
+    assert!(moved > 0.1, "no mode moves the interface node ({moved})");
+}

@@ -171,10 +171,12 @@ impl FlexibleBody {
             None => idx.iter().map(|&a| file.modes[a].damping_ratio).collect(),
             Some(r) if r.len() == 1 => vec![r[0]; n],
             Some(r) if r.len() == n => r.clone(),
-            Some(r) => return Err(bad(format!(
+            Some(r) => {
+                return Err(bad(format!(
                 "damping_ratio has {} values; give one for all modes or one per active mode ({n})",
                 r.len()
-            ))),
+            )))
+            }
         };
         if ratios.iter().any(|z| !(z.is_finite() && *z >= 0.0)) {
             return Err(bad("damping_ratio values must be zero or positive".into()));

@@ -48,3 +48,33 @@ pub fn try_simulate(toml: &str) -> mbd::Result<Run> {
         summary,
     })
 }
+
+/// Like [`try_simulate`] for a scene placed at `path` (its folder anchors `modal` paths).
+pub fn run_scene_at(toml: &str, path: &Path) -> mbd::Result<Run> {
+    std::fs::write(path, toml).unwrap();
+    let scene = Scene::from_file(path)?;
+    let (model, init) = scene.build(&path.display().to_string())?;
+    let settings = Settings::from_spec(&scene.simulation);
+    let mut rows = Vec::new();
+    let summary = run(&model, &init, &settings, &mut |r| {
+        rows.push(r.to_vec());
+        Ok(())
+    })?;
+    Ok(Run {
+        columns: columns(&model),
+        rows,
+        summary,
+    })
+}
+
+impl Run {
+    /// Value of column `name` in row `i`.
+    pub fn at(&self, i: usize, name: &str) -> f64 {
+        let k = self
+            .columns
+            .iter()
+            .position(|c| c == name)
+            .unwrap_or_else(|| panic!("no column {name}"));
+        self.rows[i][k]
+    }
+}

@@ -60,6 +60,40 @@ impl Condensation {
         vals.iter().filter(|&&l| l <= SINGULAR * vmax).count()
     }
 
+    /// How many rigid-body motions lie in the span of the static modes `modes` (with
+    /// fixed-interface normal modes, which vanish on the interfaces, beside them): the
+    /// dimension of `span(u_B of the modes) ∩ null(Khat)`, counted by the principal
+    /// cosines between the two subspaces. Inertia-relief modes are M-orthogonal to the
+    /// rigid motions and are left out. A case set that holds some interface in every
+    /// case (a cantilever's root) spans no rigid motion, however free the body is.
+    pub fn rigid_motions_in_span(&self, space: &BodySpace, modes: &[StaticMode]) -> usize {
+        let nb = space.b.len();
+        let cols: Vec<&StaticMode> = modes.iter().filter(|m| !m.inertia_relief).collect();
+        if nb == 0 || cols.is_empty() {
+            return 0;
+        }
+        let all: Vec<usize> = (0..nb).collect();
+        let (vals, vecs) = sub_eigen(&self.khat, &all);
+        let vmax = vals.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let null: Vec<usize> = (0..nb).filter(|&c| vals[c] <= SINGULAR * vmax).collect();
+        if null.is_empty() {
+            return 0;
+        }
+        let u = Mat::<f64>::from_fn(nb, cols.len(), |r, c| cols[c].vector[space.b[r]]);
+        let svd = u.thin_svd().expect("dense SVD");
+        let sv: Vec<f64> = svd.S().column_vector().iter().copied().collect();
+        let smax = sv.iter().fold(0.0f64, |m, v| m.max(*v));
+        let range: Vec<usize> = (0..sv.len()).filter(|&k| sv[k] > 1e-10 * smax).collect();
+        // Cosines: singular values of N^T Q_U (both orthonormal).
+        let c = Mat::<f64>::from_fn(null.len(), range.len(), |i, j| {
+            (0..nb)
+                .map(|r| vecs[(r, null[i])] * svd.U()[(r, range[j])])
+                .sum()
+        });
+        let cos = c.singular_values().expect("dense SVD");
+        cos.iter().filter(|&&x| x > 1.0 - 1e-6).count()
+    }
+
     /// The space vector `[Psi u_B; u_B]` of boundary displacements `u_b`.
     pub fn expand(&self, space: &BodySpace, u_b: &[f64]) -> Vec<f64> {
         let mut u = vec![0.0; space.n];

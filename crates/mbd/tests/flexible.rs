@@ -1,0 +1,381 @@
+//! Flexible bodies against outside references: the rigid body of the same mass
+//! properties, conservation of momentum and energy, the `fem` static and modal solutions
+//! of the same plate, and the rigid limit of a stiff pendulum.
+
+mod common;
+
+use common::{run_scene_at, Run};
+use std::path::{Path, PathBuf};
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("flexmb-flex-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// An aluminium plate 1.0 x 0.4 x `t` m, 10 x 4 quads, with node sets at the root edge
+/// (`x0`) and the tip centre; `extra` is appended (fixes, loads).
+fn plate_model(t: f64, e: f64, extra: &str) -> String {
+    format!(
+        r#"units = "SI"
+[mesh]
+rect = {{ lx = 1.0, ly = 0.4, nx = 10, ny = 4 }}
+[[node_set]]
+name = "tip"
+near = [1.0, 0.2, 0.0]
+[[section]]
+elements = "all"
+kind = "isotropic"
+E = {e:e}
+nu = 0.3
+density = 2700.0
+thickness = {t}
+{extra}"#
+    )
+}
+
+/// The cantilever body: fixed-interface normal modes (root and tip held) plus the six
+/// tip constraint modes (root held), orthonormalised; `ratio` modal damping.
+fn cantilever_body(normal: usize, ratio: f64) -> String {
+    let mut s = format!(
+        "model = \"plate.toml\"\n[[interface]]\nname = \"root\"\nnodes = \"x0\"\nspider = \"rigid\"\n[[interface]]\nname = \"tip\"\nnodes = \"tip\"\n[normal_modes]\ncount = {normal}\n[damping]\nratio = {ratio}\n"
+    );
+    for k in 0..6 {
+        let mut row = vec!["\"fixed\""; 6];
+        row[k] = "\"unit\"";
+        s += &format!(
+            "[[static_mode]]\nkind = \"constraint\"\ntip = [{}]\n",
+            row.join(", ")
+        );
+    }
+    s
+}
+
+/// Reduces `body` on `model` in `dir` and writes `name.modal`.
+fn make_modal(dir: &Path, name: &str, model: &str, body: &str) -> modes::modal_file::ModalBody {
+    std::fs::write(dir.join("plate.toml"), model).unwrap();
+    std::fs::write(dir.join(format!("{name}.body.toml")), body).unwrap();
+    let spec = modes::BodySpec::from_file(dir.join(format!("{name}.body.toml"))).unwrap();
+    let r = modes::reduce(&spec).unwrap();
+    modes::modal_file::codec::write(&dir.join(format!("{name}.modal")), &r.body).unwrap();
+    r.body
+}
+
+fn col(run: &Run, name: &str) -> Vec<f64> {
+    run.col(name)
+}
+
+#[test]
+fn with_every_mode_off_a_flexible_body_is_the_rigid_body_of_its_mass_properties() {
+    // Reference: a rigid body given by hand with the file's mass, centre of mass and
+    // inertia about it, hung from the same pivot. Tumbling in 3-D under gravity; the FE
+    // origin's trajectory and the orientation agree to 1e-12.
+    let dir = temp_dir("rigid");
+    let file = make_modal(
+        &dir,
+        "plate",
+        &plate_model(0.01, 7e10, ""),
+        &cantilever_body(4, 0.01),
+    );
+    let inv = &file.invariants;
+    let c = inv.center_of_mass;
+    let j = inv.inertia_cm;
+    let sim = "[simulation]\nend_time = 2.0\noutput_step = 0.01\nrtol = 1e-11\natol = 1e-13\n[effects]\ngravity = [0.0, 0.0, -9.81]\n";
+    // Both bodies start rotated and spinning; a spherical joint at the plate's root corner.
+    let q = "orientation = [0.9, 0.3, -0.2, 0.1]";
+    let flex = format!(
+        "{sim}[[body]]\nname = \"panel\"\nkind = \"flexible\"\nmodal = \"plate.modal\"\nmodes = []\nposition = [0.0, 0.0, 0.0]\n{q}\nangular_velocity = [0.3, -1.1, 0.7]\n[[joint]]\nname = \"pivot\"\nkind = \"spherical\"\nbody1 = \"ground\"\nbody2 = \"panel\"\npoint = [0.0, 0.0, 0.0]\n"
+    );
+    let a = mbd::kinematics::rotation(&nalgebra::Vector4::new(0.9, 0.3, -0.2, 0.1).normalize());
+    let cw = a * nalgebra::Vector3::from(c);
+    let w = nalgebra::Vector3::new(0.3, -1.1, 0.7);
+    let vcm = w.cross(&cw);
+    let rigid = format!(
+        "{sim}[[body]]\nname = \"panel\"\nmass = {}\ninertia = [{}, {}, {}, {}, {}, {}]\nposition = [{}, {}, {}]\n{q}\nvelocity = [{}, {}, {}]\nangular_velocity = [0.3, -1.1, 0.7]\n[[joint]]\nname = \"pivot\"\nkind = \"spherical\"\nbody1 = \"ground\"\nbody2 = \"panel\"\npoint = [0.0, 0.0, 0.0]\n",
+        inv.mass, j[0][0], j[1][1], j[2][2], j[0][1], j[1][2], j[2][0], cw[0], cw[1], cw[2], vcm[0], vcm[1], vcm[2]
+    );
+    let f = run_scene_at(&flex, &dir.join("flex.toml")).unwrap();
+    let r = run_scene_at(&rigid, &dir.join("rigid.toml")).unwrap();
+    // The rigid body reports its centre of mass; map to the FE origin r - A c.
+    let n = f.rows.len();
+    let mut worst = 0.0f64;
+    for i in 0..n {
+        let p = nalgebra::Vector4::new(
+            r.at(i, "panel.e0"),
+            r.at(i, "panel.e1"),
+            r.at(i, "panel.e2"),
+            r.at(i, "panel.e3"),
+        );
+        let ai = mbd::kinematics::rotation(&p);
+        let o = nalgebra::Vector3::new(r.at(i, "panel.x"), r.at(i, "panel.y"), r.at(i, "panel.z"))
+            - ai * nalgebra::Vector3::from(c);
+        for (k, s) in ["x", "y", "z"].iter().enumerate() {
+            worst = worst.max((f.at(i, &format!("panel.{s}")) - o[k]).abs());
+        }
+        for s in ["e0", "e1", "e2", "e3", "wx", "wy", "wz"] {
+            let key = format!("panel.{s}");
+            worst = worst.max((f.at(i, &key) - r.at(i, &key)).abs());
+        }
+        for s in ["fx", "fy", "fz"] {
+            let key = format!("pivot.{s}");
+            worst = worst.max((f.at(i, &key) - r.at(i, &key)).abs() / (inv.mass * 9.81));
+        }
+    }
+    assert!(
+        worst < 1e-12,
+        "flexible-with-no-modes vs rigid: {worst:.3e}"
+    );
+    // And flexibility = false gives the same run with modes listed.
+    let off = flex
+        .replace("modes = []", "modes = \"all\"")
+        .replace("[effects]\n", "[effects]\nflexibility = false\n");
+    let o = run_scene_at(&off, &dir.join("off.toml")).unwrap();
+    assert_eq!(o.columns, f.columns);
+    for i in 0..n {
+        for (k, v) in o.rows[i].iter().enumerate() {
+            assert_eq!(
+                *v, f.rows[i][k],
+                "flexibility = false differs from modes = [] in {}",
+                o.columns[k]
+            );
+        }
+    }
+}
+
+/// A free-free plate (its root edge a rigid spider): the eight lowest elastic
+/// free-interface modes, the six rigid ones removed.
+fn free_body() -> String {
+    "model = \"plate.toml\"\n[[interface]]\nname = \"root\"\nnodes = \"x0\"\nspider = \"rigid\"\n[normal_modes]\ncount = 14\ninterfaces = \"free\"\nshift = -100.0\n[damping]\nratio = 0.0\n".to_string()
+}
+
+#[test]
+fn a_free_floating_spinning_vibrating_body_conserves_momentum_and_energy() {
+    // Conservation laws: no external force, no damping. Linear and angular momentum
+    // (about the W origin, from the body's mass matrix rows) to 1e-9 of their size and
+    // energy to 1e-7 over 10 s at rtol 1e-11, with and without second-order coupling
+    // (both are consistent truncations of one kinetic energy).
+    let dir = temp_dir("free");
+    let file = make_modal(&dir, "free", &plate_model(0.004, 7e10, ""), &free_body());
+    assert_eq!(file.rigid_removed, 6);
+    let n = file.modes.len();
+    eprintln!(
+        "free plate modes (Hz): {:?}",
+        file.modes
+            .iter()
+            .map(|m| m.frequency_hz)
+            .collect::<Vec<_>>()
+    );
+    let eta: Vec<String> = (0..n)
+        .map(|a| {
+            format!(
+                "{:.6}",
+                0.004 * (1.0 + a as f64).recip() * if a % 2 == 0 { 1.0 } else { -1.0 }
+            )
+        })
+        .collect();
+    let etad: Vec<String> = (0..n)
+        .map(|a| format!("{:.6}", 0.03 * ((a as f64) * 0.7).cos()))
+        .collect();
+    for second in [true, false] {
+        let scene = format!(
+            "[simulation]\nend_time = 10.0\noutput_step = 0.05\nrtol = 1e-11\natol = 1e-13\n[effects]\nsecond_order_coupling = {second}\n[[body]]\nname = \"panel\"\nkind = \"flexible\"\nmodal = \"free.modal\"\nposition = [0.3, -0.2, 0.5]\norientation = [0.9, 0.1, 0.3, -0.2]\nvelocity = [0.1, 0.2, -0.1]\nangular_velocity = [0.4, -0.3, 2.0]\nmodal_coordinates = [{}]\nmodal_velocities = [{}]\n",
+            eta.join(", "),
+            etad.join(", ")
+        );
+        let run = run_scene_at(&scene, &dir.join("free.toml")).unwrap();
+        let names = [
+            "momentum.px",
+            "momentum.py",
+            "momentum.pz",
+            "momentum.hx",
+            "momentum.hy",
+            "momentum.hz",
+        ];
+        let first: Vec<f64> = names.iter().map(|c| run.at(0, c)).collect();
+        let p_scale = first[..3].iter().map(|x| x * x).sum::<f64>().sqrt();
+        let h_scale = first[3..].iter().map(|x| x * x).sum::<f64>().sqrt();
+        let e = run.total_energy();
+        let (mut dp, mut dh, mut de) = (0.0f64, 0.0f64, 0.0f64);
+        for i in 0..run.rows.len() {
+            for k in 0..3 {
+                dp = dp.max((run.at(i, names[k]) - first[k]).abs() / p_scale);
+                dh = dh.max((run.at(i, names[3 + k]) - first[3 + k]).abs() / h_scale);
+            }
+            de = de.max((e[i] - e[0]).abs() / e[0]);
+        }
+        // The modes really vibrate and the body really turns.
+        let q1 = run.col("panel.q1");
+        let amp = q1.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(amp > 1e-3, "mode 1 amplitude {amp}");
+        eprintln!("second_order = {second}: momentum {dp:.2e}, angular momentum {dh:.2e}, energy {de:.2e}, {} steps", run.summary.steps);
+        assert!(dp < 1e-9, "linear momentum drift {dp:.3e}");
+        assert!(dh < 1e-9, "angular momentum drift {dh:.3e}");
+        assert!(de < 1e-7, "energy drift {de:.3e}");
+    }
+}
+
+const CLAMP: &str = "[[fix]]\nnodes = \"x0\"\ndofs = [1, 2, 3, 4, 5, 6]\n";
+
+/// The `fem` static solution of the clamped plate with `load` appended; the tip node's
+/// six displacements.
+fn fem_tip_static(dir: &Path, load: &str) -> [f64; 6] {
+    let path = dir.join("fem-static.toml");
+    std::fs::write(&path, plate_model(0.01, 7e10, &format!("{CLAMP}{load}"))).unwrap();
+    let model = fem::Model::from_file(&path).unwrap();
+    let tip = model.mesh.node_sets["tip"][0];
+    let u = fem::static_solve::solve_static(&model)
+        .unwrap()
+        .displacements;
+    std::array::from_fn(|k| u[6 * tip + k])
+}
+
+/// A cantilever scene: the panel clamped to ground at its root interface by a fixed
+/// joint; `extra` adds effects, forces and initial modal state.
+fn cantilever_scene(sim: &str, body_extra: &str, extra: &str) -> String {
+    format!(
+        "{sim}[[body]]\nname = \"panel\"\nkind = \"flexible\"\nmodal = \"cantilever.modal\"\nposition = [0.0, 0.0, 0.0]\n{body_extra}\n[[joint]]\nname = \"clamp\"\nkind = \"fixed\"\nbody1 = \"ground\"\nbody2 = \"panel\"\ninterface2 = \"root\"\n{extra}"
+    )
+}
+
+#[test]
+fn a_damped_cantilever_settles_to_the_fem_static_deflection() {
+    // Reference: fem::static_solve of the same plate clamped at x0. Under a tip force the
+    // static (constraint) modes span the load: exact to 1e-8. Under gravity (a distributed
+    // load no interface mode spans) 10 modes give the tip deflection within 1%.
+    let dir = temp_dir("static");
+    let file = make_modal(
+        &dir,
+        "cantilever",
+        &plate_model(0.01, 7e10, ""),
+        &cantilever_body(10, 1.0),
+    );
+    assert_eq!(file.modes.len(), 16);
+    // The root is held in every case: no rigid motion in the basis, none removed.
+    assert_eq!(file.rigid_removed, 0);
+    let sim = "[simulation]\nend_time = 1.5\noutput_step = 0.05\nintegrator = \"sdirk2\"\nmax_step = 1e-3\n";
+    // Tip force -50 N z through a force-only TSDA (k = 0) from an anchor below the tip.
+    let tsda = "[[force]]\nkind = \"tsda\"\nbody1 = \"ground\"\npoint1 = [1.0, 0.2, -10.0]\nbody2 = \"panel\"\ninterface2 = \"tip\"\nactuator = -50.0\n";
+    let run = run_scene_at(
+        &cantilever_scene(sim, "damping_ratio = 1.0", tsda),
+        &dir.join("tip.toml"),
+    )
+    .unwrap();
+    let reference = fem_tip_static(
+        &dir,
+        "[[load]]\nnodes = \"tip\"\nforce = [0.0, 0.0, -50.0, 0.0, 0.0, 0.0]\n",
+    );
+    let last = run.rows.len() - 1;
+    let got: Vec<f64> = ["ux", "uy", "uz", "rx", "ry", "rz"]
+        .iter()
+        .map(|c| run.at(last, &format!("panel.tip.{c}")))
+        .collect();
+    let scale = reference.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for k in 0..6 {
+        let err = (got[k] - reference[k]).abs() / scale;
+        assert!(
+            err < 1e-8,
+            "tip DOF {k}: {} vs fem {} ({err:.2e})",
+            got[k],
+            reference[k]
+        );
+    }
+    // The clamp carries the load: reaction on the panel +50 N z, moment about y.
+    assert!(
+        (run.at(last, "clamp.fz") - 50.0).abs() < 1e-6 * 50.0,
+        "clamp fz {}",
+        run.at(last, "clamp.fz")
+    );
+    // Gravity with the 10 lowest modes.
+    let g = "[effects]\ngravity = [0.0, 0.0, -9.81]\n";
+    let run = run_scene_at(
+        &cantilever_scene(
+            &format!("{sim}{g}"),
+            "damping_ratio = 1.0\nmodes = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]",
+            "",
+        ),
+        &dir.join("gravity.toml"),
+    )
+    .unwrap();
+    let reference = fem_tip_static(
+        &dir,
+        &format!(
+            "[[pressure]]\nelements = \"all\"\nvalue = {}\n",
+            -2700.0 * 0.01 * 9.81
+        ),
+    );
+    let uz = run.at(run.rows.len() - 1, "panel.tip.uz");
+    let err = (uz - reference[2]).abs() / reference[2].abs();
+    eprintln!(
+        "gravity: tip uz {uz:.6e} vs fem {:.6e} ({err:.2e})",
+        reference[2]
+    );
+    assert!(
+        err < 0.01,
+        "gravity tip deflection {uz} vs fem {} ({err:.2e})",
+        reference[2]
+    );
+    // The whole weight goes through the clamp.
+    let w = 2700.0 * 0.01 * 0.4 * 9.81;
+    assert!((run.at(run.rows.len() - 1, "clamp.fz") - w).abs() < 1e-6 * w);
+}
+
+#[test]
+fn released_from_a_deformed_shape_the_tip_oscillates_at_the_fem_first_frequency() {
+    // Reference: the first frequency of the clamped plate from fem::modal_analysis (the
+    // full model, no reduction). The panel starts in its static tip-load shape (a
+    // deformed shape, not a mode) and swings freely, no damping; the tip's period is
+    // measured over its upward zero crossings.
+    let dir = temp_dir("freq");
+    let file = make_modal(
+        &dir,
+        "cantilever",
+        &plate_model(0.01, 7e10, ""),
+        &cantilever_body(10, 0.0),
+    );
+    // The static shape of a 50 N tip load in modal coordinates: eta_a = phi_a(tip)^T F / omega_a^2.
+    let tip = file.interface("tip").unwrap();
+    let eta: Vec<String> = (0..file.modes.len())
+        .map(|a| format!("{:e}", tip.rows[a][2] * -50.0 / file.modes[a].eigenvalue))
+        .collect();
+    // The tip constraint modes reach 190 kHz: the implicit integrator steps over them
+    // (SDIRK2's phase error at h = 2e-4 s is (omega h)^2 / 12 = 2e-6 on mode 1).
+    let sim = "[simulation]\nend_time = 2.0\noutput_step = 2e-4\nintegrator = \"sdirk2\"\n";
+    let run = run_scene_at(
+        &cantilever_scene(
+            sim,
+            &format!("modal_coordinates = [{}]", eta.join(", ")),
+            "",
+        ),
+        &dir.join("freq.toml"),
+    )
+    .unwrap();
+    let t = run.col("time");
+    let uz = run.col("panel.tip.uz");
+    let mut ups = Vec::new();
+    for i in 1..uz.len() {
+        if uz[i - 1] < 0.0 && uz[i] >= 0.0 {
+            ups.push(t[i - 1] + (t[i] - t[i - 1]) * (-uz[i - 1]) / (uz[i] - uz[i - 1]));
+        }
+    }
+    let f_sim = (ups.len() - 1) as f64 / (ups[ups.len() - 1] - ups[0]);
+    let path = dir.join("fem-modal.toml");
+    std::fs::write(&path, plate_model(0.01, 7e10, CLAMP)).unwrap();
+    let model = fem::Model::from_file(&path).unwrap();
+    let opts = fem::eigen::EigenOptions {
+        modes: 3,
+        ..Default::default()
+    };
+    let lambda = fem::analysis::modal_analysis(&model, &opts)
+        .unwrap()
+        .solution
+        .eigenvalues[0];
+    let f_fem = lambda.sqrt() / (2.0 * std::f64::consts::PI);
+    let err = (f_sim - f_fem).abs() / f_fem;
+    eprintln!(
+        "tip frequency {f_sim:.5} Hz vs fem {f_fem:.5} Hz ({err:.2e}), {} periods",
+        ups.len() - 1
+    );
+    assert!(ups.len() > 10);
+    assert!(err < 0.005, "tip frequency {f_sim} vs fem {f_fem}");
+}
