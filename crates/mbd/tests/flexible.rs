@@ -62,10 +62,6 @@ fn make_modal(dir: &Path, name: &str, model: &str, body: &str) -> modes::modal_f
     r.body
 }
 
-fn col(run: &Run, name: &str) -> Vec<f64> {
-    run.col(name)
-}
-
 #[test]
 fn with_every_mode_off_a_flexible_body_is_the_rigid_body_of_its_mass_properties() {
     // Reference: a rigid body given by hand with the file's mass, centre of mass and
@@ -378,4 +374,155 @@ fn released_from_a_deformed_shape_the_tip_oscillates_at_the_fem_first_frequency(
     );
     assert!(ups.len() > 10);
     assert!(err < 0.005, "tip frequency {f_sim} vs fem {f_fem}");
+}
+
+/// A plate hinged along its root edge about y, released horizontal under gravity.
+fn pendulum_scene(modal: &str, modes: &str, flexibility: bool) -> String {
+    format!(
+        "[simulation]\nend_time = 0.8\noutput_step = 0.005\nrtol = 1e-9\natol = 1e-12\n[effects]\ngravity = [0.0, 0.0, -9.81]\nflexibility = {flexibility}\n[[body]]\nname = \"panel\"\nkind = \"flexible\"\nmodal = \"{modal}\"\nmodes = {modes}\nposition = [0.0, 0.0, 0.0]\n[[joint]]\nname = \"hinge\"\nkind = \"revolute\"\nbody1 = \"ground\"\nbody2 = \"panel\"\ninterface2 = \"root\"\naxis = [0.0, 1.0, 0.0]\n"
+    )
+}
+
+/// Difference of the hinge reaction force over the run relative to `reference`: the
+/// largest (`rms = false`) or the root-mean-square over the output rows.
+fn reaction_difference(run: &Run, reference: &Run, rms: bool) -> f64 {
+    let (mut scale, mut diff) = (0.0f64, 0.0f64);
+    for c in ["hinge.fx", "hinge.fy", "hinge.fz"] {
+        let (a, b) = (run.col(c), reference.col(c));
+        for i in 0..a.len() {
+            if rms {
+                scale += b[i] * b[i];
+                diff += (a[i] - b[i]).powi(2);
+            } else {
+                scale = scale.max(b[i].abs());
+                diff = diff.max((a[i] - b[i]).abs());
+            }
+        }
+    }
+    if rms {
+        (diff / scale).sqrt()
+    } else {
+        diff / scale
+    }
+}
+
+#[test]
+fn a_flexible_pendulum_converges_in_modes_and_tends_to_the_rigid_one_as_e_grows() {
+    // References: the run with every mode (convergence in the number of modes), and the
+    // rigid pendulum of the same mass properties (the limit E -> infinity).
+    let dir = temp_dir("pendulum");
+    let body = "model = \"plate.toml\"\n[[interface]]\nname = \"root\"\nnodes = \"x0\"\nspider = \"rigid\"\n[normal_modes]\ncount = 8\n";
+    make_modal(&dir, "soft", &plate_model(0.005, 7e10, ""), body);
+    let all = run_scene_at(
+        &pendulum_scene("soft.modal", "\"all\"", true),
+        &dir.join("all.toml"),
+    )
+    .unwrap();
+    let mut errors = Vec::new();
+    for modes in ["[1]", "[1, 2]", "[1, 2, 3, 4]", "[1, 2, 3, 4, 5, 6]"] {
+        let run = run_scene_at(
+            &pendulum_scene("soft.modal", modes, true),
+            &dir.join("m.toml"),
+        )
+        .unwrap();
+        errors.push(reaction_difference(&run, &all, false));
+    }
+    eprintln!("reaction error against 8 modes with 1, 2, 4, 6 modes: {errors:.3?}");
+    // Mode 2 is torsion, which the symmetric swing does not excite: it changes nothing.
+    for w in errors.windows(2) {
+        assert!(
+            w[1] <= w[0] * (1.0 + 1e-6),
+            "reaction errors grow as modes are added: {errors:?}"
+        );
+    }
+    assert!(errors[3] < 0.1 * errors[0], "{errors:?}");
+    // Stiffer and stiffer panels (same mass): the flexible motion approaches the rigid
+    // one, the swing-angle difference falling like 1/E (the deflection). The reactions
+    // do not converge pointwise: a panel released undeformed vibrates with a force
+    // amplitude k * (g-sag ~ 1/k) that is independent of E, only faster.
+    let mut gaps = Vec::new();
+    for (k, factor) in [1.0, 10.0, 100.0].iter().enumerate() {
+        let name = format!("e{k}");
+        make_modal(&dir, &name, &plate_model(0.005, 7e10 * factor, ""), body);
+        let flex = run_scene_at(
+            &pendulum_scene(&format!("{name}.modal"), "\"all\"", true),
+            &dir.join("f.toml"),
+        )
+        .unwrap();
+        let rigid = run_scene_at(
+            &pendulum_scene(&format!("{name}.modal"), "\"all\"", false),
+            &dir.join("r.toml"),
+        )
+        .unwrap();
+        let (a, b) = (flex.col("hinge.angle"), rigid.col("hinge.angle"));
+        gaps.push(
+            (0..a.len())
+                .map(|i| (a[i] - b[i]).abs())
+                .fold(0.0, f64::max),
+        );
+    }
+    eprintln!("flexible vs rigid swing angle difference (deg) for E x 1, 10, 100: {gaps:.3?}");
+    assert!(
+        gaps[0] > 0.05,
+        "the soft panel should swing visibly differently: {gaps:?}"
+    );
+    assert!(
+        gaps[1] < 0.2 * gaps[0] && gaps[2] < 0.2 * gaps[1],
+        "{gaps:?}"
+    );
+}
+
+#[test]
+fn bad_flexible_scenes_get_clear_errors() {
+    let dir = temp_dir("bad");
+    let body = "model = \"plate.toml\"\n[[interface]]\nname = \"root\"\nnodes = \"x0\"\nspider = \"rigid\"\n[normal_modes]\ncount = 4\n";
+    make_modal(&dir, "p", &plate_model(0.005, 7e10, ""), body);
+    let err = |scene: &str| -> String {
+        match run_scene_at(scene, &dir.join("bad.toml")) {
+            Ok(_) => panic!("scene accepted:\n{scene}"),
+            Err(e) => e.to_string(),
+        }
+    };
+    let good = pendulum_scene("p.modal", "\"all\"", true);
+    // An interface the file lacks: named, with the ones it has.
+    let e = err(&good.replace("interface2 = \"root\"", "interface2 = \"R3\""));
+    assert!(
+        e.contains("\"R3\"") && e.contains("no such interface") && e.contains("root"),
+        "{e}"
+    );
+    // A mode number out of range.
+    let e = err(&good.replace("modes = \"all\"", "modes = [1, 7]"));
+    assert!(e.contains("mode number 7") && e.contains("1..=4"), "{e}");
+    let e = err(&good.replace("modes = \"all\"", "modes = \"some\""));
+    assert!(e.contains("modes") && e.contains("\"all\""), "{e}");
+    // A .modal file of another format version.
+    let mut bytes = std::fs::read(dir.join("p.modal")).unwrap();
+    bytes[8..12].copy_from_slice(&7u32.to_le_bytes());
+    std::fs::write(dir.join("v7.modal"), &bytes).unwrap();
+    let e = err(&good.replace("p.modal", "v7.modal"));
+    assert!(
+        e.contains("v7.modal") && e.contains("format version 7") && e.contains("body[0]"),
+        "{e}"
+    );
+    // A missing file, an interface on a rigid body, rigid keys on a flexible body.
+    let e = err(&good.replace("p.modal", "none.modal"));
+    assert!(e.contains("none.modal"), "{e}");
+    let e = err(&good.replace("modes = \"all\"", "modes = \"all\"\nmass = 3.0"));
+    assert!(e.contains("mass") && e.contains("modal file"), "{e}");
+    let e = err(&good.replace(
+        "modes = \"all\"",
+        "modes = \"all\"\nmodal_coordinates = [0.1]",
+    ));
+    assert!(e.contains("modal_coordinates") && e.contains("(4)"), "{e}");
+    let e = err(&format!("{good}[[body]]\nname = \"box\"\nmass = 1.0\ninertia = [1.0, 1.0, 1.0]\nposition = [0.0, 0.0, 0.0]\n[[joint]]\nname = \"j\"\nkind = \"spherical\"\nbody1 = \"box\"\nbody2 = \"panel\"\ninterface1 = \"root\"\ninterface2 = \"root\"\n"));
+    assert!(e.contains("interface1") && e.contains("rigid"), "{e}");
+    // A joint point that is not at the interface node.
+    let e = err(&good.replace(
+        "interface2 = \"root\"",
+        "interface2 = \"root\"\npoint = [0.0, 0.3, 0.0]",
+    ));
+    assert!(
+        e.contains("interface2") && e.contains("away from the joint point"),
+        "{e}"
+    );
 }
