@@ -526,3 +526,62 @@ fn bad_flexible_scenes_get_clear_errors() {
         "{e}"
     );
 }
+
+#[test]
+fn every_joint_kind_and_force_element_works_on_a_flexible_body() {
+    // Conservation law: with every joint kind at the root interface and a TSDA, a cable,
+    // an RSDA with a torque table and a spring latch acting on the panel's interfaces,
+    // kinetic + potential + dissipated energy stays constant and the joints hold.
+    let dir = temp_dir("kinds");
+    make_modal(
+        &dir,
+        "cantilever",
+        &plate_model(0.005, 7e10, ""),
+        &cantilever_body(8, 0.02),
+    );
+    let modes: Vec<String> = (1..=13).map(|k| k.to_string()).collect();
+    let forces = "[[force]]\nkind = \"tsda\"\nbody1 = \"ground\"\npoint1 = [1.2, 0.5, -0.3]\nbody2 = \"panel\"\ninterface2 = \"tip\"\nstiffness = 40.0\ndamping = 2.0\nfree_length = 0.3\n[[force]]\nkind = \"cable\"\nbody = \"panel\"\ninterface = \"tip\"\nanchor = [1.0, 0.2, 1.0]\nea = 2000.0\ndamping = 1.0\nlength = 1.1\n";
+    let angle = "[[force]]\nkind = \"rsda\"\njoint = \"root\"\nstiffness = 5.0\ndamping = 0.5\ntorque_table = [[-90.0, -3.0], [0.0, 2.0], [90.0, 1.0]]\n[[latch]]\njoint = \"root\"\nangle_deg = 4.0\nstiffness = 500.0\ndamping = 1.0\n";
+    for (kind, axes, with_angle) in [
+        ("revolute", "axis = [0.0, 1.0, 0.0]", true),
+        ("cylindrical", "axis = [0.0, 1.0, 0.0]", true),
+        ("translational", "axis = [0.0, 0.0, 1.0]", false),
+        ("spherical", "", false),
+        (
+            "universal",
+            "axis = [0.0, 1.0, 0.0]\naxis2 = [1.0, 0.0, 0.0]",
+            false,
+        ),
+        ("fixed", "", false),
+    ] {
+        let scene = format!(
+            "[simulation]\nend_time = 0.6\noutput_step = 0.01\nrtol = 1e-10\natol = 1e-12\n[effects]\ngravity = [0.0, 0.0, -9.81]\n[[body]]\nname = \"panel\"\nkind = \"flexible\"\nmodal = \"cantilever.modal\"\nmodes = [{}]\nposition = [0.0, 0.0, 0.0]\n[[joint]]\nname = \"root\"\nkind = \"{kind}\"\nbody1 = \"ground\"\nbody2 = \"panel\"\ninterface2 = \"root\"\n{axes}\n{forces}{}",
+            modes.join(", "),
+            if with_angle { angle } else { "" }
+        );
+        let run = run_scene_at(&scene, &dir.join(format!("{kind}.toml"))).unwrap();
+        let e = run.total_energy();
+        let scale = 2700.0 * 0.005 * 0.4 * 9.81 * 1.0;
+        let drift = e.iter().map(|x| (x - e[0]).abs()).fold(0.0, f64::max) / scale;
+        let moved = run
+            .col("panel.tip.uz")
+            .iter()
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+        let dissipated = run.col("energy.dissipated").last().copied().unwrap();
+        eprintln!(
+            "{kind}: energy drift {drift:.2e}, max violation {:.2e}, tip deformation {moved:.2e}, dissipated {dissipated:.3e}, {} events, {} steps",
+            run.summary.max_constraint_violation,
+            run.summary.events.len(),
+            run.summary.steps
+        );
+        assert!(drift < 1e-6, "{kind}: energy balance off by {drift:.3e}");
+        assert!(run.summary.max_constraint_violation < 1e-6, "{kind}");
+        assert!(
+            moved > 1e-5 && dissipated > 0.0,
+            "{kind}: the panel must deform and dampers work"
+        );
+        if with_angle {
+            assert_eq!(run.summary.events.len(), 1, "{kind}: the latch fires once");
+        }
+    }
+}

@@ -78,13 +78,12 @@ pub fn apply(model: &Model, fe: &ForceElement, y: &[f64], ws: &mut Workspace) ->
             if len <= *length || len == 0.0 {
                 return 0.0; // slack
             }
-            let tension = (ea / length * (len - length) + damping * rate).max(0.0);
+            let spring = ea / length * (len - length);
+            let tension = (spring + damping * rate).max(0.0);
             add_point_force(model, ws, y, m, &(-tension * u));
-            if tension > 0.0 {
-                damping * rate * rate
-            } else {
-                0.0
-            }
+            // The damper carries `tension - spring` (all of the spring force while the
+            // clip holds the tension at zero in a fast contraction): its power is dissipated.
+            (tension - spring) * rate
         }
         ForceElement::Rsda {
             joint,
