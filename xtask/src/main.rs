@@ -10,6 +10,7 @@ mod simulate_cmd;
 mod static_cmd;
 mod study;
 mod util;
+mod vtk_series;
 
 use clap::{Parser, Subcommand};
 

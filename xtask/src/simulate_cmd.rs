@@ -19,6 +19,10 @@ pub struct SimulateArgs {
     /// Print the summary as one JSON object on stdout and nothing else.
     #[arg(long)]
     pub json: bool,
+    /// Write the deformed meshes of the flexible bodies: DIR/step_NNNNN.vtu per output
+    /// step and DIR/deployment.pvd (ParaView).
+    #[arg(long)]
+    pub vtk: Option<PathBuf>,
 }
 
 pub fn run_simulate(a: SimulateArgs) -> AnyResult<()> {
@@ -30,7 +34,21 @@ pub fn run_simulate(a: SimulateArgs) -> AnyResult<()> {
     let final_csv = a.out.join("results.csv");
     let tmp = a.out.join(".results.csv.partial");
     let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
-    writeln!(w, "{}", columns(&model).join(","))?;
+    let cols = columns(&model);
+    writeln!(w, "{}", cols.join(","))?;
+    let mut series = match &a.vtk {
+        Some(dir) if !model.flexible.is_empty() => {
+            Some(crate::vtk_series::VtkSeries::new(&model, &cols, dir)?)
+        }
+        Some(_) => {
+            eprintln!(
+                "--vtk: the scene has no flexible body (or flexibility = false); nothing to draw"
+            );
+            None
+        }
+        None => None,
+    };
+    let mut vtk_error: Option<String> = None;
     // Ctrl-C ends the run at the last output row: the rows so far and a summary that says
     // so are kept (results.csv is complete up to that row).
     let stop = Arc::new(AtomicBool::new(false));
@@ -43,6 +61,11 @@ pub fn run_simulate(a: SimulateArgs) -> AnyResult<()> {
         &init,
         &settings,
         &mut |row| {
+            if let Some(sr) = series.as_mut() {
+                if let Err(e) = sr.write_row(&model, row) {
+                    vtk_error.get_or_insert(e.to_string());
+                }
+            }
             let line: Vec<String> = row.iter().map(|v| format!("{v:.12e}")).collect();
             writeln!(w, "{}", line.join(",")).map_err(|e| mbd::MbdError::Io {
                 path: tmp.clone(),
@@ -59,6 +82,15 @@ pub fn run_simulate(a: SimulateArgs) -> AnyResult<()> {
             return Err(e.into());
         }
     };
+    if let Some(e) = vtk_error {
+        return Err(format!("--vtk: {e}").into());
+    }
+    if let Some(sr) = &series {
+        let pvd = sr.finish()?;
+        if !a.json {
+            eprintln!("wrote {} ({} meshes)", pvd.display(), sr.len());
+        }
+    }
     let f = w.into_inner().map_err(|e| e.into_error())?;
     f.sync_all()?;
     std::fs::rename(&tmp, &final_csv)?;
