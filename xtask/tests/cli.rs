@@ -484,3 +484,84 @@ fn studies_run_quick_with_well_formed_tables_and_falling_errors() {
     assert!(res(1e-11) < res(1e-8) && res(1e-8) < res(1e-5));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn flexible_pendulum_from_the_fixtures_with_vtk_series() {
+    // The user's path: reduce the fixture panel, simulate the scene with --vtk. Results
+    // carry the modal coordinates and interface deformations, the series one mesh per
+    // output row, and the swinging panel deforms.
+    let dir = temp_dir("flex");
+    let fix = root().join("fixtures/flexible");
+    for f in ["plate.toml", "panel.body.toml", "pendulum.toml"] {
+        std::fs::copy(fix.join(f), dir.join(f)).unwrap();
+    }
+    let out = xtask()
+        .args([
+            "modes",
+            dir.join("panel.body.toml").to_str().unwrap(),
+            "--out",
+            dir.join("panel.modal").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let vtk = dir.join("vtk");
+    let out = xtask()
+        .args([
+            "simulate",
+            dir.join("pendulum.toml").to_str().unwrap(),
+            "--out",
+            dir.join("out").to_str().unwrap(),
+            "--vtk",
+            vtk.to_str().unwrap(),
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    let v = json_of(&out);
+    assert!(v["effects_wall_s"]["flexible bodies"].as_f64().unwrap() > 0.0);
+    let csv = std::fs::read_to_string(dir.join("out/results.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    for c in [
+        "panel.q1",
+        "panel.q7",
+        "panel.root.ux",
+        "panel.tip.uz",
+        "panel.tip.rz",
+        "hinge.fz",
+        "momentum.hy",
+    ] {
+        assert!(header.contains(&c), "results.csv lacks {c}");
+    }
+    let rows = csv.lines().count() - 1;
+    assert_eq!(rows, 101);
+    let k = header.iter().position(|c| *c == "panel.tip.uz").unwrap();
+    let max_uz = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(k).unwrap().parse::<f64>().unwrap().abs())
+        .fold(0.0, f64::max);
+    assert!(
+        max_uz > 1e-4,
+        "the panel should bend while it swings ({max_uz})"
+    );
+    let vtus = std::fs::read_dir(&vtk)
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .path()
+                .extension()
+                .is_some_and(|x| x == "vtu")
+        })
+        .count();
+    assert_eq!(vtus, rows);
+    let pvd = std::fs::read_to_string(vtk.join("deployment.pvd")).unwrap();
+    assert_eq!(pvd.matches("<DataSet").count(), rows);
+    let first = std::fs::read_to_string(vtk.join("step_00000.vtu")).unwrap();
+    assert!(first.contains("NumberOfPoints=\"55\"") && first.contains("Name=\"deformation\""));
+}
