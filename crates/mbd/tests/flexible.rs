@@ -585,3 +585,74 @@ fn every_joint_kind_and_force_element_works_on_a_flexible_body() {
         }
     }
 }
+
+#[test]
+fn the_mass_matrix_from_invariants_is_the_fe_kinetic_energy() {
+    // Independent computation: the kinetic energy 1/2 xdot^T M xdot of the assembled FE
+    // mass with every node's velocity from the floating-frame motion,
+    // xdot_i = (v_B + w x u_i + Phi_t,i eta_dot, w + Phi_r,i eta_dot), u_i = X_i + Phi_t,i eta.
+    // The invariants' M(eta) must give the same number for any state (general values, a
+    // deformed body).
+    let dir = temp_dir("mass");
+    let file = make_modal(&dir, "free", &plate_model(0.004, 7e10, ""), &free_body());
+    let n = file.modes.len();
+    let model = fem::Model::from_file(dir.join("plate.toml")).unwrap();
+    let sys = fem::assembly::assemble(&model);
+    let nn = file.mesh.nodes.len();
+    let shape = |a: usize, i: usize, q: usize| file.mesh.shapes[(a * nn + i) * 6 + q];
+    let eta: Vec<f64> = (0..n).map(|a| 0.01 * (a as f64 + 1.3).sin()).collect();
+    let etad: Vec<f64> = (0..n).map(|a| 0.2 * (a as f64 * 0.9 + 0.4).cos()).collect();
+    let v_b = nalgebra::Vector3::new(0.3, -0.7, 0.2);
+    let w = nalgebra::Vector3::new(1.1, 0.4, -2.3);
+    {
+        let sel = mbd::flexible::ModeSelection {
+            modes: None,
+            damping_ratio: None,
+            second_order: true,
+        };
+        let fb =
+            mbd::flexible::FlexibleBody::from_modal("free", 0, 0, &file, &sel, "test").unwrap();
+        let t_inv = mbd::flexible::inertia::kinetic_energy(&fb, &eta, &etad, &v_b, &w);
+        // Direct: every node's velocity on the FE mass.
+        let mut xdot = vec![0.0; 6 * nn];
+        for i in 0..nn {
+            let mut u = nalgebra::Vector3::from(file.mesh.nodes[i]);
+            let mut ut = nalgebra::Vector3::zeros();
+            let mut rt = nalgebra::Vector3::zeros();
+            for a in 0..n {
+                let phi_t = nalgebra::Vector3::new(shape(a, i, 0), shape(a, i, 1), shape(a, i, 2));
+                u += phi_t * eta[a];
+                ut += phi_t * etad[a];
+                rt += nalgebra::Vector3::new(shape(a, i, 3), shape(a, i, 4), shape(a, i, 5))
+                    * etad[a];
+            }
+            let vt = v_b + w.cross(&u) + ut;
+            let vr = w + rt;
+            xdot[6 * i..6 * i + 3].copy_from_slice(vt.as_slice());
+            xdot[6 * i + 3..6 * i + 6].copy_from_slice(vr.as_slice());
+        }
+        let x: Vec<f64> = sys
+            .dofs
+            .equation
+            .iter()
+            .enumerate()
+            .filter_map(|(g, e)| e.map(|_| xdot[g]))
+            .collect();
+        let xm = faer::Mat::<f64>::from_fn(x.len(), 1, |i, _| x[i]);
+        let mut mx = faer::Mat::<f64>::zeros(x.len(), 1);
+        faer::sparse::linalg::matmul::sparse_dense_matmul(
+            mx.as_mut(),
+            faer::Accum::Replace,
+            sys.m.as_ref(),
+            xm.as_ref(),
+            1.0,
+            faer::Par::Seq,
+        );
+        let t_fe = 0.5 * (0..x.len()).map(|i| x[i] * mx[(i, 0)]).sum::<f64>();
+        let err = (t_inv - t_fe).abs() / t_fe;
+        assert!(
+            err < 1e-12,
+            "kinetic energy {t_inv} vs FE {t_fe} ({err:.1e})"
+        );
+    }
+}
