@@ -42,7 +42,7 @@ fn cantilever_body(normal: usize, ratio: f64) -> String {
         "model = \"plate.toml\"\n[[interface]]\nname = \"root\"\nnodes = \"x0\"\nspider = \"rigid\"\n[[interface]]\nname = \"tip\"\nnodes = \"tip\"\n[normal_modes]\ncount = {normal}\n[damping]\nratio = {ratio}\n"
     );
     for k in 0..6 {
-        let mut row = vec!["\"fixed\""; 6];
+        let mut row = ["\"fixed\""; 6];
         row[k] = "\"unit\"";
         s += &format!(
             "[[static_mode]]\nkind = \"constraint\"\ntip = [{}]\n",
