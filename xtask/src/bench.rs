@@ -12,7 +12,7 @@ use std::process::Command;
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
-    /// Which benchmark: `eigen`, `modes` or `mbd`.
+    /// Which benchmark: `eigen`, `modes`, `mbd` or `flex`.
     #[arg(default_value = "eigen")]
     pub name: String,
     /// Target free-DOF counts (comma separated).
@@ -63,10 +63,17 @@ pub fn run(a: BenchArgs) -> AnyResult<()> {
         "eigen" => {}
         "modes" => return bench_modes(&a),
         "mbd" => return bench_mbd(&a),
+        "flex" => return crate::bench_flex::bench_flex(&a.out),
+        "deploy" => {
+            let t = crate::bench_flex::bench_deploy(&a.out)?;
+            println!("{t}");
+            return Ok(());
+        }
         other => {
-            return Err(
-                format!("unknown benchmark \"{other}\"; available: eigen, modes, mbd").into(),
+            return Err(format!(
+                "unknown benchmark \"{other}\"; available: eigen, modes, mbd, flex, deploy"
             )
+            .into())
         }
     }
     std::fs::create_dir_all(&a.out)?;

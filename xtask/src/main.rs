@@ -2,6 +2,7 @@
 //! with `--json` stdout carries one JSON object and nothing else (logs go to stderr).
 
 mod bench;
+mod bench_flex;
 mod eigen_cmd;
 mod modes_cmd;
 mod pipeline;

@@ -534,6 +534,7 @@ pub fn run_until(
     let n_out = (settings.end_time / settings.output_step).round() as usize;
     let out_time = |k: usize| (k as f64 * settings.output_step).min(settings.end_time);
     let mut watch: Vec<(usize, f64)> = Vec::new(); // (event index, until)
+    let mut crossings: Vec<(f64, usize)> = Vec::with_capacity(model.latches.len());
     let mut y_prev = vec![0.0; y.len()];
     let mut checked_out = 0usize;
     let mut stopped = false;
@@ -549,6 +550,7 @@ pub fn run_until(
         let t1 = integ.dense().t1();
         // Latch crossings in (t_prev, t1]: locate the earliest by bisection on the dense output.
         let mut event: Option<(f64, usize)> = None;
+        crossings.clear();
         for (k, latch) in model.latches.iter().enumerate() {
             if ws.lock_on[k] {
                 continue;
@@ -573,6 +575,7 @@ pub fn run_until(
                     break;
                 }
             }
+            crossings.push((hi, k));
             if event.is_none_or(|(te, _)| hi < te) {
                 event = Some((hi, k));
             }
@@ -591,38 +594,44 @@ pub fn run_until(
             row(&out)?;
             next_out += 1;
         }
-        if let Some((te, k)) = event {
+        if let Some((te, _)) = event {
             integ.dense().interpolate(te, &mut y);
-            ws.lock_on[k] = true;
-            let latch = &model.latches[k];
-            if latch.kind == LatchKind::Kinematic {
-                let lock_row = model.rows
-                    + model.latches[..k]
-                        .iter()
-                        .filter(|l| l.kind == LatchKind::Kinematic)
-                        .count();
-                dae::constraints(model, te, &y, &mut ws);
-                let mut cand: Vec<usize> = ws.active[..ws.n_active].to_vec();
-                cand.push(lock_row);
-                let (ind2, _) = dae::independent_rows(model, &ws, &cand);
-                ws.active[..ind2.len()].copy_from_slice(&ind2);
-                ws.n_active = ind2.len();
-                project_velocities(model, te, &mut y, &mut ws);
+            // Every latch crossing within the location tolerance of the first fires now
+            // (symmetric wings lock together; restarted at te, a latch already a hair past
+            // its angle would never see its crossing again).
+            let tol = 4e-13 * t1.max(1.0);
+            for &(_, k) in crossings.iter().filter(|(tk, _)| *tk <= te + tol) {
+                ws.lock_on[k] = true;
+                let latch = &model.latches[k];
+                if latch.kind == LatchKind::Kinematic {
+                    let lock_row = model.rows
+                        + model.latches[..k]
+                            .iter()
+                            .filter(|l| l.kind == LatchKind::Kinematic)
+                            .count();
+                    dae::constraints(model, te, &y, &mut ws);
+                    let mut cand: Vec<usize> = ws.active[..ws.n_active].to_vec();
+                    cand.push(lock_row);
+                    let (ind2, _) = dae::independent_rows(model, &ws, &cand);
+                    ws.active[..ind2.len()].copy_from_slice(&ind2);
+                    ws.n_active = ind2.len();
+                    project_velocities(model, te, &mut y, &mut ws);
+                }
+                summary.events.push(Event {
+                    time: te,
+                    kind: format!(
+                        "latch ({})",
+                        if latch.kind == LatchKind::Kinematic {
+                            "kinematic"
+                        } else {
+                            "spring"
+                        }
+                    ),
+                    joint: model.joints[latch.joint].name.clone(),
+                    peak_reaction: 0.0,
+                });
+                watch.push((summary.events.len() - 1, te + 0.1));
             }
-            summary.events.push(Event {
-                time: te,
-                kind: format!(
-                    "latch ({})",
-                    if latch.kind == LatchKind::Kinematic {
-                        "kinematic"
-                    } else {
-                        "spring"
-                    }
-                ),
-                joint: model.joints[latch.joint].name.clone(),
-                peak_reaction: 0.0,
-            });
-            watch.push((summary.events.len() - 1, te + 0.1));
             integ.reset();
             t = te;
         } else {

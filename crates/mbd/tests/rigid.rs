@@ -580,3 +580,28 @@ fn projection_removes_the_drift_of_an_unstabilised_run() {
     );
     assert!(b < a / 100.0, "projected {b:e} vs free {a:e}");
 }
+
+#[test]
+fn mirror_image_latches_lock_together() {
+    // Two mirror-image rods driven by the same constant torque reach their latch angles
+    // at the same instant (the analytic time of the single-rod test): both must fire.
+    // One event restarting the integration exactly at the other's crossing once hid it.
+    let rod = |name: &str, y: f64, axis: f64| {
+        format!(
+            "[[body]]\nname = \"{name}\"\nmass = 2.0\ninertia = [1e-3, 0.24, 0.24]\nposition = [0.6, {y}, 0.0]\n[[joint]]\nname = \"{name}_pivot\"\nkind = \"revolute\"\nbody1 = \"ground\"\nbody2 = \"{name}\"\npoint = [0.0, {y}, 0.0]\naxis = [0.0, 0.0, {axis}]\n[[force]]\nkind = \"rsda\"\njoint = \"{name}_pivot\"\ntorque_table = [[-360.0, 0.5], [360.0, 0.5]]\n[[latch]]\njoint = \"{name}_pivot\"\nangle_deg = 60.0\nkind = \"spring\"\nstiffness = 1e4\ndamping = 5.0\n"
+        )
+    };
+    let scene = format!(
+        "[simulation]\nend_time = 3.0\noutput_step = 0.01\nrtol = 1e-10\natol = 1e-12\n{}{}",
+        rod("left", 1.0, 1.0),
+        rod("right", -1.0, -1.0)
+    );
+    let run = simulate(&scene);
+    let ev = &run.summary.events;
+    assert_eq!(ev.len(), 2, "{ev:?}");
+    let i = 2.0 * 1.2f64 * 1.2 / 3.0;
+    let exact = (2.0 * 60f64.to_radians() * i / 0.5).sqrt();
+    for e in ev {
+        assert!((e.time - exact).abs() < 1e-8, "event {e:?} vs {exact}");
+    }
+}

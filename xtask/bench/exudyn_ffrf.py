@@ -1,0 +1,245 @@
+#!/usr/bin/env python3
+"""Peer benchmark: flexible hinged panel (pendulum) in Exudyn, floating frame of
+reference with modal reduction (ObjectFFRFreducedOrder), built the Exudyn way:
+exudyn.FEM.FEMinterface -> ObjectFFRFreducedOrderInterface -> AddObjectFFRFreducedOrder.
+
+Usage:  python exudyn_ffrf.py INPUT.json H
+
+INPUT.json (written by flexmb) holds nodes, the translational FE mass matrix as
+triplets, fixed-interface mode shapes, their eigenvalues (omega^2), the root node
+set, hinge axis/point, tip node, gravity and end time (see README of the bench).
+
+Prints exactly one JSON object on stdout; everything Exudyn itself prints (C++
+std::cout or Python print) is redirected to stderr while the model is built and
+solved.
+
+Model (Exudyn classes / calls):
+  * FEMinterface: nodes={'Position': N x 3}, massMatrix = scipy CSR of the given
+    3N x 3N translational mass matrix, modeBasis = {'matrix': Phi (3N x n)},
+    eigenValues = given omega^2.
+  * ObjectFFRFreducedOrderInterface(fem): computes Phi^T M Phi, rigid-body mass,
+    COM, inertia (from xRef and M) and the FFRF coupling integrals
+    (mPsiTildePsi, mPsiTildePsiTilde, mPhitTPsi, mPhitTPsiTilde, mXRefTildePsi,
+    mXRefTildePsiTilde) from M and Phi.
+  * cms.AddObjectFFRFreducedOrder(mbs, gravity=g): rigid-body node (Euler
+    parameters, the Exudyn default) + NodeGenericODE2 (modal coords) +
+    ObjectFFRFreducedOrder with computeFFRFterms=True (C++ terms, no Python user
+    functions) + MarkerBodyMass/LoadMassProportional for gravity.
+    No damping (massProportionalDamping = stiffnessProportionalDamping = 0).
+  * MarkerSuperElementRigid on the root nodes (equal weights), joint frame
+    rotated so its local z is the hinge axis; ground MarkerBodyRigid at the
+    hinge point with the same rotation; ObjectJointRevoluteZ between them.
+    The root nodes are collinear (the root edge), so the marker uses the
+    "standard" rotation approach (useAlternativeApproach=False): the
+    alternative approach needs an invertible 3x3 weighting "inertia" of the
+    node set, which is singular for collinear nodes. The standard approach only
+    divides by sum w_i |p_i|^2 (nonzero). Since all modes vanish at the root
+    nodes, the marker frame is exactly the floating frame shifted to the hinge
+    point, so this choice does not affect the physics.
+  * Tip: mbs.GetObjectOutputSuperElement(oFFRF, OutputVariableType.Position,
+    meshNodeNumber=tip) = p_frame + A (x_ref + Phi q), the deformed world position.
+
+Reduced stiffness = diag(eigenvalues):
+  No physical K is available (the shell bending stiffness lives in rotational
+  DOFs that are not exported). ObjectFFRFreducedOrderInterface.__init__ insists
+  on computing Phi^T K Phi from fem.stiffnessMatrix, so we give it an all-zero
+  sparse 3N x 3N placeholder and afterwards overwrite the attribute
+  cms.stiffnessMatrixReduced (this is exactly the attribute that
+  AddObjectFFRFreducedOrder passes to ObjectFFRFreducedOrder as
+  stiffnessMatrixReduced) with np.diag(eigenvalues).
+  The reduced mass is Exudyn's own Phi^T M_tt Phi (close to, not exactly, I,
+  because the modes were mass-normalised including rotary inertia).
+
+Solver: mbs.SolveDynamic with the default implicit generalized-alpha
+(spectralRadius 0.9 default, index-3 constraints default, modified Newton
+default), fixed step: numberOfSteps = round(endTime/H), adaptiveStep = False
+(so a Newton failure is reported instead of silently halving the step).
+Newton: relativeTolerance 1e-10, absoluteTolerance 1e-12 (defaults 1e-8/1e-10);
+tightened so that step size, not Newton, limits accuracy.
+"""
+import sys
+import os
+import json
+import time
+import contextlib
+
+import numpy as np
+import scipy.sparse as sp
+
+
+@contextlib.contextmanager
+def stdout_to_stderr():
+    """Redirect the process-level stdout (fd 1, also C++ std::cout) to stderr."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        os.dup2(2, 1)
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def frame_with_z_along(axis):
+    """Rotation matrix whose third column is the (normalised) axis."""
+    z = np.asarray(axis, dtype=float)
+    z = z / np.linalg.norm(z)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = helper - (helper @ z) * z
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    return np.column_stack([x, y, z])
+
+
+def run(input_path, H):
+    import exudyn as exu
+    import exudyn.itemInterface as eii
+    from exudyn.FEM import FEMinterface, ObjectFFRFreducedOrderInterface
+
+    with open(input_path) as f:
+        d = json.load(f)
+
+    nodes = np.asarray(d["nodes"], dtype=float)              # N x 3
+    N = nodes.shape[0]
+    trip = np.asarray(d["mass_triplets"], dtype=float)
+    M = sp.csr_matrix((trip[:, 2], (trip[:, 0].astype(int), trip[:, 1].astype(int))),
+                      shape=(3 * N, 3 * N))
+    Phi = np.asarray(d["modes"], dtype=float).T               # 3N x n
+    lam = np.asarray(d["eigenvalues"], dtype=float)           # omega^2
+    nModes = Phi.shape[1]
+    root = [int(i) for i in d["root_nodes"]]
+    tip = int(d["tip_node"])
+    g = [float(v) for v in d["gravity"]]
+    hinge_axis = np.asarray(d["hinge_axis"], dtype=float)
+    hinge_point = np.asarray(d["hinge_point"], dtype=float)
+    end_time = float(d["end_time"])
+    nSteps = int(round(end_time / H))
+
+    # ---- FEMinterface, the Exudyn container for FE data ----
+    fem = FEMinterface()
+    fem.nodes = {"Position": nodes}
+    fem.massMatrix = M
+    # zero placeholder, see module docstring: reduced stiffness overwritten below
+    fem.stiffnessMatrix = sp.csr_matrix((3 * N, 3 * N))
+    fem.modeBasis = {"matrix": Phi, "type": "NormalModes"}
+    fem.eigenValues = lam.copy()
+
+    cms = ObjectFFRFreducedOrderInterface(fem)
+    cms.stiffnessMatrixReduced = np.diag(lam)                 # K_red = diag(omega_a^2)
+
+    SC = exu.SystemContainer()
+    mbs = SC.AddSystem()
+
+    ffrf = cms.AddObjectFFRFreducedOrder(mbs, positionRef=[0, 0, 0], initialVelocity=[0, 0, 0],
+                                         initialAngularVelocity=[0, 0, 0],
+                                         massProportionalDamping=0, stiffnessProportionalDamping=0,
+                                         gravity=g)
+    oFFRF = ffrf["oFFRFreducedOrder"]
+    nRigid = ffrf["nRigidBody"]
+    nModal = ffrf["nGenericODE2"]
+
+    # ---- hinge: super-element rigid marker on root edge <-> ground ----
+    w = np.ones(len(root)) / len(root)
+    avg = w @ nodes[root]
+    R = frame_with_z_along(hinge_axis)                         # joint z = hinge axis
+    mRoot = mbs.AddMarker(eii.MarkerSuperElementRigid(
+        bodyNumber=oFFRF, meshNodeNumbers=root, weightingFactors=list(w),
+        localHT=exu.HT(rotation=R, translation=list(hinge_point - avg)),
+        useAlternativeApproach=False))
+    oGround = mbs.AddObject(eii.ObjectGround())
+    mGround = mbs.AddMarker(eii.MarkerBodyRigid(
+        bodyNumber=oGround, localHT=exu.HT(rotation=R, translation=list(hinge_point))))
+    mbs.AddObject(eii.ObjectJointRevoluteZ(markerNumbers=[mGround, mRoot]))
+
+    mbs.Assemble()
+
+    ss = exu.SimulationSettings()
+    ti = ss.timeIntegration
+    ti.numberOfSteps = nSteps
+    ti.endTime = end_time
+    ti.verboseMode = 0
+    ti.adaptiveStep = False
+    ti.newton.relativeTolerance = 1e-10
+    ti.newton.absoluteTolerance = 1e-12
+    ss.solutionSettings.writeSolutionToFile = False
+    ss.solutionSettings.sensorsWriteFileHeader = False
+    ss.displayStatistics = False
+    ss.displayComputationTime = False
+
+    t0 = time.perf_counter()
+    ok = mbs.SolveDynamic(ss)
+    wall = time.perf_counter() - t0
+
+    it = mbs.sys["dynamicSolver"].it if "dynamicSolver" in mbs.sys else None
+
+    tipPos = np.array(mbs.GetObjectOutputSuperElement(
+        objectNumber=oFFRF, variableType=exu.OutputVariableType.Position, meshNodeNumber=tip))
+
+    # ---- post-processing (not timed): energy, consistency checks ----
+    X = np.zeros((N, 3))
+    V = np.zeros((N, 3))
+    for i in range(N):
+        X[i] = mbs.GetObjectOutputSuperElement(oFFRF, exu.OutputVariableType.Position, i)
+        V[i] = mbs.GetObjectOutputSuperElement(oFFRF, exu.OutputVariableType.Velocity, i)
+    q = np.array(mbs.GetNodeOutput(nModal, exu.OutputVariableType.Coordinates))
+    gv = np.array(g)
+    x0 = nodes.flatten()
+    Mx0 = M @ x0
+    Mxf = M @ X.flatten()
+    # potential of gravity: -sum_k (M x)_k . g (translational mass matrix)
+    pot0 = -float(sum(Mx0[k::3].sum() * gv[k] for k in range(3)))
+    potf = -float(sum(Mxf[k::3].sum() * gv[k] for k in range(3)))
+    kin = 0.5 * float(V.flatten() @ (M @ V.flatten()))
+    strain = 0.5 * float(q @ (lam * q))
+    E0 = pot0
+    Ef = potf + kin + strain
+
+    hp = hinge_point
+    rel = tipPos - hp
+    ax = hinge_axis / np.linalg.norm(hinge_axis)
+    radial = rel - (rel @ ax) * ax
+
+    Mred = Phi.T @ (M @ Phi)
+    out = {
+        "wall_s": wall,
+        "steps": nSteps,
+        "H": H,
+        "success": bool(ok),
+        "tip_position": tipPos.tolist(),
+        "exudyn": exu.GetVersionString(),
+        "newton_iterations": int(it.newtonStepsCount) if it is not None else None,
+        "jacobian_evaluations": int(it.newtonJacobiCount) if it is not None else None,
+        "rejected_modified_newton_steps": int(it.rejectedModifiedNewtonSteps) if it is not None else None,
+        "final_time": float(it.currentTime) if it is not None else None,
+        "modal_coordinates": q.tolist(),
+        "tip_distance_from_hinge_axis": float(np.linalg.norm(radial)),
+        "energy": {"initial": E0, "final": Ef, "kinetic": kin, "strain": strain,
+                   "potential": potf, "relative_drift": (Ef - E0) / abs(E0) if E0 != 0 else None},
+        "total_mass": float(cms.totalMass),
+        "reduced_mass_max_dev_from_identity": float(np.abs(Mred - np.eye(nModes)).max()),
+        "settings": {"solver": str(ti.solverType), "spectralRadius": ti.generalizedAlpha.spectralRadius,
+                     "useModifiedNewton": bool(ti.newton.useModifiedNewton),
+                     "newton_relTol": ti.newton.relativeTolerance,
+                     "newton_absTol": ti.newton.absoluteTolerance,
+                     "rigidBodyNode": str(cms.rigidBodyNodeType)},
+    }
+    return out
+
+
+def main():
+    if len(sys.argv) != 3:
+        sys.stderr.write("usage: exudyn_ffrf.py INPUT.json H\n")
+        sys.exit(2)
+    input_path = sys.argv[1]
+    H = float(sys.argv[2])
+    import warnings
+    warnings.simplefilter("ignore", DeprecationWarning)   # GetVersionString deprecation note
+    with stdout_to_stderr():
+        out = run(input_path, H)
+    sys.stdout.write(json.dumps(out) + "\n")
+    sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()

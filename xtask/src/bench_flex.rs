@@ -1,0 +1,505 @@
+//! `cargo xtask bench flex`: flexible bodies.
+//!
+//! 1. A flexible pendulum (the fixtures/flexible panel hinged at its root edge, 8
+//!    fixed-interface modes, no damping, released horizontal, 1 s) against Exudyn's
+//!    `ObjectFFRFreducedOrder` on the same mesh, mass and modes (xtask/bench/exudyn_ffrf.py,
+//!    installed with pip if missing): error of the tip node's world position at 1 s
+//!    against a flexmb reference at rtol 1e-12, wall time, the ratio at equal accuracy.
+//! 2. A deployment-like scene: a rigid main body, 2 rigid yokes, 4 flexible panels of 6
+//!    modes on coaxial hinge pairs with RSDAs and spring latches, 10 s, with the explicit
+//!    and the implicit integrator.
+
+use crate::util::{write_text, AnyResult};
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const PANEL: &str = r#"units = "SI"
+[mesh]
+rect = { lx = 1.0, ly = 0.4, nx = 10, ny = 4 }
+[[node_set]]
+name = "tip"
+near = [1.0, 0.2, 0.0]
+[[section]]
+elements = "all"
+kind = "isotropic"
+E = 7.0e10
+nu = 0.3
+density = 2700.0
+thickness = 0.005
+"#;
+
+const PANEL_BODY: &str = "model = \"panel.toml\"\n[[interface]]\nname = \"root\"\nnodes = \"x0\"\nspider = \"rigid\"\n[normal_modes]\ncount = 8\n[damping]\nratio = 0.0\n";
+
+const T_END: f64 = 1.0;
+
+fn pendulum_scene(rtol: f64) -> String {
+    format!(
+        "[simulation]\nend_time = {T_END}\noutput_step = {T_END}\nmax_step = 0.05\nrtol = {rtol:e}\natol = {:e}\n[effects]\ngravity = [0.0, 0.0, -9.81]\n[[body]]\nname = \"panel\"\nkind = \"flexible\"\nmodal = \"panel.modal\"\nposition = [0.0, 0.0, 0.0]\n[[joint]]\nname = \"hinge\"\nkind = \"revolute\"\nbody1 = \"ground\"\nbody2 = \"panel\"\ninterface2 = \"root\"\naxis = [0.0, 1.0, 0.0]\n",
+        rtol * 1e-2
+    )
+}
+
+/// Builds the panel's modal file in `dir` and the peer's input `dir/exudyn_input.json`:
+/// nodes, the translational block of the FE mass (triplets), the modes' translations,
+/// their eigenvalues, the root and tip nodes and the scenario.
+fn prepare(dir: &Path) -> AnyResult<modes::modal_file::ModalBody> {
+    std::fs::create_dir_all(dir)?;
+    write_text(&dir.join("panel.toml"), PANEL)?;
+    write_text(&dir.join("panel.body.toml"), PANEL_BODY)?;
+    let spec = modes::BodySpec::from_file(dir.join("panel.body.toml"))?;
+    let body = modes::reduce(&spec)?.body;
+    modes::modal_file::codec::write(&dir.join("panel.modal"), &body)?;
+    let model = fem::Model::from_file(dir.join("panel.toml"))?;
+    let sys = fem::assembly::assemble(&model);
+    // Global DOF of each equation (no fixes: every DOF is an equation).
+    let mut global = vec![0usize; sys.dofs.free];
+    for (g, e) in sys.dofs.equation.iter().enumerate() {
+        if let Some(e) = e {
+            global[*e] = g;
+        }
+    }
+    let m = sys.m.as_ref();
+    let mut triplets = Vec::new();
+    for c in 0..m.ncols() {
+        let gc = global[c];
+        for (r, v) in m.row_idx_of_col(c).zip(m.val_of_col(c)) {
+            let gr = global[r];
+            if gr % 6 < 3 && gc % 6 < 3 {
+                triplets.push(json!([3 * (gr / 6) + gr % 6, 3 * (gc / 6) + gc % 6, v]));
+            }
+        }
+    }
+    let nn = body.mesh.nodes.len();
+    let modes_t: Vec<Vec<f64>> = (0..body.modes.len())
+        .map(|a| {
+            (0..nn)
+                .flat_map(|i| (0..3).map(move |q| (i, q)))
+                .map(|(i, q)| body.mesh.shapes[(a * nn + i) * 6 + q])
+                .collect()
+        })
+        .collect();
+    let input = json!({
+        "nodes": body.mesh.nodes,
+        "mass_triplets": triplets,
+        "modes": modes_t,
+        "eigenvalues": body.modes.iter().map(|m| m.eigenvalue).collect::<Vec<_>>(),
+        "root_nodes": model.mesh.node_sets["x0"],
+        "tip_node": model.mesh.node_sets["tip"][0],
+        "hinge_point": [0.0, 0.2, 0.0],
+        "hinge_axis": [0.0, 1.0, 0.0],
+        "gravity": [0.0, 0.0, -9.81],
+        "end_time": T_END,
+    });
+    write_text(
+        &dir.join("exudyn_input.json"),
+        &serde_json::to_string(&input)?,
+    )?;
+    Ok(body)
+}
+
+/// World position of the panel's tip node from a results row.
+fn tip_position(
+    body: &modes::modal_file::ModalBody,
+    tip: usize,
+    header: &[&str],
+    row: &[f64],
+) -> [f64; 3] {
+    let col = |n: &str| row[header.iter().position(|h| *h == n).unwrap()];
+    let r = nalgebra::Vector3::new(col("panel.x"), col("panel.y"), col("panel.z"));
+    let p = nalgebra::Vector4::new(
+        col("panel.e0"),
+        col("panel.e1"),
+        col("panel.e2"),
+        col("panel.e3"),
+    );
+    let a = mbd::kinematics::rotation(&p.normalize());
+    let nn = body.mesh.nodes.len();
+    let mut u = nalgebra::Vector3::from(body.mesh.nodes[tip]);
+    for k in 0..body.modes.len() {
+        let q = col(&format!("panel.q{}", k + 1));
+        for c in 0..3 {
+            u[c] += body.mesh.shapes[(k * nn + tip) * 6 + c] * q;
+        }
+    }
+    let x = r + a * u;
+    [x[0], x[1], x[2]]
+}
+
+fn simulate(exe: &Path, scene: &Path, out: &Path) -> AnyResult<(Value, Vec<String>, Vec<f64>)> {
+    let o = Command::new(exe)
+        .args([
+            "simulate",
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ])
+        .output()?;
+    if !o.status.success() {
+        return Err(String::from_utf8_lossy(&o.stderr).to_string().into());
+    }
+    let v: Value = serde_json::from_slice(&o.stdout)?;
+    let csv = std::fs::read_to_string(out.join("results.csv"))?;
+    let header = csv
+        .lines()
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    let last = csv
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|x| x.parse().unwrap())
+        .collect();
+    Ok((v, header, last))
+}
+
+/// A Python with exudyn importable, installing it with pip if needed.
+pub(crate) fn exudyn_python(out: &Path) -> Option<PathBuf> {
+    let candidates = ["python3", "python"]
+        .iter()
+        .map(PathBuf::from)
+        .chain(std::iter::once(
+            std::path::absolute(out.join("venv/bin/python")).unwrap_or_default(),
+        ))
+        .collect::<Vec<_>>();
+    let ok = |py: &PathBuf| {
+        Command::new(py)
+            .args(["-c", "import exudyn"])
+            .output()
+            .map(|o| o.status.success())
+            .unwrap_or(false)
+    };
+    if let Some(p) = candidates.iter().find(|p| ok(p)) {
+        return Some(p.clone());
+    }
+    eprintln!("installing exudyn with pip ...");
+    let installed = Command::new("python3")
+        .args(["-m", "pip", "install", "-q", "exudyn"])
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false);
+    if installed && ok(&PathBuf::from("python3")) {
+        return Some(PathBuf::from("python3"));
+    }
+    // A virtual environment in the output folder (system Pythons that refuse pip).
+    let venv = out.join("venv");
+    let made = Command::new("python3")
+        .args(["-m", "venv", venv.to_str().unwrap()])
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false);
+    let py = std::path::absolute(venv.join("bin/python")).ok()?;
+    if made
+        && Command::new(&py)
+            .args(["-m", "pip", "install", "-q", "exudyn", "numpy", "scipy"])
+            .status()
+            .map(|s| s.success())
+            .unwrap_or(false)
+        && ok(&py)
+    {
+        return Some(py);
+    }
+    None
+}
+
+pub fn bench_flex(out: &Path) -> AnyResult<()> {
+    let exe = std::env::current_exe()?;
+    let dir = out.join("flex");
+    let body = prepare(&dir)?;
+    let tip: usize = {
+        let v: Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("exudyn_input.json"))?)?;
+        v["tip_node"].as_u64().unwrap() as usize
+    };
+    let run_ours = |rtol: f64| -> AnyResult<(f64, usize, [f64; 3])> {
+        let scene = dir.join(format!("pendulum-{rtol:e}.toml"));
+        write_text(&scene, &pendulum_scene(rtol))?;
+        let (v, header, last) = simulate(&exe, &scene, &dir.join(format!("run-{rtol:e}")))?;
+        let h: Vec<&str> = header.iter().map(String::as_str).collect();
+        Ok((
+            v["wall_s"].as_f64().unwrap_or(f64::NAN),
+            v["steps"].as_u64().unwrap_or(0) as usize,
+            tip_position(&body, tip, &h, &last),
+        ))
+    };
+    eprintln!("reference: flexmb dopri5 rtol 1e-12");
+    let (_, _, reference) = run_ours(1e-12)?;
+    let err = |p: [f64; 3]| {
+        ((p[0] - reference[0]).powi(2)
+            + (p[1] - reference[1]).powi(2)
+            + (p[2] - reference[2]).powi(2))
+        .sqrt()
+    };
+    let freqs: Vec<String> = body
+        .modes
+        .iter()
+        .map(|m| format!("{:.1}", m.frequency_hz))
+        .collect();
+    let mut table = format!(
+        "Flexible pendulum: aluminium panel 1.0 x 0.4 x 0.005 m (10 x 4 MITC4 shells, 55 nodes), hinged along its root edge, {} fixed-interface modes ({} Hz), no damping, released horizontal under gravity, {T_END} s. Error = |tip node position at {T_END} s - reference| (m); reference: flexmb dopri5 at rtol 1e-12.\n\n| solver | setting | steps | wall s | error m |\n|---|---|---:|---:|---:|\n",
+        body.modes.len(),
+        freqs.join(", ")
+    );
+    let mut ours = Vec::new();
+    for rtol in [1e-4, 1e-6, 1e-8, 1e-10] {
+        let (wall, steps, p) = run_ours(rtol)?;
+        table.push_str(&format!(
+            "| flexmb dopri5 | rtol {rtol:e} | {steps} | {wall:.4} | {:.2e} |\n",
+            err(p)
+        ));
+        ours.push((err(p), wall));
+    }
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("bench/exudyn_ffrf.py");
+    let mut peer = Vec::new();
+    match exudyn_python(out) {
+        Some(py) => {
+            for h in [1e-2, 1e-3, 1e-4] {
+                let o = Command::new(&py)
+                    .arg(&script)
+                    .arg(dir.join("exudyn_input.json"))
+                    .arg(h.to_string())
+                    .output()?;
+                if !o.status.success() {
+                    table.push_str(&format!(
+                        "| Exudyn FFRFreducedOrder | h {h:e} | - | failed: {} | - |\n",
+                        String::from_utf8_lossy(&o.stderr)
+                            .lines()
+                            .last()
+                            .unwrap_or("")
+                    ));
+                    continue;
+                }
+                let v: Value = serde_json::from_slice(&o.stdout)?;
+                let p = v["tip_position"].as_array().unwrap();
+                let p = [
+                    p[0].as_f64().unwrap(),
+                    p[1].as_f64().unwrap(),
+                    p[2].as_f64().unwrap(),
+                ];
+                let wall = v["wall_s"].as_f64().unwrap();
+                table.push_str(&format!(
+                    "| Exudyn {} FFRFreducedOrder gen-alpha | h {h:e} | {} | {wall:.4} | {:.2e} |\n",
+                    v["exudyn"].as_str().unwrap_or(""),
+                    v["steps"],
+                    err(p)
+                ));
+                peer.push((err(p), wall));
+            }
+        }
+        None => table.push_str("| Exudyn | - | - | not installed (pip failed) | - |\n"),
+    }
+    for (e, w) in &peer {
+        if let Some((oe, ow)) = ours
+            .iter()
+            .filter(|(oe, _)| oe <= e)
+            .min_by(|x, y| x.1.total_cmp(&y.1))
+        {
+            table.push_str(&format!("\nExudyn error {e:.1e} in {w:.3} s; flexmb reaches {oe:.1e} in {ow:.3} s: {:.1}x faster.", w / ow));
+        }
+    }
+    table.push_str("\n\n");
+    table.push_str(&bench_deploy(out)?);
+    println!("{table}");
+    write_text(&out.join("flex.md"), &table)?;
+    Ok(())
+}
+
+/// The deployment benchmark's panel: 1.0 m (span, FE x) x 0.8 m (hinge line, FE y),
+/// 5 mm aluminium, 10 x 8 quads; hinge interfaces at the root (R1, R2) and tip (R3, R4)
+/// edges, 0.1 m from the corners; 6 fixed-interface modes.
+const DEPLOY_PANEL: &str = r#"units = "SI"
+[mesh]
+rect = { lx = 1.0, ly = 0.8, nx = 10, ny = 8 }
+[[node_set]]
+name = "r1"
+near = [0.0, 0.1, 0.0]
+[[node_set]]
+name = "r2"
+near = [0.0, 0.7, 0.0]
+[[node_set]]
+name = "r3"
+near = [1.0, 0.1, 0.0]
+[[node_set]]
+name = "r4"
+near = [1.0, 0.7, 0.0]
+[[section]]
+elements = "all"
+kind = "isotropic"
+E = 7.0e10
+nu = 0.3
+density = 2700.0
+thickness = 0.005
+"#;
+
+const DEPLOY_BODY: &str = "model = \"deploy_panel.toml\"\n[[interface]]\nname = \"R1\"\nnodes = \"r1\"\n[[interface]]\nname = \"R2\"\nnodes = \"r2\"\n[[interface]]\nname = \"R3\"\nnodes = \"r3\"\n[[interface]]\nname = \"R4\"\nnodes = \"r4\"\n[normal_modes]\ncount = 6\n";
+
+/// A folded two-wing deployment: main body (rigid, free-floating), per wing a rigid yoke
+/// and two flexible panels, each fold a coaxial hinge pair along world x with an RSDA
+/// on both hinges and a spring latch on the first. Deployed, the wing lies flat in z = 0
+/// along +-y; stowed, the yoke is turned -90 deg about its root hinge and each panel a
+/// further +-170 deg about its own (a zig-zag). Deployment angles are measured from the
+/// stowed pose.
+pub(crate) fn deployment_scene(integrator: &str, end_time: f64) -> String {
+    use nalgebra::{Rotation3, Vector3};
+    let mut s = format!(
+        "units = \"SI\"\n[simulation]\nend_time = {end_time}\noutput_step = 0.01\nintegrator = \"{integrator}\"\nrtol = 1e-6\natol = 1e-8\nmax_step = {}\n[[body]]\nname = \"main\"\nmass = 200.0\ninertia = [60.0, 50.0, 40.0]\nposition = [0.0, 0.0, 0.0]\n",
+        if integrator == "sdirk2" { 1e-3 } else { 0.01 }
+    );
+    let fold = [-90.0f64, 170.0, -170.0]; // yoke, panel1, panel2 (deg, about +x)
+    let x_axis = Vector3::x();
+    for side in [1.0f64, -1.0] {
+        let w = if side > 0.0 { "a" } else { "b" };
+        // Deployed hinge lines at y = side * (0.5, 1.0, 2.0); each body's deployed pose.
+        let hinge_y = [0.5, 1.0, 2.0];
+        // Cumulative stowing transform of each body: (rotation, translation) so that
+        // x_stowed = rot * x_deployed + trans.
+        let mut rot = Rotation3::identity();
+        let mut trans = Vector3::zeros();
+        let mut poses = Vec::new();
+        for (k, f) in fold.iter().enumerate() {
+            let c = Vector3::new(0.0, side * hinge_y[k], 0.0);
+            // The hinge line in the stowed pose of the previous body.
+            let c_s = rot * c + trans;
+            let r = Rotation3::from_axis_angle(
+                &nalgebra::Unit::new_normalize(rot * x_axis),
+                side * f.to_radians(),
+            );
+            // New transform: x -> r (rot x + trans - c_s) + c_s.
+            rot = r * rot;
+            trans = r * (trans - c_s) + c_s;
+            poses.push((rot, trans));
+        }
+        let quat = |r: &Rotation3<f64>| {
+            let q = nalgebra::UnitQuaternion::from_rotation_matrix(r);
+            let q = if q.w < 0.0 {
+                -q.into_inner()
+            } else {
+                q.into_inner()
+            };
+            [q.w, q.i, q.j, q.k]
+        };
+        let fmt3 = |v: &Vector3<f64>| format!("[{:.12}, {:.12}, {:.12}]", v[0], v[1], v[2]);
+        // The yoke: 0.5 m along y, rigid, centre at deployed y = side * 0.75.
+        let (ry, ty) = poses[0];
+        let cy = ry * Vector3::new(0.0, side * 0.75, 0.0) + ty;
+        let q = quat(&ry);
+        s += &format!(
+            "[[body]]\nname = \"yoke_{w}\"\nmass = 4.0\ninertia = [0.1, 0.02, 0.1]\nposition = {}\norientation = [{:.12}, {:.12}, {:.12}, {:.12}]\n",
+            fmt3(&cy), q[0], q[1], q[2], q[3]
+        );
+        // Panels: FE x along the span (deployed world side * y), FE y along the hinge
+        // (world x from -0.4 to 0.4), FE z completing the frame; FE origin at the root
+        // corner (x = -0.4 for side +, mirrored for side -).
+        for (k, pose) in poses.iter().enumerate().skip(1) {
+            let (rp, tp) = *pose;
+            // Deployed FE frame: columns (FE x, FE y, FE z) in world.
+            let fe = if side > 0.0 {
+                nalgebra::Matrix3::from_columns(&[Vector3::y(), -Vector3::x(), Vector3::z()])
+            } else {
+                nalgebra::Matrix3::from_columns(&[-Vector3::y(), Vector3::x(), Vector3::z()])
+            };
+            let origin_dep =
+                Vector3::new(if side > 0.0 { 0.4 } else { -0.4 }, side * hinge_y[k], 0.0);
+            let r_wb = rp * Rotation3::from_matrix_unchecked(fe);
+            let q = quat(&r_wb);
+            s += &format!(
+                "[[body]]\nname = \"panel{k}_{w}\"\nkind = \"flexible\"\nmodal = \"deploy_panel.modal\"\nposition = {}\norientation = [{:.12}, {:.12}, {:.12}, {:.12}]\n",
+                fmt3(&(rp * origin_dep + tp)), q[0], q[1], q[2], q[3]
+            );
+        }
+        // Hinges: main-yoke at the yoke root, yoke-panel1, panel1-panel2; two per fold at
+        // x = +-0.3 (on panels: interfaces R1/R2 at the root, R3/R4 at the tip).
+        let deploy = fold.map(|f| -f);
+        for (k, d) in deploy.iter().enumerate() {
+            let (b1, b2) = match k {
+                0 => ("main".to_string(), format!("yoke_{w}")),
+                1 => (format!("yoke_{w}"), format!("panel1_{w}")),
+                _ => (format!("panel1_{w}"), format!("panel2_{w}")),
+            };
+            let (rot_prev, trans_prev) = if k == 0 {
+                (Rotation3::identity(), Vector3::zeros())
+            } else {
+                poses[k - 1]
+            };
+            let axis = rot_prev * (side * x_axis);
+            for (h, xh) in [(0usize, 0.3f64), (1, -0.3)] {
+                let p = rot_prev * Vector3::new(xh, side * hinge_y[k], 0.0) + trans_prev;
+                // Panel interfaces: R1 (FE y 0.1) is at world x = +0.3 for side +, so
+                // hinge h = 0 uses R1 / R3 on side + and R2 / R4 on side -.
+                let (root, tip) = if (side > 0.0) == (h == 0) {
+                    ("R1", "R3")
+                } else {
+                    ("R2", "R4")
+                };
+                let mut j = format!(
+                    "[[joint]]\nname = \"h{k}{h}_{w}\"\nkind = \"revolute\"\nbody1 = \"{b1}\"\nbody2 = \"{b2}\"\npoint = {}\naxis = {}\n",
+                    fmt3(&p), fmt3(&axis)
+                );
+                if k >= 1 {
+                    j += &format!("interface2 = \"{root}\"\n");
+                }
+                if k == 2 {
+                    j += &format!("interface1 = \"{tip}\"\n");
+                }
+                s += &j;
+                // Strain-energy hinge: 2 N m at the stowed angle falling to 0.5 N m at the
+                // deployed one (and beyond), pushing towards deployment.
+                let mut rows = [
+                    (0.0, 2.0 * d.signum()),
+                    (*d, 0.5 * d.signum()),
+                    (1.5 * d, 0.5 * d.signum()),
+                ];
+                rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let table: Vec<String> = rows
+                    .iter()
+                    .map(|(a, t)| format!("[{a:.1}, {t:.3}]"))
+                    .collect();
+                s += &format!(
+                    "[[force]]\nkind = \"rsda\"\nname = \"spring{k}{h}_{w}\"\njoint = \"h{k}{h}_{w}\"\ndamping = 0.05\ntorque_table = [{}]\n",
+                    table.join(", ")
+                );
+            }
+            s += &format!(
+                "[[latch]]\njoint = \"h{k}0_{w}\"\nangle_deg = {d:.1}\nkind = \"spring\"\nstiffness = 2e3\ndamping = 5.0\n"
+            );
+        }
+    }
+    s
+}
+
+/// Runs the deployment-like scene with both integrators.
+pub fn bench_deploy(out: &Path) -> AnyResult<String> {
+    let exe = std::env::current_exe()?;
+    let dir = out.join("deploy");
+    std::fs::create_dir_all(&dir)?;
+    write_text(&dir.join("deploy_panel.toml"), DEPLOY_PANEL)?;
+    write_text(&dir.join("deploy_panel.body.toml"), DEPLOY_BODY)?;
+    let spec = modes::BodySpec::from_file(dir.join("deploy_panel.body.toml"))?;
+    modes::modal_file::codec::write(&dir.join("deploy_panel.modal"), &modes::reduce(&spec)?.body)?;
+    let mut table = String::from("Deployment-like scene: free-floating main body, 2 rigid yokes, 4 flexible panels (1.0 x 0.8 x 0.005 m aluminium, 6 fixed-interface modes each), 6 folds of coaxial hinge pairs (12 revolutes) with 12 RSDAs and 6 spring latches, 10 s.\n\n| integrator | setting | steps | rejected | evaluations | wall s | latch events | redundant equations | max violation | energy balance error |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    for (integ, setting) in [("dopri5", "rtol 1e-6"), ("sdirk2", "h 1e-3")] {
+        let scene = dir.join(format!("deploy-{integ}.toml"));
+        write_text(&scene, &deployment_scene(integ, 10.0))?;
+        let (v, header, last) = simulate(&exe, &scene, &dir.join(format!("run-{integ}")))?;
+        let col = |n: &str| last[header.iter().position(|h| h == n).unwrap()];
+        let e0 = v["energy_initial"].as_f64().unwrap_or(f64::NAN);
+        let e1 = col("energy.kinetic") + col("energy.potential") + col("energy.dissipated");
+        table.push_str(&format!(
+            "| {integ} | {setting} | {} | {} | {} | {:.3} | {} | {} | {:.1e} | {:.2e} |\n",
+            v["steps"],
+            v["rejected_steps"],
+            v["evaluations"],
+            v["wall_s"].as_f64().unwrap_or(f64::NAN),
+            v["events"].as_array().map_or(0, |e| e.len()),
+            v["redundant_constraints"].as_array().map_or(0, |e| e.len()),
+            v["max_constraint_violation"].as_f64().unwrap_or(f64::NAN),
+            (e1 - e0) / e0.abs().max(1e-30),
+        ));
+    }
+    Ok(table)
+}
