@@ -195,9 +195,22 @@ def run(input_path, H):
     E0 = pot0
     Ef = potf + kin + strain
 
+    # energy scale m |g| d (d = COM distance from the hinge axis) to normalise the drift
+    ax = hinge_axis / np.linalg.norm(hinge_axis)
+    com_rel = np.asarray(cms.chiU) - hinge_point
+    com_rad = com_rel - (com_rel @ ax) * ax
+    E_scale = float(cms.totalMass * np.linalg.norm(gv) * np.linalg.norm(com_rad))
+
+    # floating frame state and an independent reconstruction of the tip position
+    pF = np.array(mbs.GetNodeOutput(nRigid, exu.OutputVariableType.Position))
+    AF = np.array(mbs.GetNodeOutput(nRigid, exu.OutputVariableType.RotationMatrix)).reshape(3, 3)
+    tipCheck = pF + AF @ (nodes[tip] + Phi[3 * tip:3 * tip + 3, :] @ q)
+    e = R[:, 0]                                   # a unit vector normal to the hinge axis
+    Ae = AF @ e
+    hinge_angle = float(np.arctan2(np.cross(e, Ae) @ ax, e @ Ae))
+
     hp = hinge_point
     rel = tipPos - hp
-    ax = hinge_axis / np.linalg.norm(hinge_axis)
     radial = rel - (rel @ ax) * ax
 
     Mred = Phi.T @ (M @ Phi)
@@ -213,9 +226,13 @@ def run(input_path, H):
         "rejected_modified_newton_steps": int(it.rejectedModifiedNewtonSteps) if it is not None else None,
         "final_time": float(it.currentTime) if it is not None else None,
         "modal_coordinates": q.tolist(),
+        "hinge_angle_rad": hinge_angle,          # frame rotation about hinge axis, in (-pi, pi]
+        "frame_position": pF.tolist(),
+        "tip_reconstruction_error": float(np.linalg.norm(tipCheck - tipPos)),
         "tip_distance_from_hinge_axis": float(np.linalg.norm(radial)),
         "energy": {"initial": E0, "final": Ef, "kinetic": kin, "strain": strain,
-                   "potential": potf, "relative_drift": (Ef - E0) / abs(E0) if E0 != 0 else None},
+                   "potential": potf, "scale_m_g_d": E_scale,
+                   "relative_drift": (Ef - E0) / E_scale if E_scale > 0 else None},
         "total_mass": float(cms.totalMass),
         "reduced_mass_max_dev_from_identity": float(np.abs(Mred - np.eye(nModes)).max()),
         "settings": {"solver": str(ti.solverType), "spectralRadius": ti.generalizedAlpha.spectralRadius,
@@ -239,6 +256,10 @@ def main():
         out = run(input_path, H)
     sys.stdout.write(json.dumps(out) + "\n")
     sys.stdout.flush()
+    if not out["success"]:
+        # fixed step (adaptiveStep=False): a Newton failure ends the run early
+        sys.stderr.write("exudyn_ffrf: SolveDynamic failed, stopped at t = %s\n" % out["final_time"])
+        sys.exit(1)
 
 
 if __name__ == "__main__":

@@ -343,8 +343,8 @@ const DEPLOY_BODY: &str = "model = \"deploy_panel.toml\"\n[[interface]]\nname = 
 /// on both hinges and a spring latch on the first. Deployed, the wing lies flat in z = 0
 /// along +-y; stowed, the yoke is turned -90 deg about its root hinge and each panel a
 /// further +-170 deg about its own (a zig-zag). Deployment angles are measured from the
-/// stowed pose.
-pub(crate) fn deployment_scene(integrator: &str, end_time: f64) -> String {
+/// stowed pose. `wings = 1` keeps only the +y wing (the main body then turns).
+pub(crate) fn deployment_scene(integrator: &str, end_time: f64, wings: usize) -> String {
     use nalgebra::{Rotation3, Vector3};
     let mut s = format!(
         "units = \"SI\"\n[simulation]\nend_time = {end_time}\noutput_step = 0.01\nintegrator = \"{integrator}\"\nrtol = 1e-6\natol = 1e-8\nmax_step = {}\n[[body]]\nname = \"main\"\nmass = 200.0\ninertia = [60.0, 50.0, 40.0]\nposition = [0.0, 0.0, 0.0]\n",
@@ -352,7 +352,7 @@ pub(crate) fn deployment_scene(integrator: &str, end_time: f64) -> String {
     );
     let fold = [-90.0f64, 170.0, -170.0]; // yoke, panel1, panel2 (deg, about +x)
     let x_axis = Vector3::x();
-    for side in [1.0f64, -1.0] {
+    for side in [1.0f64, -1.0].into_iter().take(wings) {
         let w = if side > 0.0 { "a" } else { "b" };
         // Deployed hinge lines at y = side * (0.5, 1.0, 2.0); each body's deployed pose.
         let hinge_y = [0.5, 1.0, 2.0];
@@ -472,19 +472,25 @@ pub(crate) fn deployment_scene(integrator: &str, end_time: f64) -> String {
     s
 }
 
-/// Runs the deployment-like scene with both integrators.
-pub fn bench_deploy(out: &Path) -> AnyResult<String> {
-    let exe = std::env::current_exe()?;
-    let dir = out.join("deploy");
-    std::fs::create_dir_all(&dir)?;
+/// Writes the deployment panel's model, body file and `deploy_panel.modal` into `dir`.
+pub(crate) fn prepare_deploy_panel(dir: &Path) -> AnyResult<()> {
+    std::fs::create_dir_all(dir)?;
     write_text(&dir.join("deploy_panel.toml"), DEPLOY_PANEL)?;
     write_text(&dir.join("deploy_panel.body.toml"), DEPLOY_BODY)?;
     let spec = modes::BodySpec::from_file(dir.join("deploy_panel.body.toml"))?;
     modes::modal_file::codec::write(&dir.join("deploy_panel.modal"), &modes::reduce(&spec)?.body)?;
+    Ok(())
+}
+
+/// Runs the deployment-like scene with both integrators.
+pub fn bench_deploy(out: &Path) -> AnyResult<String> {
+    let exe = std::env::current_exe()?;
+    let dir = out.join("deploy");
+    prepare_deploy_panel(&dir)?;
     let mut table = String::from("Deployment-like scene: free-floating main body, 2 rigid yokes, 4 flexible panels (1.0 x 0.8 x 0.005 m aluminium, 6 fixed-interface modes each), 6 folds of coaxial hinge pairs (12 revolutes) with 12 RSDAs and 6 spring latches, 10 s.\n\n| integrator | setting | steps | rejected | evaluations | wall s | latch events | redundant equations | max violation | energy balance error |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     for (integ, setting) in [("dopri5", "rtol 1e-6"), ("sdirk2", "h 1e-3")] {
         let scene = dir.join(format!("deploy-{integ}.toml"));
-        write_text(&scene, &deployment_scene(integ, 10.0))?;
+        write_text(&scene, &deployment_scene(integ, 10.0, 2))?;
         let (v, header, last) = simulate(&exe, &scene, &dir.join(format!("run-{integ}")))?;
         let col = |n: &str| last[header.iter().position(|h| h == n).unwrap()];
         let e0 = v["energy_initial"].as_f64().unwrap_or(f64::NAN);

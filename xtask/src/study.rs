@@ -12,7 +12,7 @@ use std::time::Instant;
 
 #[derive(Args, Debug)]
 pub struct StudyArgs {
-    /// `mesh`, `eigen`, `integrator`, `baumgarte` or `all`.
+    /// `mesh`, `eigen`, `integrator`, `baumgarte`, `coupling` or `all`.
     pub name: String,
     /// Small sizes (seconds; what CI runs).
     #[arg(long)]
@@ -23,10 +23,10 @@ pub struct StudyArgs {
 
 pub fn run(a: StudyArgs) -> AnyResult<()> {
     let names: Vec<&str> = match a.name.as_str() {
-        "all" => vec!["mesh", "eigen", "integrator", "baumgarte"],
-        n @ ("mesh" | "eigen" | "integrator" | "baumgarte") => vec![n],
-        "modes" | "coupling" => return Err(format!("study \"{}\" needs flexible bodies in mbd (issue 5); available: mesh, eigen, integrator, baumgarte, all", a.name).into()),
-        other => return Err(format!("unknown study \"{other}\"; available: mesh, eigen, integrator, baumgarte, all").into()),
+        "all" => vec!["mesh", "eigen", "integrator", "baumgarte", "coupling"],
+        n @ ("mesh" | "eigen" | "integrator" | "baumgarte" | "coupling") => vec![n],
+        "modes" => return Err("study \"modes\" needs the satellite scene (issue 6); available: mesh, eigen, integrator, baumgarte, coupling, all".into()),
+        other => return Err(format!("unknown study \"{other}\"; available: mesh, eigen, integrator, baumgarte, coupling, all").into()),
     };
     for n in names {
         let dir = a.out.join(n);
@@ -35,6 +35,7 @@ pub fn run(a: StudyArgs) -> AnyResult<()> {
             "mesh" => mesh(&dir, a.quick)?,
             "eigen" => eigen(&dir, a.quick)?,
             "integrator" => integrator(&dir, a.quick)?,
+            "coupling" => coupling(&dir, a.quick)?,
             _ => baumgarte(&dir, a.quick)?,
         };
         println!("{table}");
@@ -366,6 +367,115 @@ fn baumgarte(dir: &Path, quick: bool) -> AnyResult<String> {
         "alpha = beta [1/s]",
         "max constraint violation",
         &[sv],
+        true,
+    )?;
+    Ok(table)
+}
+
+/// What each inertia-coupling level and optional effect of the flexible bodies buys and
+/// costs, on one wing of the folded deployment (2 flexible panels of 6 modes, free-floating, so
+/// the main body turns):
+/// change of the main body's attitude and of the panels' hinge-interface deformation
+/// against the full model, and wall time.
+fn coupling(dir: &Path, quick: bool) -> AnyResult<String> {
+    let t_end = if quick { 1.0 } else { 10.0 };
+    crate::bench_flex::prepare_deploy_panel(dir)?;
+    let base = crate::bench_flex::deployment_scene("dopri5", t_end, 1)
+        .replace("rtol = 1e-6\natol = 1e-8", "rtol = 1e-9\natol = 1e-11");
+    let with_effects =
+        |extra: &str| base.replacen("[[body]]", &format!("[effects]\n{extra}\n[[body]]"), 1);
+    let variants: Vec<(&str, String)> = vec![
+        ("full (reference)", with_effects("")),
+        (
+            "no second-order coupling",
+            with_effects("second_order_coupling = false"),
+        ),
+        (
+            "no modal damping",
+            base.replace(
+                "modal = \"deploy_panel.modal\"",
+                "modal = \"deploy_panel.modal\"\ndamping_ratio = 0.0",
+            ),
+        ),
+        (
+            "rigid panels (flexibility = false)",
+            with_effects("flexibility = false"),
+        ),
+    ];
+    let run = |toml: &str| -> AnyResult<(mbd::simulate::Summary, Vec<String>, Vec<Vec<f64>>)> {
+        let scene = mbd::scene::Scene::from_toml(toml, &dir.join("deploy.toml"))?;
+        let (model, init) = scene.build("deploy.toml")?;
+        let settings = mbd::simulate::Settings::from_spec(&scene.simulation);
+        let mut rows = Vec::new();
+        let s = mbd::simulate::run(&model, &init, &settings, &mut |r| {
+            rows.push(r.to_vec());
+            Ok(())
+        })?;
+        Ok((s, mbd::simulate::columns(&model), rows))
+    };
+    let attitude = |cols: &[String], row: &[f64]| {
+        let c = |n: &str| row[cols.iter().position(|x| x == n).unwrap()];
+        nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            c("main.e0"),
+            c("main.e1"),
+            c("main.e2"),
+            c("main.e3"),
+        ))
+    };
+    let (ref_s, ref_cols, ref_rows) = run(&variants[0].1)?;
+    let deform =
+        |cols: &[String], row: &[f64]| cols.iter().position(|x| x == "panel2_a.q1").map(|k| row[k]);
+    let ref_scale = ref_rows
+        .iter()
+        .filter_map(|r| deform(&ref_cols, r))
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    let mut table = format!("Inertia coupling and optional effects on one wing of the folded deployment of `bench flex` (main body, yoke, 2 flexible panels x 6 modes, free-floating so the main body turns, {t_end} s, DOPRI5 rtol 1e-9 so integration error is far below every effect). Attitude change: largest rotation between the main body's orientation and the reference's over the run. Deformation change: largest difference of the outer panel's first modal coordinate, relative to its largest value in the reference ({ref_scale:.3e}).\n\n| model | attitude change deg | deformation change | steps | wall s | flexible-body terms s |\n|---|---:|---:|---:|---:|---:|\n");
+    let mut rows_json = Vec::new();
+    let mut pts = Vec::new();
+    for (k, (name, toml)) in variants.iter().enumerate() {
+        let (s, cols, rows) = if k == 0 {
+            (ref_s.clone(), ref_cols.clone(), ref_rows.clone())
+        } else {
+            run(toml)?
+        };
+        let n = rows.len().min(ref_rows.len());
+        let mut att = 0.0f64;
+        let mut def = 0.0f64;
+        for i in 0..n {
+            att = att.max(
+                attitude(&cols, &rows[i])
+                    .angle_to(&attitude(&ref_cols, &ref_rows[i]))
+                    .to_degrees(),
+            );
+            let d = deform(&cols, &rows[i]).unwrap_or(0.0);
+            def = def.max(
+                (d - deform(&ref_cols, &ref_rows[i]).unwrap_or(0.0)).abs() / ref_scale.max(1e-300),
+            );
+        }
+        let flex_t = s
+            .effects_wall_s
+            .get("flexible bodies")
+            .copied()
+            .unwrap_or(0.0);
+        table.push_str(&format!(
+            "| {name} | {att:.3e} | {def:.3e} | {} | {:.3} | {flex_t:.3} |\n",
+            s.steps, s.wall_s
+        ));
+        rows_json.push(json!({"model": name, "attitude_change_deg": att, "deformation_change": def, "steps": s.steps, "wall_s": s.wall_s, "flexible_terms_s": flex_t}));
+        if k > 0 {
+            pts.push((s.wall_s, att.max(1e-12)));
+        }
+    }
+    save(dir, &rows_json)?;
+    loglog(
+        &dir.join("plot.png"),
+        "Coupling level / effect: attitude change vs time",
+        "wall time [s]",
+        "main-body attitude change vs full model [deg]",
+        &[Series {
+            label: "no 2nd order, no damping, rigid".into(),
+            points: pts,
+        }],
         true,
     )?;
     Ok(table)

@@ -425,7 +425,7 @@ fn studies_run_quick_with_well_formed_tables_and_falling_errors() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    for name in ["mesh", "eigen", "integrator", "baumgarte"] {
+    for name in ["mesh", "eigen", "integrator", "baumgarte", "coupling"] {
         let table = std::fs::read_to_string(dir.join(name).join("table.md")).unwrap();
         // Every table row has as many cells as its header.
         let rows: Vec<&str> = table.lines().filter(|l| l.starts_with('|')).collect();
@@ -482,6 +482,22 @@ fn studies_run_quick_with_well_formed_tables_and_falling_errors() {
             .unwrap()
     };
     assert!(res(1e-11) < res(1e-8) && res(1e-8) < res(1e-5));
+    // Coupling: dropping more physics changes the result more and costs less time in the
+    // flexible-body terms (second order < no damping < rigid; rigid has none).
+    let coup = data("coupling");
+    let att: Vec<f64> = coup
+        .iter()
+        .map(|r| r["attitude_change_deg"].as_f64().unwrap())
+        .collect();
+    assert!(
+        att[0] == 0.0 && att[1] > 0.0 && att[1] < att[3] && att[2] < att[3],
+        "{att:?}"
+    );
+    let ft: Vec<f64> = coup
+        .iter()
+        .map(|r| r["flexible_terms_s"].as_f64().unwrap())
+        .collect();
+    assert!(ft[3] == 0.0 && ft[0] > 0.0, "{ft:?}");
     std::fs::remove_dir_all(&dir).ok();
 }
 
