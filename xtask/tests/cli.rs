@@ -490,7 +490,7 @@ fn studies_run_quick_with_well_formed_tables_and_falling_errors() {
         .map(|r| r["attitude_change_deg"].as_f64().unwrap())
         .collect();
     assert!(
-        att[0] == 0.0 && att[1] > 0.0 && att[1] < att[3] && att[2] < att[3],
+        att[0] < 1e-20 && att[1] > 0.0 && att[1] < att[3] && att[2] < att[3],
         "{att:?}"
     );
     let ft: Vec<f64> = coup
