@@ -133,6 +133,9 @@ pub struct Workspace {
     pub minv_phit: Mat<f64>,
     pub schur: Mat<f64>,
     pub rhs: Mat<f64>,
+    /// The Schur complement column-major (leading dimension m) and its right-hand side.
+    pub schur_small: Vec<f64>,
+    pub rhs_small: Vec<f64>,
     /// Multipliers of every row (zero for inactive or dependent rows).
     pub lambda: Vec<f64>,
     /// Rows used in the solve (independent, active).
@@ -189,6 +192,8 @@ impl Workspace {
             minv_phit: Mat::zeros(n, rows),
             schur: Mat::zeros(rows, rows),
             rhs: Mat::zeros(rows, 1),
+            schur_small: vec![0.0; rows * rows],
+            rhs_small: vec![0.0; rows],
             lambda: vec![0.0; rows],
             active: (0..rows).collect(),
             n_active: model.rows,
@@ -351,12 +356,43 @@ fn solve_accelerations(
                         sum += ws.phi_q[(row, d)] * ws.minv_phit[(d, c)];
                     }
                 }
-                ws.schur[(r, c)] = sum;
+                ws.schur_small[c * m + r] = sum;
             }
             let gamma =
                 ws.gamma[row] - 2.0 * baum.alpha * phidot - baum.beta * baum.beta * ws.phi[row];
-            ws.rhs[(r, 0)] = pq - gamma;
+            ws.rhs_small[r] = pq - gamma;
         }
+        if m <= SMALL_SCHUR {
+            if !crate::dense::cholesky_in_place(&mut ws.schur_small[..m * m], m) {
+                return false;
+            }
+            crate::dense::prepare_solve(&mut ws.schur_small[..m * m], m);
+            crate::dense::solve_in_place(&ws.schur_small[..m * m], m, &mut ws.rhs_small[..m]);
+            for (r, &row) in ws.active[..m].iter().enumerate() {
+                ws.lambda[row] = ws.rhs_small[r];
+            }
+        } else if !solve_schur_faer(ws, m) {
+            return false;
+        }
+    }
+    accelerations_from_multipliers(model, y, dy, ws);
+    true
+}
+
+/// Up to this many active rows the Schur complement goes through [`crate::dense`]; beyond,
+/// faer's blocked Cholesky wins.
+const SMALL_SCHUR: usize = 48;
+
+/// The Schur solve through faer (large m): from the column-major buffer into the faer
+/// matrix, factor, solve, multipliers.
+fn solve_schur_faer(ws: &mut Workspace, m: usize) -> bool {
+    for c in 0..m {
+        for r in 0..m {
+            ws.schur[(r, c)] = ws.schur_small[c * m + r];
+        }
+        ws.rhs[(c, 0)] = ws.rhs_small[c];
+    }
+    {
         let mut s = ws.schur.as_mut().submatrix_mut(0, 0, m, m);
         let stack = MemStack::new(&mut ws.stack);
         if llt::factor::cholesky_in_place(
@@ -382,7 +418,13 @@ fn solve_accelerations(
             ws.lambda[row] = ws.rhs[(r, 0)];
         }
     }
-    // v_dot = M^-1 (Q - Phi_q^T lambda).
+    true
+}
+
+/// `v_dot = M^-1 (Q - Phi_q^T lambda)` per body.
+fn accelerations_from_multipliers(model: &Model, y: &[f64], dy: &mut [f64], ws: &mut Workspace) {
+    let l = ws.layout;
+    let m = ws.n_active;
     for (b, body) in model.bodies.iter().enumerate() {
         if let Some(fi) = body.flex {
             let fb = &model.flexible[fi];
@@ -394,18 +436,18 @@ fn solve_accelerations(
                 for &row in &ws.active[..m] {
                     s -= ws.phi_q[(row, d)] * ws.lambda[row];
                 }
-                fw.rhs[(i, 0)] = s;
+                fw.rhs[i] = s;
             }
             to_body_axes(&a, &mut fw.rhs);
             fw.solve_rhs();
             from_body_axes(&a, &mut fw.rhs);
             for k in 0..3 {
-                dy[l.v(b) + k] = fw.rhs[(k, 0)];
-                dy[l.w(b) + k] = fw.rhs[(3 + k, 0)];
+                dy[l.v(b) + k] = fw.rhs[k];
+                dy[l.w(b) + k] = fw.rhs[3 + k];
             }
             let ed = l.eta_dot(fb);
             for a in 0..fb.modes() {
-                dy[ed + a] = fw.rhs[(6 + a, 0)];
+                dy[ed + a] = fw.rhs[6 + a];
             }
             continue;
         }
@@ -425,7 +467,6 @@ fn solve_accelerations(
             dy[l.w(b) + k] = wd[k];
         }
     }
-    true
 }
 
 use faer::reborrow::*;
@@ -523,14 +564,14 @@ pub fn minv_phi_t(
                 let fw = &mut flex[fi];
                 let (rigid, modal) = model.body_dofs(b);
                 for (i, d) in rigid.clone().chain(modal.clone()).enumerate() {
-                    fw.rhs[(i, 0)] = phi_q[(row, d)];
+                    fw.rhs[i] = phi_q[(row, d)];
                 }
                 let a = fw.rotation;
                 to_body_axes(&a, &mut fw.rhs);
                 fw.solve_rhs();
                 from_body_axes(&a, &mut fw.rhs);
                 for (i, d) in rigid.chain(modal).enumerate() {
-                    out[(d, c)] = fw.rhs[(i, 0)];
+                    out[(d, c)] = fw.rhs[i];
                 }
                 continue;
             }
@@ -577,19 +618,15 @@ fn quat(y: &[f64], i: usize) -> Vector4<f64> {
 }
 
 /// `x_r <- A^T x_r` on the first three entries (W to B axes).
-fn to_body_axes(a: &nalgebra::Matrix3<f64>, x: &mut Mat<f64>) {
-    let v = a.transpose() * Vector3::new(x[(0, 0)], x[(1, 0)], x[(2, 0)]);
-    for k in 0..3 {
-        x[(k, 0)] = v[k];
-    }
+fn to_body_axes(a: &nalgebra::Matrix3<f64>, x: &mut [f64]) {
+    let v = a.transpose() * Vector3::new(x[0], x[1], x[2]);
+    x[..3].copy_from_slice(v.as_slice());
 }
 
 /// `x_r <- A x_r` on the first three entries (B to W axes).
-fn from_body_axes(a: &nalgebra::Matrix3<f64>, x: &mut Mat<f64>) {
-    let v = a * Vector3::new(x[(0, 0)], x[(1, 0)], x[(2, 0)]);
-    for k in 0..3 {
-        x[(k, 0)] = v[k];
-    }
+fn from_body_axes(a: &nalgebra::Matrix3<f64>, x: &mut [f64]) {
+    let v = a * Vector3::new(x[0], x[1], x[2]);
+    x[..3].copy_from_slice(v.as_slice());
 }
 
 /// Forms and factors every flexible body's `M(eta)` at y (and keeps its A); false if
@@ -601,6 +638,8 @@ pub fn update_flexible_mass(model: &Model, y: &[f64], ws: &mut Workspace) -> boo
         let (eta, _) = l.modal(y, fb);
         let fw = &mut ws.flex[fi];
         fw.rotation = rotation(&quat(y, l.p(fb.body)).normalize());
+        fw.s = inertia::first_moment(fb, eta);
+        fw.j = inertia::inertia(fb, eta);
         ok &= fw.factor(fb, eta);
     }
     ok
@@ -613,7 +652,7 @@ fn flexible_terms(model: &Model, y: &[f64], ws: &mut Workspace) -> Option<f64> {
     let l = ws.layout;
     let nb = l.bodies;
     let mut power = 0.0;
-    for fb in &model.flexible {
+    for (fi, fb) in model.flexible.iter().enumerate() {
         let b = fb.body;
         let (eta, eta_dot) = l.modal(y, fb);
         let a = rotation(&quat(y, l.p(b)).normalize());
@@ -621,7 +660,13 @@ fn flexible_terms(model: &Model, y: &[f64], ws: &mut Workspace) -> Option<f64> {
         let (mut q_r, mut q_w) = (Vector3::zeros(), Vector3::zeros());
         let c0 = 6 * nb + fb.eta0;
         let q_eta = &mut ws.q[c0..c0 + fb.modes()];
-        inertia::add_quadratic_velocity_forces(fb, eta, eta_dot, &w, &mut q_r, &mut q_w, q_eta);
+        let fw = &mut ws.flex[fi];
+        fw.s = inertia::first_moment(fb, eta);
+        fw.j = inertia::inertia(fb, eta);
+        fw.rotation = a;
+        inertia::add_quadratic_velocity_forces(
+            fb, eta, eta_dot, &w, &fw.s, &fw.j, &mut q_r, &mut q_w, q_eta,
+        );
         for a in 0..fb.modes() {
             let fd = fb.damping[a] * eta_dot[a];
             q_eta[a] -= fb.stiffness[a] * eta[a] + fd;
@@ -632,6 +677,9 @@ fn flexible_terms(model: &Model, y: &[f64], ws: &mut Workspace) -> Option<f64> {
             ws.q[6 * b + k] += q_r[k];
             ws.q[6 * b + 3 + k] += q_w[k];
         }
+        if !ws.flex[fi].factor(fb, eta) {
+            return None;
+        }
     }
-    update_flexible_mass(model, y, ws).then_some(power)
+    Some(power)
 }

@@ -12,6 +12,7 @@
 //! - [`simulate`]: events (latches), output rows, reactions, the run summary.
 
 pub mod dae;
+pub mod dense;
 mod error;
 pub mod flexible;
 pub mod force;

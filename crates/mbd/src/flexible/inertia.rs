@@ -31,62 +31,50 @@
 
 use super::FlexibleBody;
 use crate::kinematics::skew;
-use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::cholesky::llt;
-use faer::{Conj, Mat, Par};
 use nalgebra::{Matrix3, Vector3};
 
 /// Preallocated buffers of one flexible body: its factored mass matrix and a right-hand
 /// side, `6 + n` square.
 pub struct FlexWork {
-    /// The Cholesky factor of `M(eta)` at the last [`FlexWork::factor`].
-    pub factor: Mat<f64>,
-    pub rhs: Mat<f64>,
-    stack: MemBuffer,
+    /// The Cholesky factor of `M(eta)` at the last [`FlexWork::factor`] (column-major).
+    pub factor: Vec<f64>,
+    pub rhs: Vec<f64>,
+    pub n: usize,
     pub ok: bool,
     /// The body's A at the last factorisation.
     pub rotation: Matrix3<f64>,
+    /// `S(eta)` and `J(eta)` at the last factorisation (shared with the forces).
+    pub s: Vector3<f64>,
+    pub j: Matrix3<f64>,
 }
 
 impl FlexWork {
     pub fn new(fb: &FlexibleBody) -> Self {
         let n = 6 + fb.modes();
-        let req = llt::factor::cholesky_in_place_scratch::<f64>(n, Par::Seq, Default::default())
-            .or(llt::solve::solve_in_place_scratch::<f64>(n, 1, Par::Seq));
         Self {
-            factor: Mat::zeros(n, n),
-            rhs: Mat::zeros(n, 1),
-            stack: MemBuffer::new(req),
+            factor: vec![0.0; n * n],
+            rhs: vec![0.0; n],
+            n,
             ok: false,
             rotation: Matrix3::identity(),
+            s: Vector3::zeros(),
+            j: Matrix3::zeros(),
         }
     }
 
-    /// Forms and factors `M(eta)`.
+    /// Forms and factors `M(eta)` (with `self.s`, `self.j` already at eta).
     pub fn factor(&mut self, fb: &FlexibleBody, eta: &[f64]) -> bool {
-        mass_matrix(fb, eta, &mut self.factor);
-        let stack = MemStack::new(&mut self.stack);
-        self.ok = llt::factor::cholesky_in_place(
-            self.factor.as_mut(),
-            Default::default(),
-            Par::Seq,
-            stack,
-            Default::default(),
-        )
-        .is_ok();
+        mass_matrix(fb, eta, &self.s, &self.j, &mut self.factor);
+        self.ok = crate::dense::cholesky_in_place(&mut self.factor, self.n);
+        if self.ok {
+            crate::dense::prepare_solve(&mut self.factor, self.n);
+        }
         self.ok
     }
 
     /// `x <- M^-1 x` in the body's `(v_B, w_B, eta)` coordinates (in `self.rhs`).
     pub fn solve_rhs(&mut self) {
-        let stack = MemStack::new(&mut self.stack);
-        llt::solve::solve_in_place_with_conj(
-            self.factor.as_ref(),
-            Conj::No,
-            self.rhs.as_mut(),
-            Par::Seq,
-            stack,
-        );
+        crate::dense::solve_in_place(&self.factor, self.n, &mut self.rhs);
     }
 }
 
@@ -142,49 +130,57 @@ fn coupling_column(fb: &FlexibleBody, eta: &[f64], a: usize) -> Vector3<f64> {
     c
 }
 
-/// `M(eta)` in `(v_B, w_B, eta_dot)` coordinates into `out` (6 + n square).
-pub fn mass_matrix(fb: &FlexibleBody, eta: &[f64], out: &mut Mat<f64>) {
+/// `M(eta)` in `(v_B, w_B, eta_dot)` coordinates into the column-major `out`
+/// ((6 + n) square), given `s = S(eta)` and `j = J(eta)`.
+pub fn mass_matrix(
+    fb: &FlexibleBody,
+    eta: &[f64],
+    s: &Vector3<f64>,
+    j: &Matrix3<f64>,
+    out: &mut [f64],
+) {
     let n = fb.modes();
-    out.fill(0.0);
-    let s = first_moment(fb, eta);
-    let st = skew(&s);
-    let j = inertia(fb, eta);
+    let dim = 6 + n;
+    out.iter_mut().for_each(|v| *v = 0.0);
+    let mut put = |r: usize, c: usize, v: f64| out[c * dim + r] = v;
+    let st = skew(s);
     for k in 0..3 {
-        out[(k, k)] = fb.mass;
+        put(k, k, fb.mass);
         for l in 0..3 {
-            out[(k, 3 + l)] = -st[(k, l)];
-            out[(3 + l, k)] = -st[(k, l)];
-            out[(3 + k, 3 + l)] = j[(k, l)];
+            put(k, 3 + l, -st[(k, l)]);
+            put(3 + l, k, -st[(k, l)]);
+            put(3 + k, 3 + l, j[(k, l)]);
         }
     }
     for a in 0..n {
         let c = coupling_column(fb, eta, a);
         for k in 0..3 {
-            out[(k, 6 + a)] = fb.lt[a][k];
-            out[(6 + a, k)] = fb.lt[a][k];
-            out[(3 + k, 6 + a)] = c[k];
-            out[(6 + a, 3 + k)] = c[k];
+            put(k, 6 + a, fb.lt[a][k]);
+            put(6 + a, k, fb.lt[a][k]);
+            put(3 + k, 6 + a, c[k]);
+            put(6 + a, 3 + k, c[k]);
         }
-        out[(6 + a, 6 + a)] = 1.0;
+        put(6 + a, 6 + a, 1.0);
     }
 }
 
 /// The quadratic-velocity forces (module docs), added to `q_r_b` (B axes), `q_w` and
-/// `q_eta`.
+/// `q_eta`, given `s = S(eta)` and `j = J(eta)`.
+#[allow(clippy::too_many_arguments)]
 pub fn add_quadratic_velocity_forces(
     fb: &FlexibleBody,
     eta: &[f64],
     eta_dot: &[f64],
     w: &Vector3<f64>,
+    s: &Vector3<f64>,
+    j: &Matrix3<f64>,
     q_r_b: &mut Vector3<f64>,
     q_w: &mut Vector3<f64>,
     q_eta: &mut [f64],
 ) {
     let n = eta.len();
-    let s = first_moment(fb, eta);
     let sd = lt_times(fb, eta_dot);
-    *q_r_b -= w.cross(&w.cross(&s)) + 2.0 * w.cross(&sd);
-    let j = inertia(fb, eta);
+    *q_r_b -= w.cross(&w.cross(s)) + 2.0 * w.cross(&sd);
     // G = sum_a eta_dot_a P_a^T (+ sum_ab eta_dot_a eta_b S_ab); rotary gyroscopic term.
     let mut g = Matrix3::zeros();
     let mut l_rot = Vector3::zeros();

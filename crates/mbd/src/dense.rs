@@ -1,0 +1,107 @@
+//! Small dense symmetric positive definite systems: a flexible body's mass matrix
+//! (6 + modes, a few dozen) is factored and solved several times per evaluation. At these
+//! sizes faer's blocked, SIMD-dispatched kernels spend more time choosing a path than
+//! computing (measured: the 14 x 14 factor and 7 solves of a flexible pendulum took 40%
+//! of an evaluation), so this is the textbook column Cholesky `A = L L^T` (Golub & Van
+//! Loan, alg. 4.2.1) on a column-major slice, and its two triangular solves, both written
+//! as axpys down contiguous columns so they vectorise.
+
+/// Factors the n x n column-major `a` in place (lower triangle becomes L; the upper is
+/// left as it was). False if a pivot is not positive.
+pub fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
+    for j in 0..n {
+        let (done, rest) = a.split_at_mut(j * n);
+        let col_j = &mut rest[j..n];
+        // col_j[j..] -= L[j.., k] L[j, k] for k < j (axpy on contiguous columns).
+        for k in 0..j {
+            let col_k = &done[k * n + j..(k + 1) * n];
+            let ljk = col_k[0];
+            if ljk != 0.0 {
+                for (c, l) in col_j.iter_mut().zip(col_k) {
+                    *c -= l * ljk;
+                }
+            }
+        }
+        let d = col_j[0];
+        if !(d > 0.0) {
+            return false;
+        }
+        let s = d.sqrt();
+        col_j[0] = s;
+        let inv = 1.0 / s;
+        for v in &mut col_j[1..] {
+            *v *= inv;
+        }
+    }
+    true
+}
+
+/// Readies a factor for [`solve_in_place`]: copies L^T into the upper triangle (so both
+/// solves run down contiguous columns; column j then holds row j of L in its first j + 1
+/// entries) and replaces the diagonal by its reciprocals (a division's latency would
+/// otherwise serialise each solve).
+pub fn prepare_solve(a: &mut [f64], n: usize) {
+    for j in 0..n {
+        for i in 0..j {
+            a[j * n + i] = a[i * n + j];
+        }
+        a[j * n + j] = 1.0 / a[j * n + j];
+    }
+}
+
+/// Solves `L L^T x = b` in place with the factor of [`cholesky_in_place`] readied by
+/// [`prepare_solve`].
+pub fn solve_in_place(l: &[f64], n: usize, x: &mut [f64]) {
+    // L y = b, column oriented: after y_j, subtract y_j L[j+1.., j].
+    for j in 0..n {
+        let col = &l[j * n + j..(j + 1) * n];
+        let yj = x[j] * col[0];
+        x[j] = yj;
+        for (xi, li) in x[j + 1..n].iter_mut().zip(&col[1..]) {
+            *xi -= li * yj;
+        }
+    }
+    // L^T x = y, column oriented on U = L^T (the mirrored upper triangle).
+    for j in (0..n).rev() {
+        let col = &l[j * n..j * n + j + 1];
+        let xj = x[j] * col[j];
+        x[j] = xj;
+        for (xi, ui) in x[..j].iter_mut().zip(&col[..j]) {
+            *xi -= ui * xj;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn solves_a_general_spd_system_like_faer() {
+        // Reference: faer's dense Cholesky on the same matrix.
+        let n = 11;
+        let b = faer::Mat::<f64>::from_fn(n, n, |i, j| {
+            ((i * 7 + j * 3) % 5) as f64 - 1.7 + if i == j { 0.3 } else { 0.0 }
+        });
+        let a = &b * b.transpose() + faer::Mat::<f64>::identity(n, n);
+        let rhs: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+        let mut f: Vec<f64> = (0..n * n).map(|k| a[(k % n, k / n)]).collect();
+        assert!(cholesky_in_place(&mut f, n));
+        prepare_solve(&mut f, n);
+        let mut x = rhs.clone();
+        solve_in_place(&f, n, &mut x);
+        let llt = a.llt(faer::Side::Lower).unwrap();
+        let r = faer::Mat::<f64>::from_fn(n, 1, |i, _| rhs[i]);
+        let y = faer::linalg::solvers::Solve::solve(&llt, r.as_ref());
+        for i in 0..n {
+            assert!(
+                (x[i] - y[(i, 0)]).abs() < 1e-12 * y[(i, 0)].abs().max(1.0),
+                "{i}: {} vs {}",
+                x[i],
+                y[(i, 0)]
+            );
+        }
+        let mut bad = vec![1.0, 2.0, 2.0, 1.0];
+        assert!(!cholesky_in_place(&mut bad, 2));
+    }
+}
