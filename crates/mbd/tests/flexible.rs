@@ -656,3 +656,101 @@ fn the_mass_matrix_from_invariants_is_the_fe_kinetic_energy() {
         );
     }
 }
+
+#[test]
+fn the_flexible_pendulum_follows_the_planar_lagrange_equations() {
+    // Independent derivation: a flat panel in the body x-y plane turning about the hinge
+    // (body y) with out-of-plane bending modes has the kinetic energy
+    //   T = 1/2 th'^2 (J0 + eta^T G eta) + th' c . eta' + 1/2 eta'^T eta',
+    //   G_ab = S_ab,xx + S_ab,zz,  c_a = L_r[a]_y,
+    // and V = 1/2 eta^T Lambda eta + g (-S_x sin th + cos th l . eta), l_a = L_t[a]_z.
+    // Lagrange's equations, integrated here by classical RK4 (h = 2e-5 s), against the
+    // general 3-D floating-frame model with a revolute joint and DOPRI5.
+    let dir = temp_dir("planar");
+    let body = "model = \"plate.toml\"\n[[interface]]\nname = \"root\"\nnodes = \"x0\"\nspider = \"rigid\"\n[normal_modes]\ncount = 8\n[damping]\nratio = 0.0\n";
+    let file = make_modal(&dir, "panel", &plate_model(0.005, 7e10, ""), body);
+    let inv = &file.invariants;
+    let n = file.modes.len();
+    let lam: Vec<f64> = file.modes.iter().map(|m| m.eigenvalue).collect();
+    let c: Vec<f64> = (0..n).map(|a| inv.rotation_coupling[a][1]).collect();
+    let l: Vec<f64> = (0..n).map(|a| inv.participation[a][2]).collect();
+    let g_ab = |a: usize, b: usize| inv.mode_mode(0, 0, a, b) + inv.mode_mode(2, 2, a, b);
+    let (j0, sx, sz, g) = (
+        inv.inertia_origin[1][1],
+        inv.first_moment[0],
+        inv.first_moment[2],
+        9.81,
+    );
+    // State [th, th', eta, eta'] -> derivative: solve the (1 + n) mass system.
+    let f = |y: &[f64]| -> Vec<f64> {
+        let (th, thd) = (y[0], y[1]);
+        let (eta, etad) = (&y[2..2 + n], &y[2 + n..]);
+        let ge: Vec<f64> = (0..n)
+            .map(|a| (0..n).map(|b| g_ab(a, b) * eta[b]).sum())
+            .collect();
+        let ege: f64 = (0..n).map(|a| eta[a] * ge[a]).sum();
+        let egd: f64 = (0..n).map(|a| etad[a] * ge[a]).sum();
+        let le: f64 = (0..n).map(|a| l[a] * eta[a]).sum();
+        let mut a = nalgebra::DMatrix::<f64>::zeros(1 + n, 1 + n);
+        let mut rhs = nalgebra::DVector::<f64>::zeros(1 + n);
+        a[(0, 0)] = j0 + ege;
+        rhs[0] = -2.0 * thd * egd + g * (th.cos() * sx + th.sin() * (sz + le));
+        for k in 0..n {
+            a[(0, 1 + k)] = c[k];
+            a[(1 + k, 0)] = c[k];
+            a[(1 + k, 1 + k)] = 1.0;
+            rhs[1 + k] = thd * thd * ge[k] - lam[k] * eta[k] - g * th.cos() * l[k];
+        }
+        let x = a.lu().solve(&rhs).unwrap();
+        let mut d = vec![thd, x[0]];
+        d.extend_from_slice(etad);
+        d.extend(x.iter().skip(1));
+        d
+    };
+    let t_end: f64 = 0.5;
+    let h = 2e-5;
+    let mut y = vec![0.0; 2 + 2 * n];
+    let steps = (t_end / h).round() as usize;
+    let mut history = Vec::new();
+    for k in 0..steps {
+        if k % 2500 == 0 {
+            history.push((k as f64 * h, y.clone()));
+        }
+        let k1 = f(&y);
+        let y2: Vec<f64> = (0..y.len()).map(|i| y[i] + 0.5 * h * k1[i]).collect();
+        let k2 = f(&y2);
+        let y3: Vec<f64> = (0..y.len()).map(|i| y[i] + 0.5 * h * k2[i]).collect();
+        let k3 = f(&y3);
+        let y4: Vec<f64> = (0..y.len()).map(|i| y[i] + h * k3[i]).collect();
+        let k4 = f(&y4);
+        for i in 0..y.len() {
+            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+    }
+    history.push((t_end, y.clone()));
+    let scene = pendulum_scene("panel.modal", "\"all\"", true).replace(
+        "end_time = 0.8\noutput_step = 0.005\nrtol = 1e-9\natol = 1e-12",
+        "end_time = 0.5\noutput_step = 0.05\nrtol = 1e-11\natol = 1e-14",
+    );
+    let run = run_scene_at(&scene, &dir.join("pendulum.toml")).unwrap();
+    let q_scale = history.iter().map(|(_, y)| y[2].abs()).fold(0.0, f64::max);
+    for (i, (t, yp)) in history.iter().enumerate() {
+        assert!((run.at(i, "time") - t).abs() < 1e-12);
+        let th = run.at(i, "hinge.angle").to_radians();
+        assert!(
+            (th - yp[0]).abs() < 1e-8,
+            "t = {t}: angle {th} vs Lagrange {}",
+            yp[0]
+        );
+        for a in 0..n {
+            let q = run.at(i, &format!("panel.q{}", a + 1));
+            assert!(
+                (q - yp[2 + a]).abs() < 1e-6 * q_scale,
+                "t = {t}: q{} = {q:e} vs Lagrange {:e}",
+                a + 1,
+                yp[2 + a]
+            );
+        }
+    }
+    assert!(q_scale > 1e-4, "the panel bends ({q_scale:e})");
+}
