@@ -446,9 +446,8 @@ fn accelerations_from_multipliers(model: &Model, y: &[f64], dy: &mut [f64], ws: 
                 dy[l.w(b) + k] = fw.rhs[3 + k];
             }
             let ed = l.eta_dot(fb);
-            for a in 0..fb.modes() {
-                dy[ed + a] = fw.rhs[6 + a];
-            }
+            let nm = fb.modes();
+            dy[ed..ed + nm].copy_from_slice(&fw.rhs[6..6 + nm]);
             continue;
         }
         let mut f = [0.0; 6];
