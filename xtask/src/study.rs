@@ -379,7 +379,9 @@ fn baumgarte(dir: &Path, quick: bool) -> AnyResult<String> {
 /// against the full model, and wall time.
 fn coupling(dir: &Path, quick: bool) -> AnyResult<String> {
     let t_end = if quick { 1.0 } else { 10.0 };
-    crate::bench_flex::prepare_deploy_panel(dir)?;
+    // The panel's model, body and modal files are work files, not results.
+    let work = std::env::temp_dir().join(format!("flexmb-study-coupling-{}", std::process::id()));
+    crate::bench_flex::prepare_deploy_panel(&work)?;
     let base = crate::bench_flex::deployment_scene("dopri5", t_end, 1)
         .replace("rtol = 1e-6\natol = 1e-8", "rtol = 1e-9\natol = 1e-11");
     let with_effects =
@@ -403,7 +405,7 @@ fn coupling(dir: &Path, quick: bool) -> AnyResult<String> {
         ),
     ];
     let run = |toml: &str| -> AnyResult<(mbd::simulate::Summary, Vec<String>, Vec<Vec<f64>>)> {
-        let scene = mbd::scene::Scene::from_toml(toml, &dir.join("deploy.toml"))?;
+        let scene = mbd::scene::Scene::from_toml(toml, &work.join("deploy.toml"))?;
         let (model, init) = scene.build("deploy.toml")?;
         let settings = mbd::simulate::Settings::from_spec(&scene.simulation);
         let mut rows = Vec::new();
@@ -467,6 +469,7 @@ fn coupling(dir: &Path, quick: bool) -> AnyResult<String> {
         }
     }
     save(dir, &rows_json)?;
+    std::fs::remove_dir_all(&work).ok();
     loglog(
         &dir.join("plot.png"),
         "Coupling level / effect: attitude change vs time",
