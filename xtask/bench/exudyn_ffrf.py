@@ -21,11 +21,29 @@ Model (Exudyn classes / calls):
     COM, inertia (from xRef and M) and the FFRF coupling integrals
     (mPsiTildePsi, mPsiTildePsiTilde, mPhitTPsi, mPhitTPsiTilde, mXRefTildePsi,
     mXRefTildePsiTilde) from M and Phi.
-  * cms.AddObjectFFRFreducedOrder(mbs, gravity=g): rigid-body node (Euler
+  * cms.AddObjectFFRFreducedOrder(mbs, gravity=[0,0,0]): rigid-body node (Euler
     parameters, the Exudyn default) + NodeGenericODE2 (modal coords) +
     ObjectFFRFreducedOrder with computeFFRFterms=True (C++ terms, no Python user
-    functions) + MarkerBodyMass/LoadMassProportional for gravity.
-    No damping (massProportionalDamping = stiffnessProportionalDamping = 0).
+    functions). No damping (massProportionalDamping = stiffnessProportionalDamping = 0).
+  * Gravity as constant nodal forces f_i = (M (1 (x) g))_i (no user functions).
+    For a mass matrix of the form m_ij (x) I3 (checked), f_i = m_i g, applied as
+    ONE MarkerSuperElementPosition on all nodes with weights m_i/m (the deformed
+    centre of mass) + LoadForceVector m g, which gives the same generalised force
+    as the nodal forces; otherwise one marker + load per node.
+    NOT via AddObjectFFRFreducedOrder(gravity=g): that adds MarkerBodyMass +
+    LoadMassProportional, whose generalised force on the ROTATION coordinates
+    uses only the undeformed centre of mass chiU (cf. the Python reference
+    UFforceFFRFreducedOrder: G^T chiU~ (m A^T g)); the gravity moment of the
+    deformation, (A s) x g with s = Phit^T M Phi q (first mass moment of the
+    elastic displacement), is missing, while the modal part Phi^T M A^T g is
+    complete. That makes gravity non-conservative
+    (energy error -7e-4 m g d at t = 0.5 s here, which cancels by symmetry at
+    the end of the half swing, so an end-time energy check cannot see it) and
+    changed q1(1 s) by ~30 %. The nodal forces are the exact generalised
+    gravity force for a consistent mass matrix (gravity is uniform, so
+    delta W = sum_ij du_i^T M_ij g = sum_i du_i . f_i), and the
+    MarkerSuperElementPosition Jacobian [I, -A x~ G, A Phi_i] uses the deformed
+    local position x = x_ref + Phi q, so the deformation moment is included.
   * MarkerSuperElementRigid on the root nodes (equal weights), joint frame
     rotated so its local z is the hinge axis; ground MarkerBodyRigid at the
     hinge point with the same rotation; ObjectJointRevoluteZ between them.
@@ -134,10 +152,31 @@ def run(input_path, H):
     ffrf = cms.AddObjectFFRFreducedOrder(mbs, positionRef=[0, 0, 0], initialVelocity=[0, 0, 0],
                                          initialAngularVelocity=[0, 0, 0],
                                          massProportionalDamping=0, stiffnessProportionalDamping=0,
-                                         gravity=g)
+                                         gravity=[0, 0, 0])         # gravity: nodal forces below
     oFFRF = ffrf["oFFRFreducedOrder"]
     nRigid = ffrf["nRigidBody"]
     nModal = ffrf["nGenericODE2"]
+
+    # ---- gravity: exact nodal forces f_i = (M (1 x g))_i on the mesh nodes (see docstring) ----
+    gvec = np.asarray(g, dtype=float)
+    fGrav = np.asarray(M @ np.tile(gvec, N)).reshape(N, 3)
+    if gvec @ gvec > 0:
+        mNodal = fGrav @ gvec / (gvec @ gvec)                 # f_i = m_i g if M is m_ij (x) I3
+        if np.abs(fGrav - np.outer(mNodal, gvec)).max() <= 1e-12 * np.abs(fGrav).max():
+            # one marker at the mass-weighted mean of the deformed nodes (= deformed COM),
+            # loaded with m g: generalised force sum_i J_i^T m_i g, identical to the nodal forces
+            # and ~2.5x cheaper than one marker + load per node
+            mTot = mNodal.sum()
+            mGrav = mbs.AddMarker(eii.MarkerSuperElementPosition(
+                bodyNumber=oFFRF, meshNodeNumbers=list(range(N)), weightingFactors=list(mNodal / mTot)))
+            mbs.AddLoad(eii.LoadForceVector(markerNumber=mGrav, loadVector=list(mTot * gvec)))
+        else:
+            for i in range(N):
+                if not fGrav[i].any():
+                    continue
+                mNode = mbs.AddMarker(eii.MarkerSuperElementPosition(bodyNumber=oFFRF, meshNodeNumbers=[i],
+                                                                     weightingFactors=[1.0]))
+                mbs.AddLoad(eii.LoadForceVector(markerNumber=mNode, loadVector=list(fGrav[i])))
 
     # ---- hinge: super-element rigid marker on root edge <-> ground ----
     w = np.ones(len(root)) / len(root)
