@@ -261,7 +261,7 @@ pub fn bench_flex(out: &Path) -> AnyResult<()> {
     // inertia), so accuracy is what the integrator achieves on its own model.
     let mut rows: Vec<(String, String, usize, f64, f64, f64)> = Vec::new();
     let mut ours = Vec::new();
-    for rtol in [1e-3, 1e-4, 1e-6, 1e-8, 1e-10] {
+    for rtol in [1e-2, 1e-3, 1e-4, 1e-6, 1e-8, 1e-10] {
         // Best of three: one short run's wall time is noisy on a shared machine.
         let mut best = run_ours(rtol)?;
         for _ in 0..2 {
