@@ -219,6 +219,9 @@ pub struct Model {
     /// Number of joint constraint rows (without latch locks).
     pub rows: usize,
     pub units: String,
+    /// Joints that connect the same two bodies (coaxial hinge pairs and the like), two or
+    /// more each: their total reaction is reported even when the split is indeterminate.
+    pub joint_groups: Vec<Vec<usize>>,
 }
 
 impl Model {

@@ -154,6 +154,14 @@ pub fn columns(model: &Model) -> Vec<String> {
             c.push(format!("{}.angle", j.name));
         }
     }
+    for g in &model.joint_groups {
+        let name = group_name(model, g);
+        for s in [
+            "fx", "fy", "fz", "tx", "ty", "tz", "jfx", "jfy", "jfz", "jtx", "jty", "jtz",
+        ] {
+            c.push(format!("{name}.{s}"));
+        }
+    }
     for s in [
         "energy.kinetic",
         "energy.potential",
@@ -509,6 +517,30 @@ pub fn run_until(
                 k += 1;
             }
         }
+        // Total reaction of each group of joints between the same two bodies (determinate
+        // even when the split between them is not), at the first joint's point.
+        for g in &model.joint_groups {
+            let j0 = &model.joints[g[0]];
+            let (s0, _) = crate::joint::marker_state(model, &l, yv, &j0.m2);
+            let (mut f, mut tq) = (Vector3::zeros(), Vector3::zeros());
+            for &jn in g {
+                let j = &model.joints[jn];
+                let (fj, tj) = reaction(model, jn, yv, ws);
+                // reaction() acts on body2 of joint jn; flip if its bodies run the other way.
+                let sign = if j.m2.body == j0.m2.body { 1.0 } else { -1.0 };
+                let (sj, _) = crate::joint::marker_state(model, &l, yv, &j.m2);
+                f += sign * fj;
+                tq += sign * (tj + (sj.p - s0.p).cross(&fj));
+            }
+            let b1 = l.view(yv, j0.m1.body);
+            let r_wj = b1.a * j0.m1.frame_b;
+            let (fj, tj) = (r_wj.transpose() * f, r_wj.transpose() * tq);
+            let vals = [
+                f[0], f[1], f[2], tq[0], tq[1], tq[2], fj[0], fj[1], fj[2], tj[0], tj[1], tj[2],
+            ];
+            out[k..k + 12].copy_from_slice(&vals);
+            k += 12;
+        }
         let ke = force::kinetic(model, yv, ws);
         let pe = force::potential(model, yv, ws);
         // `derivative` above evaluated the constraints at (t, yv) for the active rows.
@@ -703,4 +735,13 @@ pub fn run_until(
         .effects_wall_s
         .insert("constraints".into(), ws.constraint_time);
     Ok(summary)
+}
+
+/// The column prefix of a joint group: its joints' names joined by `+`.
+pub fn group_name(model: &Model, group: &[usize]) -> String {
+    group
+        .iter()
+        .map(|&j| model.joints[j].name.as_str())
+        .collect::<Vec<_>>()
+        .join("+")
 }

@@ -236,6 +236,20 @@ fn redundant_coaxial_hinges_are_detected_and_move_like_one_hinge() {
         b.col("pivot2.fz").iter().all(|v| v.is_nan()),
         "indeterminate reactions are reported as NaN, not numbers"
     );
+    // The pair's total is determinate: it equals the single hinge's reaction (the pair's
+    // second point is on the axis, so forces and torques about the first point agree).
+    for c in ["fx", "fy", "fz", "tx", "ty", "tz"] {
+        let (one, pair) = (
+            a.col(&format!("pivot.{c}")),
+            b.col(&format!("pivot+pivot2.{c}")),
+        );
+        for (p, q) in one.iter().zip(&pair) {
+            assert!(
+                (p - q).abs() < 1e-8 * (1.0 + p.abs()),
+                "{c}: single {p} vs pair total {q}"
+            );
+        }
+    }
 }
 
 #[test]

@@ -863,6 +863,7 @@ impl Scene {
             .baumgarte_alpha
             .unwrap_or(1.0 / sim.output_step.min(0.1));
         let beta = sim.baumgarte_beta.unwrap_or(alpha);
+        let joint_groups = joint_groups(&joints);
         let model = Model {
             bodies,
             flexible,
@@ -873,6 +874,7 @@ impl Scene {
             gravity,
             baumgarte: Baumgarte { alpha, beta },
             rows: row,
+            joint_groups,
             units: self.units.clone(),
         };
         Ok((model, init))
@@ -917,4 +919,28 @@ fn rigid_inertia(ctx: &str, mass: f64, inertia: &[f64]) -> Result<Matrix3<f64>> 
         return Err(bad(ctx, "inertia violates the triangle inequality (no physical body has these principal moments)"));
     }
     Ok(j)
+}
+
+/// Joints grouped by the (unordered) pair of bodies they connect; groups of two or more.
+fn joint_groups(joints: &[Joint]) -> Vec<Vec<usize>> {
+    let key = |j: &Joint| {
+        let id = |b: BodyRef| match b {
+            BodyRef::Ground => usize::MAX,
+            BodyRef::Body(i) => i,
+        };
+        let (a, b) = (id(j.m1.body), id(j.m2.body));
+        (a.min(b), a.max(b))
+    };
+    let mut groups: Vec<((usize, usize), Vec<usize>)> = Vec::new();
+    for (k, j) in joints.iter().enumerate() {
+        match groups.iter_mut().find(|(g, _)| *g == key(j)) {
+            Some((_, v)) => v.push(k),
+            None => groups.push((key(j), vec![k])),
+        }
+    }
+    groups
+        .into_iter()
+        .map(|(_, v)| v)
+        .filter(|v| v.len() > 1)
+        .collect()
 }
