@@ -7,6 +7,7 @@ mod eigen_cmd;
 mod modes_cmd;
 mod pipeline;
 mod plot;
+mod satellite;
 mod simulate_cmd;
 mod static_cmd;
 mod study;

@@ -1,8 +1,19 @@
-//! `cargo xtask pipeline`: the main job. Today it runs stage 1 of the paper's procedure
-//! that exists so far, the `fem` modal analysis of the default satellite panel, and says
-//! so in its report; the modal body file, the multibody runs and the studies join as the
-//! crates join the pipeline (issues 5 and 6: flexible bodies in `mbd`, the deployment).
+//! `cargo xtask pipeline`: the paper's procedure (its Fig. 2) on the satellite deployment
+//! of `fixtures/satellite/satellite.toml`, each stage timed, everything into one folder:
+//!
+//! 1. panel mesh -> `fem` modes of the panel with its hinge nodes held;
+//! 2. the modal body file with the fixed-interface normal modes (`modes`);
+//! 3. the rigid run (panels as rigid bodies): the redundant hinge equations and the
+//!    indeterminate reactions;
+//! 4. the normal-modes-only flexible run;
+//! 5. static-mode selection: every hinge pair's reaction components on its panel, ranked
+//!    over the run; those above the threshold get constraint modes (the paper's Table 1);
+//! 6. the convergence test on the number of normal modes (with the chosen static modes);
+//! 7. the final runs: orbit and ground test (two cable lengths), rigid and flexible;
+//! 8. `report.md` with tables and PNG plots, and a VTK series of the deployment.
 
+use crate::plot::{lines, loglog, Series};
+use crate::satellite::{self, Config, Kind, LoadCase, PanelUse};
 use crate::util::{write_text, AnyResult};
 use clap::Args;
 use fem::analysis::{modal_analysis, EigenReport};
@@ -20,40 +31,265 @@ pub struct PipelineArgs {
     /// Panel mesh: the built-in mesher or the gmsh mesh in fixtures/satellite.
     #[arg(long, value_parser = ["built-in", "gmsh"], default_value = "built-in")]
     pub mesh: String,
-    /// Normal modes of the panel.
-    #[arg(long, default_value_t = 30)]
-    pub modes: usize,
+    /// Normal modes per panel (default: the configuration's `panel.normal_modes`).
+    #[arg(long)]
+    pub modes: Option<usize>,
+    /// The satellite configuration.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Simulated time of every run (default: the configuration's `simulation.end_time`).
+    #[arg(long)]
+    pub end_time: Option<f64>,
 }
 
 fn fixtures() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/satellite")
 }
 
-pub fn run(a: PipelineArgs) -> AnyResult<()> {
-    let t0 = Instant::now();
-    let model_file = fixtures().join(if a.mesh == "gmsh" {
-        "panel-gmsh.toml"
+/// A finished run in memory (and on disk under `runs/NAME/`).
+pub struct Run {
+    pub cols: Vec<String>,
+    pub rows: Vec<Vec<f64>>,
+    pub summary: mbd::simulate::Summary,
+}
+
+impl Run {
+    pub fn col(&self, name: &str) -> Vec<f64> {
+        match self.cols.iter().position(|c| c == name) {
+            Some(k) => self.rows.iter().map(|r| r[k]).collect(),
+            None => vec![f64::NAN; self.rows.len()],
+        }
+    }
+    fn time(&self) -> Vec<f64> {
+        self.col("time")
+    }
+}
+
+/// Runs a scene written into `dir/runs/name/scene.toml` (modal paths relative to `dir`).
+fn run_scene(
+    dir: &Path,
+    name: &str,
+    text: &str,
+    vtk_dir: Option<&Path>,
+    stage: &str,
+) -> AnyResult<Run> {
+    let rd = dir.join("runs").join(name);
+    std::fs::create_dir_all(&rd)?;
+    let path = dir.join(format!("{name}.scene.toml"));
+    write_text(&path, text)?;
+    write_text(&rd.join("scene.toml"), text)?;
+    let ctx = |e: &dyn std::fmt::Display| format!("stage \"{stage}\", run {name}: {e}");
+    let scene = mbd::scene::Scene::from_file(&path).map_err(|e| ctx(&e))?;
+    let (model, init) = scene
+        .build(&path.display().to_string())
+        .map_err(|e| ctx(&e))?;
+    let settings = mbd::simulate::Settings::from_spec(&scene.simulation);
+    let cols = mbd::simulate::columns(&model);
+    let mut series = match vtk_dir {
+        Some(d) if !model.flexible.is_empty() => {
+            Some(crate::vtk_series::VtkSeries::new(&model, &cols, d)?)
+        }
+        _ => None,
+    };
+    let mut rows = Vec::new();
+    let mut vtk_err = None;
+    let summary = mbd::simulate::run(&model, &init, &settings, &mut |r| {
+        if let Some(s) = series.as_mut() {
+            // Every tenth output row: enough to animate, a fraction of the bytes.
+            if rows.len() % 10 == 0 {
+                if let Err(e) = s.write_row(&model, r) {
+                    vtk_err.get_or_insert(e.to_string());
+                }
+            }
+        }
+        rows.push(r.to_vec());
+        Ok(())
+    })
+    .map_err(|e| ctx(&e))?;
+    if let Some(e) = vtk_err {
+        return Err(ctx(&e).into());
+    }
+    if let Some(s) = &series {
+        s.finish()?;
+    }
+    std::fs::remove_file(&path).ok();
+    let mut csv = cols.join(",");
+    csv.push('\n');
+    for r in &rows {
+        csv.push_str(
+            &r.iter()
+                .map(|v| format!("{v:.9e}"))
+                .collect::<Vec<_>>()
+                .join(","),
+        );
+        csv.push('\n');
+    }
+    write_text(&rd.join("results.csv"), &csv)?;
+    write_text(
+        &rd.join("summary.json"),
+        &serde_json::to_string_pretty(&summary)?,
+    )?;
+    Ok(Run {
+        cols,
+        rows,
+        summary,
+    })
+}
+
+/// The main body's yaw (rotation about world z, degrees) from its Euler parameters.
+fn yaw(run: &Run) -> Vec<f64> {
+    let (e0, e1, e2, e3) = (
+        run.col("main.e0"),
+        run.col("main.e1"),
+        run.col("main.e2"),
+        run.col("main.e3"),
+    );
+    (0..e0.len())
+        .map(|i| {
+            let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                e0[i], e1[i], e2[i], e3[i],
+            ));
+            q.euler_angles().2.to_degrees()
+        })
+        .collect()
+}
+
+/// The reaction of a hinge pair on its panel (body2), in the panel's axes (FE x span,
+/// FE y hinge line, FE z normal): `[X, Y, Z, RX, RY, RZ]` per output row.
+fn pair_on_panel(run: &Run, wing: &str, fold: usize) -> Vec<[f64; 6]> {
+    let g = format!(
+        "{}+{}",
+        satellite::hinge_name(wing, fold, 0),
+        satellite::hinge_name(wing, fold, 1)
+    );
+    let panel = if fold == 1 {
+        format!("panel1_{wing}")
     } else {
-        "panel.toml"
+        format!("panel2_{wing}")
+    };
+    let f: Vec<Vec<f64>> = ["fx", "fy", "fz", "tx", "ty", "tz"]
+        .iter()
+        .map(|c| run.col(&format!("{g}.{c}")))
+        .collect();
+    let e: Vec<Vec<f64>> = ["e0", "e1", "e2", "e3"]
+        .iter()
+        .map(|c| run.col(&format!("{panel}.{c}")))
+        .collect();
+    (0..run.rows.len())
+        .map(|i| {
+            let a = mbd::kinematics::rotation(
+                &nalgebra::Vector4::new(e[0][i], e[1][i], e[2][i], e[3][i]).normalize(),
+            );
+            let fb = a.transpose() * nalgebra::Vector3::new(f[0][i], f[1][i], f[2][i]);
+            let tb = a.transpose() * nalgebra::Vector3::new(f[3][i], f[4][i], f[5][i]);
+            [fb[0], fb[1], fb[2], tb[0], tb[1], tb[2]]
+        })
+        .collect()
+}
+
+const COMPONENTS: [&str; 6] = ["X", "Y", "Z", "RX", "RY", "RZ"];
+
+/// The scene's `modes` value for a body: every mode at or below `cutoff` Hz, and how many
+/// were left out.
+fn modes_below(body: &modes::modal_file::ModalBody, cutoff: f64) -> (String, usize) {
+    let kept: Vec<String> = body
+        .modes
+        .iter()
+        .enumerate()
+        .filter(|(_, m)| m.frequency_hz <= cutoff)
+        .map(|(k, _)| (k + 1).to_string())
+        .collect();
+    let dropped = body.modes.len() - kept.len();
+    if dropped == 0 {
+        ("\"all\"".into(), 0)
+    } else {
+        (format!("[{}]", kept.join(", ")), dropped)
+    }
+}
+
+fn peak(v: &[f64]) -> f64 {
+    v.iter()
+        .filter(|x| x.is_finite())
+        .fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+/// Relative difference of two histories: max |a - b| / max |b|.
+fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let d = (0..n).map(|i| (a[i] - b[i]).abs()).fold(0.0, f64::max);
+    d / peak(b).max(1e-300)
+}
+
+struct Stage {
+    name: &'static str,
+    seconds: f64,
+}
+
+pub fn run(a: PipelineArgs) -> AnyResult<()> {
+    let t_total = Instant::now();
+    let config_path = a
+        .config
+        .clone()
+        .unwrap_or_else(|| fixtures().join("satellite.toml"));
+    let cfg = Config::load(&config_path)?;
+    let out = &a.out;
+    std::fs::create_dir_all(out)?;
+    let normal = a.modes.unwrap_or(cfg.panel.normal_modes);
+    if normal == 0 {
+        return Err("--modes must be at least 1".into());
+    }
+    let end_time = a.end_time.unwrap_or(cfg.simulation.end_time);
+    let model_file = cfg.dir.join(if a.mesh == "gmsh" {
+        &cfg.panel.gmsh_model
+    } else {
+        &cfg.panel.model
     });
-    let stages = ["panel mesh and sections", "panel modes (fem)", "report"];
-    let bar = ProgressBar::new(stages.len() as u64);
+    let names = [
+        "panel modes (fem)",
+        "modal body, normal modes",
+        "rigid run",
+        "normal-modes run",
+        "static-mode selection",
+        "convergence test",
+        "final runs",
+        "report",
+    ];
+    let bar = ProgressBar::new(names.len() as u64);
     bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").unwrap());
-    let mut times = Vec::new();
+    let mut stages: Vec<Stage> = Vec::new();
+    let mut md = String::new();
+    let stage_err = |name: &str, e: &dyn std::fmt::Display| format!("stage \"{name}\": {e}");
 
-    bar.set_message(stages[0]);
+    // 1. Panel modes (fem), hinge nodes held.
+    bar.set_message(names[0]);
     let t = Instant::now();
-    let model = fem::Model::from_file(&model_file)?;
-    times.push(t.elapsed().as_secs_f64());
-    bar.inc(1);
-
-    bar.set_message(stages[1]);
-    let t = Instant::now();
+    let mut model = fem::Model::from_file(&model_file).map_err(|e| stage_err(names[0], &e))?;
+    for set in ["r1", "r2", "r3", "r4"] {
+        let nodes = model
+            .mesh
+            .node_sets
+            .get(set)
+            .ok_or_else(|| {
+                stage_err(
+                    names[0],
+                    &format!(
+                        "{}: node set \"{set}\" missing (the four hinge nodes r1..r4)",
+                        model_file.display()
+                    ),
+                )
+            })?
+            .clone();
+        for n in nodes {
+            for q in 0..6 {
+                model.fixed[6 * n + q] = true;
+            }
+        }
+    }
     let opts = EigenOptions {
-        modes: a.modes,
+        modes: normal,
         ..Default::default()
     };
-    let r = modal_analysis(&model, &opts)?;
+    let r = modal_analysis(&model, &opts).map_err(|e| stage_err(names[0], &e))?;
     let report = EigenReport::new(
         &r.solution,
         r.system.dofs.free,
@@ -62,10 +298,10 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
         &model.units,
     );
     write_text(
-        &a.out.join("panel_modes.json"),
+        &out.join("panel_modes.json"),
         &serde_json::to_string_pretty(&report)?,
     )?;
-    write_text(&a.out.join("panel_modes.csv"), &report.to_csv())?;
+    write_text(&out.join("panel_modes.csv"), &report.to_csv())?;
     let mut entries = Vec::new();
     for c in 0..r.solution.vectors.ncols().min(10) {
         let col: Vec<f64> = (0..r.solution.vectors.nrows())
@@ -74,7 +310,7 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
         let full = r.system.dofs.expand(&col);
         let name = format!("mode_{:03}.vtu", c + 1);
         vtk::write_vtu(
-            &a.out.join("vtk").join(&name),
+            &out.join("vtk").join(&name),
             &model.mesh,
             &[vtk::NodalField {
                 name: "mode".into(),
@@ -83,25 +319,314 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
         )?;
         entries.push(((c + 1) as f64, name));
     }
-    vtk::write_pvd(&a.out.join("vtk/modes.pvd"), &entries)?;
-    times.push(t.elapsed().as_secs_f64());
+    vtk::write_pvd(&out.join("vtk/modes.pvd"), &entries)?;
+    stages.push(Stage {
+        name: names[0],
+        seconds: t.elapsed().as_secs_f64(),
+    });
     bar.inc(1);
 
-    bar.set_message(stages[2]);
+    // 2. The modal body with the fixed-interface normal modes.
+    bar.set_message(names[1]);
     let t = Instant::now();
-    let mut md = String::new();
-    md.push_str("# flexmb pipeline report\n\n");
-    md.push_str("**Status:** only stage 1 of the paper's procedure (Fig. 2) runs today: the `fem` modal analysis of the default panel with its hinge nodes held (fixed-interface normal modes). The modal body file (`cargo xtask modes`) and rigid multibody simulation (`cargo xtask simulate`) exist as commands; the rigid and flexible satellite runs, static-mode selection and the convergence test join the pipeline with issues 5 and 6.\n\n");
-    md.push_str(&format!(
-        "Model: `{}` ({} nodes, {} elements, {} free DOFs, units {}).\n\n",
-        model_file.display(),
-        model.mesh.nodes.len(),
-        model.mesh.elements.len(),
-        report.dofs,
-        model.units
-    ));
-    md.push_str("| mode | frequency [Hz] | residual |\n|---:|---:|---:|\n");
-    for (i, m) in report.modes.iter().enumerate() {
+    let model_rel = std::path::absolute(&model_file)?;
+    let reduce = |name: &str,
+                  n: usize,
+                  cases: &[LoadCase],
+                  stage: &str|
+     -> AnyResult<modes::modal_file::ModalBody> {
+        let body = satellite::body_file(&model_rel.display().to_string(), n, cases);
+        let path = out.join(format!("{name}.body.toml"));
+        write_text(&path, &body)?;
+        let spec = modes::BodySpec::from_file(&path).map_err(|e| stage_err(stage, &e))?;
+        let r = modes::reduce(&spec).map_err(|e| stage_err(stage, &e))?;
+        modes::modal_file::codec::write(&out.join(format!("{name}.modal")), &r.body)
+            .map_err(|e| stage_err(stage, &e))?;
+        Ok(r.body)
+    };
+    let normal_body = reduce("panel_normal", normal, &[], names[1])?;
+    let cutoff = cfg.pipeline.frequency_cutoff;
+    let (normal_sel, normal_cut) = modes_below(&normal_body, cutoff);
+    let panel_mass = normal_body.invariants.mass;
+    stages.push(Stage {
+        name: names[1],
+        seconds: t.elapsed().as_secs_f64(),
+    });
+    bar.inc(1);
+
+    let itf_x = |name: &str| {
+        normal_body
+            .interface(name)
+            .map(|i| i.position[0])
+            .ok_or_else(|| stage_err(names[1], &format!("the panel body has no interface {name}")))
+    };
+    let (root_x, tip_x) = (itf_x("R1")?, itf_x("R3")?);
+    let use_modal = |modal: &str, modes: &str, flexible: bool| PanelUse {
+        modal: modal.into(),
+        modes: modes.into(),
+        flexible,
+        mass: panel_mass,
+        root_x,
+        tip_x,
+    };
+
+    // 3. Rigid run.
+    bar.set_message(names[2]);
+    let t = Instant::now();
+    let rigid = run_scene(
+        out,
+        "orbit_rigid",
+        &satellite::scene(
+            &cfg,
+            Kind::Orbit,
+            &use_modal("panel_normal.modal", "\"all\"", false),
+            end_time,
+        ),
+        None,
+        names[2],
+    )?;
+    check_latches(&rigid, names[2], end_time)?;
+    stages.push(Stage {
+        name: names[2],
+        seconds: t.elapsed().as_secs_f64(),
+    });
+    bar.inc(1);
+
+    // 4. Normal-modes-only flexible run.
+    bar.set_message(names[3]);
+    let t = Instant::now();
+    let normal_run = run_scene(
+        out,
+        "orbit_normal",
+        &satellite::scene(
+            &cfg,
+            Kind::Orbit,
+            &use_modal("panel_normal.modal", &normal_sel, true),
+            end_time,
+        ),
+        None,
+        names[3],
+    )?;
+    check_latches(&normal_run, names[3], end_time)?;
+    stages.push(Stage {
+        name: names[3],
+        seconds: t.elapsed().as_secs_f64(),
+    });
+    bar.inc(1);
+
+    // 5. Static-mode selection: peak of each pair's reaction components on its panel.
+    bar.set_message(names[4]);
+    let t = Instant::now();
+    let mut peaks: Vec<(String, &str, [f64; 6])> = Vec::new(); // (pair, edge, peaks)
+    for wing in ["a", "b"] {
+        for fold in [1usize, 2] {
+            let r = pair_on_panel(&normal_run, wing, fold);
+            let mut p = [0.0f64; 6];
+            for c in 0..6 {
+                p[c] = peak(&r.iter().map(|x| x[c]).collect::<Vec<_>>());
+            }
+            peaks.push((
+                format!(
+                    "{}+{}",
+                    satellite::hinge_name(wing, fold, 0),
+                    satellite::hinge_name(wing, fold, 1)
+                ),
+                "root",
+                p,
+            ));
+        }
+    }
+    // Forces and moments ranked separately (different units); RY is the hinge axis (the
+    // RSDA's, not a reaction).
+    let fmax = peaks
+        .iter()
+        .flat_map(|p| p.2[..3].iter().copied())
+        .fold(0.0f64, f64::max);
+    let mmax = peaks
+        .iter()
+        .flat_map(|p| [p.2[3], p.2[5]])
+        .fold(0.0f64, f64::max);
+    let th = cfg.pipeline.static_threshold;
+    let mut chosen: Vec<usize> = Vec::new();
+    for c in [0usize, 1, 2, 3, 5] {
+        let scale = if c < 3 { fmax } else { mmax };
+        if peaks.iter().any(|p| p.2[c] >= th * scale && scale > 0.0) {
+            chosen.push(c);
+        }
+    }
+    // Table-1 cases: per chosen component, a unit displacement at each hinge node of each
+    // edge, every other hinge DOF held. (The paper frees the hinge-axis rotation; in a
+    // floating frame that makes combinations of the cases nearly rigid, 2-4 Hz "static"
+    // modes that leave the mass matrix ill-conditioned, so it is held here. Exactly rigid
+    // combinations, e.g. a unit at all four nodes, are removed by the orthonormalisation.)
+    let mut cases = Vec::new();
+    for (edge, pair) in [("root", ["R1", "R2"]), ("tip", ["R3", "R4"])] {
+        for &c in &chosen {
+            for (h, node) in pair.iter().enumerate() {
+                let mut unit = ["fixed"; 6];
+                unit[c] = "unit";
+                let held = ["fixed"; 6];
+                cases.push(LoadCase {
+                    label: format!("{edge} {node} {} unit", COMPONENTS[c]),
+                    rows: vec![(node.to_string(), unit), (pair[1 - h].to_string(), held)],
+                });
+            }
+        }
+    }
+    // The modal file with the chosen static modes beside the normal ones.
+    let static_body = reduce("panel_static", normal, &cases, names[4])?;
+    let static_kept = static_body.modes.len().saturating_sub(normal);
+    let static_max_hz = static_body
+        .modes
+        .iter()
+        .map(|m| m.frequency_hz)
+        .fold(0.0, f64::max);
+    stages.push(Stage {
+        name: names[4],
+        seconds: t.elapsed().as_secs_f64(),
+    });
+    bar.inc(1);
+
+    // 6. Convergence test on the number of normal modes. The static modes are not in these
+    // runs (see the report): the in-plane ones of this thin-skin panel reach kHz, the
+    // explicit integrator would need ~1e5 steps per second, and without them (frequency
+    // cutoff) the hinge rows are only weakly independent.
+    bar.set_message(names[5]);
+    let t = Instant::now();
+    let mut counts: Vec<usize> = cfg
+        .pipeline
+        .convergence_modes
+        .iter()
+        .copied()
+        .filter(|&n| n <= normal)
+        .collect();
+    if !counts.contains(&normal) {
+        counts.push(normal);
+    }
+    counts.sort_unstable();
+    counts.dedup();
+    let mut conv: Vec<(usize, usize, Run, f64)> = Vec::new(); // (normal, modes simulated, run, wall)
+    let mut selections = std::collections::BTreeMap::new();
+    for &n in &counts {
+        let name = format!("panel_n{n}");
+        let body = reduce(&name, n, &[], names[5])?;
+        let (sel, cut) = modes_below(&body, cutoff);
+        let tr = Instant::now();
+        let run = run_scene(
+            out,
+            &format!("orbit_n{n}"),
+            &satellite::scene(
+                &cfg,
+                Kind::Orbit,
+                &use_modal(&format!("{name}.modal"), &sel, true),
+                end_time,
+            ),
+            None,
+            names[5],
+        )?;
+        conv.push((n, body.modes.len() - cut, run, tr.elapsed().as_secs_f64()));
+        selections.insert(n, (sel, cut, body.modes.len()));
+    }
+    let reference = &conv.last().unwrap().2;
+    let ref_yaw = yaw(reference);
+    let ref_pair = pair_on_panel(reference, "a", 1);
+    let metric = |run: &Run| -> (f64, f64) {
+        let y = yaw(run);
+        let p = pair_on_panel(run, "a", 1);
+        let mut e = 0.0f64;
+        for &c in &chosen {
+            let a: Vec<f64> = p.iter().map(|x| x[c]).collect();
+            let b: Vec<f64> = ref_pair.iter().map(|x| x[c]).collect();
+            e = e.max(rel_diff(&a, &b));
+        }
+        (e, rel_diff(&y, &ref_yaw))
+    };
+    let conv_rows: Vec<(usize, usize, f64, f64, f64, usize)> = conv
+        .iter()
+        .map(|(n, m, r, w)| {
+            let (er, ey) = metric(r);
+            (*n, *m, er, ey, *w, r.summary.steps)
+        })
+        .collect();
+    let tol = cfg.pipeline.convergence_tolerance;
+    let picked = conv_rows
+        .iter()
+        .find(|r| r.2 <= tol && r.3 <= tol)
+        .map(|r| r.0)
+        .unwrap_or(normal);
+    stages.push(Stage {
+        name: names[5],
+        seconds: t.elapsed().as_secs_f64(),
+    });
+    bar.inc(1);
+
+    // 7. Final runs: the picked set, orbit and ground test, rigid and flexible.
+    bar.set_message(names[6]);
+    let t = Instant::now();
+    let final_modal = format!("panel_n{picked}.modal");
+    let final_sel = selections[&picked].0.clone();
+    let final_body = conv
+        .iter()
+        .position(|c| c.0 == picked)
+        .map(|k| conv[k].1)
+        .unwrap_or(0);
+    let orbit = run_scene(
+        out,
+        "orbit_final",
+        &satellite::scene(
+            &cfg,
+            Kind::Orbit,
+            &use_modal(&final_modal, &final_sel, true),
+            end_time,
+        ),
+        Some(&out.join("vtk/deployment")),
+        names[6],
+    )?;
+    let mut ground = Vec::new();
+    for &len in &cfg.ground_test.cable_lengths {
+        let k = Kind::Ground { cable_length: len };
+        let tag = format!("{:.0}m", len * 0.0254);
+        let flex = run_scene(
+            out,
+            &format!("ground_{tag}"),
+            &satellite::scene(
+                &cfg,
+                k,
+                &use_modal(&final_modal, &final_sel, true),
+                end_time,
+            ),
+            None,
+            names[6],
+        )?;
+        check_latches(&flex, names[6], end_time)?;
+        let rig = run_scene(
+            out,
+            &format!("ground_{tag}_rigid"),
+            &satellite::scene(
+                &cfg,
+                k,
+                &use_modal(&final_modal, "\"all\"", false),
+                end_time,
+            ),
+            None,
+            names[6],
+        )?;
+        ground.push((len, tag, flex, rig));
+    }
+    stages.push(Stage {
+        name: names[6],
+        seconds: t.elapsed().as_secs_f64(),
+    });
+    bar.inc(1);
+
+    // 8. Report.
+    bar.set_message(names[7]);
+    let t = Instant::now();
+    let two_pi = 2.0 * std::f64::consts::PI;
+    md.push_str("# flexmb pipeline report: satellite solar-array deployment\n\n");
+    md.push_str(&format!("Configuration: `{}` (every assumed value, with its reason: `fixtures/satellite/README.md`). Panel model: `{}` ({} nodes, {} elements, {} free DOFs with the hinge nodes held, units {}). Simulated time {end_time} s per run.\n\n", config_path.display(), model_file.display(), model.mesh.nodes.len(), model.mesh.elements.len(), report.dofs, model.units));
+    md.push_str("## 1. Panel modes (hinge nodes held)\n\n| mode | frequency Hz | residual |\n|---:|---:|---:|\n");
+    for (i, m) in report.modes.iter().take(10).enumerate() {
         md.push_str(&format!(
             "| {} | {:.3} | {:.1e} |\n",
             i + 1,
@@ -109,26 +634,229 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
             m.residual
         ));
     }
-    md.push_str("\nThe paper reports panel modes at 53.0 Hz and 61.5 Hz; it gives no panel dimensions, hinge positions or boundary conditions for them, so the model's assumptions (fixtures/satellite/README.md) decide the comparison; nothing was tuned to match.\n\n");
-    if let Some(s) = &report.sturm {
+    if let Some(st) = &report.sturm {
         md.push_str(&format!(
-            "Sturm check: {} eigenvalues below {:.4e}, {} returned ({}).\n\n",
-            s.below,
-            s.tau,
-            s.returned,
-            if s.ok { "complete" } else { "MISMATCH" }
+            "\nSturm check: {} eigenvalues below {:.4e}, {} returned ({}).\n",
+            st.below,
+            st.tau,
+            st.returned,
+            if st.ok { "complete" } else { "MISMATCH" }
         ));
     }
-    md.push_str("| stage | time [s] |\n|---|---:|\n");
-    times.push(t.elapsed().as_secs_f64());
-    for (s, t) in stages.iter().zip(&times) {
-        md.push_str(&format!("| {s} | {t:.3} |\n"));
+    md.push_str("\nThe paper reports panel modes at 53.0 and 61.5 Hz without the panel's size, hinge positions or boundary conditions. With the reading of Table A1 stated in the README (skin moduli in MPa, core shear moduli in lb/in^2) and the panel held at its four hinge nodes, this model's frequencies are the ones above; nothing was tuned towards the paper's.\n\n");
+    md.push_str(&format!("## 2. Modal body, normal modes\n\n{} fixed-interface modes, {:.3} to {:.3} Hz; panel mass {:.5} lbf s^2/in ({:.2} lb). The multibody runs keep the modes at or below {cutoff} Hz (`[pipeline] frequency_cutoff`): {} of the normal modes are left out here.\n\n", normal_body.modes.len(), normal_body.modes[0].frequency_hz, normal_body.modes.last().unwrap().frequency_hz, panel_mass, panel_mass * satellite::G, normal_cut));
+    md.push_str("## 3. Rigid run\n\n");
+    md.push_str(&format!("{} redundant hinge equations: {}.\n\nIndeterminate reactions (reported NaN in results.csv; each pair's total, `J1+J2.*`, is determinate): {}.\n\n{} steps, {:.2} s, {} latch events.\n\n", rigid.summary.redundant_constraints.len(), rigid.summary.redundant_constraints.join(", "), rigid.summary.indeterminate_joints.join(", "), rigid.summary.steps, rigid.summary.wall_s, rigid.summary.events.len()));
+    md.push_str("## 4. Normal-modes run\n\n");
+    md.push_str(&format!("{} redundant equations ({}): with fixed-interface modes the hinge nodes do not deform, so every coaxial pair stays as redundant as on rigid bodies. {} steps, {:.2} s.\n\n", normal_run.summary.redundant_constraints.len(), if normal_run.summary.redundant_constraints.is_empty() { "none".to_string() } else { "the same pairs".to_string() }, normal_run.summary.steps, normal_run.summary.wall_s));
+    md.push_str("## 5. Static-mode selection\n\nPeak reaction of each hinge pair on its panel over the normal-modes run, panel axes (X span, Y hinge line, Z normal; RY is the hinge axis, carried by the spring):\n\n| pair | X lbf | Y lbf | Z lbf | RX lbf in | RZ lbf in |\n|---|---:|---:|---:|---:|---:|\n");
+    for (name, _, p) in &peaks {
+        md.push_str(&format!(
+            "| {name} | {:.3e} | {:.3e} | {:.3e} | {:.3e} | {:.3e} |\n",
+            p[0], p[1], p[2], p[3], p[5]
+        ));
     }
-    write_text(&a.out.join("report.md"), &md)?;
+    md.push_str(&format!("\nThreshold: {:.0}% of the largest force ({:.3e} lbf) or moment ({:.3e} lbf in) peak. Chosen components: {}.\n\nLoad cases (the paper's Table 1 form; 1 = unit, 0 = fixed, free; interfaces not listed are fixed):\n\n| case | interface | X | Y | Z | RX | RY | RZ |\n|---|---|---|---|---|---|---|---|\n", th * 100.0, fmax, mmax, chosen.iter().map(|&c| COMPONENTS[c]).collect::<Vec<_>>().join(", ")));
+    for (k, c) in cases.iter().enumerate() {
+        for (i, (itf, row)) in c.rows.iter().enumerate() {
+            let cells: Vec<&str> = row
+                .iter()
+                .map(|x| match *x {
+                    "unit" => "1",
+                    "fixed" => "0",
+                    _ => "free",
+                })
+                .collect();
+            md.push_str(&format!(
+                "| {} | {itf} | {} |\n",
+                if i == 0 {
+                    (k + 1).to_string()
+                } else {
+                    String::new()
+                },
+                cells.join(" | ")
+            ));
+        }
+    }
+    md.push_str(&format!("\nThe `[[static_mode]]` tables are in `panel_static.body.toml`, the modal file `panel_static.modal`. In the floating frame the rigid-body motions these cases span (a unit at all four nodes is a translation) are removed by the orthonormalisation: {} cases leave {} static modes beside the {normal} normal ones; the stiffest reaches {static_max_hz:.0} Hz.\n\n**Not simulated yet.** The static modes do not enter the convergence test and final runs below: the in-plane ones of this thin-skin panel reach kHz, so the explicit integrator needs about 1e5 steps per simulated second, SDIRK2 with its finite-difference Jacobian failed its Newton iteration on this scene, and keeping only the static modes under the frequency cutoff leaves the hinge equations nearly dependent (a singular Schur complement). The runs below therefore use normal modes only: each hinge pair's total reaction (`J1+J2.*`) is determinate, the split between its two hinges is reported as indeterminate.\n\n", cases.len(), static_kept));
+    md.push_str("## 6. Convergence on the number of normal modes\n\nNormal modes only (see above). Error against the largest set: hinge-pair total reaction (chosen components, pair h10_a+h11_a on panel1_a) and main-body yaw, max difference over the run relative to the reference's peak.\n\n| normal modes | modes in the file | simulated (<= cutoff) | reaction error | yaw error | steps | wall s |\n|---:|---:|---:|---:|---:|---:|---:|\n");
+    for r in &conv_rows {
+        md.push_str(&format!(
+            "| {} | {} | {} | {:.3e} | {:.3e} | {} | {:.2} |\n",
+            r.0, selections[&r.0].2, r.1, r.2, r.3, r.5, r.4
+        ));
+    }
+    md.push_str(&format!("\nPicked: {picked} normal modes ({final_body} simulated), the smallest set within {:.0}% of the reference in both.\n\n", tol * 100.0));
+    md.push_str("## 7. Final runs\n\n| run | steps | wall s | latch events | redundant equations | max violation | peak pair reaction X on panel1_a lbf | final yaw deg |\n|---|---:|---:|---:|---:|---:|---:|---:|\n");
+    let mut row = |name: &str, r: &Run| {
+        let p = pair_on_panel(r, "a", 1);
+        let y = yaw(r);
+        md.push_str(&format!(
+            "| {name} | {} | {:.2} | {} | {} | {:.1e} | {:.3e} | {:.4} |\n",
+            r.summary.steps,
+            r.summary.wall_s,
+            r.summary.events.len(),
+            r.summary.redundant_constraints.len(),
+            r.summary.max_constraint_violation,
+            peak(&p.iter().map(|x| x[0]).collect::<Vec<_>>()),
+            y.last().copied().unwrap_or(f64::NAN)
+        ));
+    };
+    row("orbit, rigid", &rigid);
+    row("orbit, flexible", &orbit);
+    for (_, tag, f, r) in &ground {
+        row(&format!("ground test {tag}, flexible"), f);
+        row(&format!("ground test {tag}, rigid"), r);
+    }
+    md.push_str("\nLatch events (orbit, flexible):\n\n| time s | joint | peak reaction lbf |\n|---:|---|---:|\n");
+    for e in &orbit.summary.events {
+        md.push_str(&format!(
+            "| {:.4} | {} | {:.3e} |\n",
+            e.time, e.joint, e.peak_reaction
+        ));
+    }
+    // Plots.
+    let ts = |r: &Run, v: &[f64]| -> Vec<(f64, f64)> {
+        r.time().into_iter().zip(v.iter().copied()).collect()
+    };
+    let events: Vec<f64> = orbit.summary.events.iter().map(|e| e.time).collect();
+    for (c, file, label) in [
+        (0usize, "reaction_x.png", "X (span) force lbf"),
+        (1, "reaction_y.png", "Y (hinge line) force lbf"),
+        (3, "reaction_torque.png", "RX torque lbf in"),
+    ] {
+        let pr = pair_on_panel(&rigid, "a", 1);
+        let pf = pair_on_panel(&orbit, "a", 1);
+        lines(
+            &out.join(file),
+            &format!("Hinge pair h10_a+h11_a on panel1_a: {label}"),
+            "time [s]",
+            label,
+            &[
+                Series {
+                    label: "rigid".into(),
+                    points: ts(&rigid, &pr.iter().map(|x| x[c]).collect::<Vec<_>>()),
+                },
+                Series {
+                    label: "flexible".into(),
+                    points: ts(&orbit, &pf.iter().map(|x| x[c]).collect::<Vec<_>>()),
+                },
+            ],
+            &events,
+        )?;
+    }
+    let mut yaw_series = vec![
+        Series {
+            label: "orbit, rigid".into(),
+            points: ts(&rigid, &yaw(&rigid)),
+        },
+        Series {
+            label: "orbit, flexible".into(),
+            points: ts(&orbit, &yaw(&orbit)),
+        },
+    ];
+    for (_, tag, f, _) in &ground {
+        yaw_series.push(Series {
+            label: format!("ground {tag} (fixture holds it)"),
+            points: ts(f, &yaw(f)),
+        });
+    }
+    lines(
+        &out.join("yaw.png"),
+        "Main-body yaw",
+        "time [s]",
+        "yaw [deg]",
+        &yaw_series,
+        &events,
+    )?;
+    let angle_series: Vec<Series> = (0..3)
+        .map(|k| {
+            let n = satellite::hinge_name("a", k, 0);
+            Series {
+                label: n.clone(),
+                points: ts(&orbit, &orbit.col(&format!("{n}.angle"))),
+            }
+        })
+        .collect();
+    lines(
+        &out.join("hinge_angles.png"),
+        "Hinge angles, wing a (orbit, flexible); grey: latch events",
+        "time [s]",
+        "angle [deg]",
+        &angle_series,
+        &events,
+    )?;
+    let cable_series: Vec<Series> = ground
+        .iter()
+        .flat_map(|(_, tag, f, _)| {
+            (1..3).map(move |k| {
+                let n = satellite::hinge_name("a", k, 0);
+                Series {
+                    label: format!("{n}, {tag} cables"),
+                    points: ts(f, &f.col(&format!("{n}.angle"))),
+                }
+            })
+        })
+        .collect();
+    if !cable_series.is_empty() {
+        lines(
+            &out.join("cables.png"),
+            "Ground test: panel hinge angles for the two cable lengths",
+            "time [s]",
+            "angle [deg]",
+            &cable_series,
+            &[],
+        )?;
+    }
+    loglog(
+        &out.join("convergence.png"),
+        "Convergence on the number of normal modes",
+        "normal modes per panel",
+        "error vs largest set (reaction, yaw)",
+        &[
+            Series {
+                label: "reaction".into(),
+                points: conv_rows
+                    .iter()
+                    .filter(|r| r.2 > 0.0)
+                    .map(|r| (r.0 as f64, r.2))
+                    .collect(),
+            },
+            Series {
+                label: "yaw".into(),
+                points: conv_rows
+                    .iter()
+                    .filter(|r| r.3 > 0.0)
+                    .map(|r| (r.0 as f64, r.3))
+                    .collect(),
+            },
+            Series {
+                label: "wall time [s]".into(),
+                points: conv_rows.iter().map(|r| (r.0 as f64, r.4)).collect(),
+            },
+        ],
+        true,
+    )
+    .ok();
+    md.push_str("\nPlots: `reaction_x.png`, `reaction_y.png`, `reaction_torque.png` (first hinge pair, rigid vs flexible), `yaw.png`, `hinge_angles.png` (with latch events), `cables.png` (12 m vs 18 m), `convergence.png`. VTK: `vtk/deployment/deployment.pvd` (the flexible orbit run, every tenth output row) and `vtk/modes.pvd` (panel modes). Every run's scene, results.csv and summary.json: `runs/`.\n\n");
+    stages.push(Stage {
+        name: names[7],
+        seconds: t.elapsed().as_secs_f64(),
+    });
+    md.push_str("## Stage times\n\n| stage | s |\n|---|---:|\n");
+    for s in &stages {
+        md.push_str(&format!("| {} | {:.2} |\n", s.name, s.seconds));
+    }
+    md.push_str(&format!(
+        "| total | {:.2} |\n",
+        t_total.elapsed().as_secs_f64()
+    ));
+    let _ = two_pi;
+    write_text(&out.join("report.md"), &md)?;
     bar.inc(1);
     bar.finish_and_clear();
-    for (s, t) in stages.iter().zip(&times) {
-        eprintln!("{s:<28} {t:8.3} s");
+    for s in &stages {
+        eprintln!("{:<28} {:8.2} s", s.name, s.seconds);
     }
     eprintln!(
         "first panel modes: {}",
@@ -141,10 +869,24 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
             .join(", ")
     );
     eprintln!(
-        "wrote {} (total {:.2} s)",
-        a.out.join("report.md").display(),
-        t0.elapsed().as_secs_f64()
+        "wrote {} (total {:.1} s)",
+        out.join("report.md").display(),
+        t_total.elapsed().as_secs_f64()
     );
-    eprintln!("note: only the fem modal stage exists so far; the satellite multibody stages join with issues 5-6");
+    Ok(())
+}
+
+/// A run whose hinges do not all latch within the simulated time is a configuration error.
+fn check_latches(run: &Run, stage: &str, end_time: f64) -> AnyResult<()> {
+    let want = 6;
+    if run.summary.events.len() < want {
+        let fired: Vec<&str> = run
+            .summary
+            .events
+            .iter()
+            .map(|e| e.joint.as_str())
+            .collect();
+        return Err(format!("stage \"{stage}\": only {} of {want} latches fired within {end_time} s (fired: {}); a hinge never reaches its lock angle: check [hinge] torque_table against [fold], or give a longer simulation.end_time", run.summary.events.len(), if fired.is_empty() { "none".into() } else { fired.join(", ") }).into());
+    }
     Ok(())
 }

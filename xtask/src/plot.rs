@@ -114,3 +114,78 @@ pub fn loglog(
     std::fs::rename(&tmp, path)?;
     Ok(())
 }
+
+/// A linear line plot of time series (no markers), written to `path` (PNG, 900 x 600);
+/// `events` are marked by vertical dashes-free thin lines (latch times).
+pub fn lines(
+    path: &Path,
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    series: &[Series],
+    events: &[f64],
+) -> AnyResult<()> {
+    register_font();
+    let pts: Vec<(f64, f64)> = series
+        .iter()
+        .flat_map(|s| s.points.iter().copied())
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .collect();
+    if pts.is_empty() {
+        return Err(format!("{}: nothing to plot", path.display()).into());
+    }
+    let (x0, x1) = pts
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.0), b.max(p.0)));
+    let (mut y0, mut y1) = pts
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.1), b.max(p.1)));
+    let pad = 0.05 * (y1 - y0).max(1e-12 * y1.abs().max(1.0));
+    y0 -= pad;
+    y1 += pad;
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    let tmp = path.with_extension("tmp.png");
+    {
+        let root = BitMapBackend::new(&tmp, (900, 600)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let colors = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 22))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(80)
+            .build_cartesian_2d(x0..x1.max(x0 + 1e-12), y0..y1)?;
+        chart
+            .configure_mesh()
+            .x_desc(xlabel)
+            .y_desc(ylabel)
+            .y_label_formatter(&|v| format!("{:.3e}", v))
+            .draw()?;
+        for &t in events {
+            chart.draw_series(LineSeries::new(vec![(t, y0), (t, y1)], BLACK.mix(0.25)))?;
+        }
+        for (k, s) in series.iter().enumerate() {
+            let c = colors[k % colors.len()];
+            let p: Vec<(f64, f64)> = s
+                .points
+                .iter()
+                .copied()
+                .filter(|(x, y)| x.is_finite() && y.is_finite())
+                .collect();
+            chart
+                .draw_series(LineSeries::new(p, c.stroke_width(2)))?
+                .label(s.label.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()?;
+        root.present()?;
+    }
+    std::fs::rename(&tmp, path)?;
+    Ok(())
+}

@@ -96,6 +96,7 @@ pub struct PipelineSettings {
     pub static_threshold: f64,
     pub convergence_modes: Vec<usize>,
     pub convergence_tolerance: f64,
+    pub frequency_cutoff: f64,
 }
 
 /// Gravity, in/s^2.
@@ -107,9 +108,12 @@ pub const PANEL_EDGE: f64 = 47.6;
 impl Config {
     pub fn load(path: &Path) -> AnyResult<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        let mut c: Config = toml::from_str(&text).map_err(|e| format!("{}: {}", path.display(), e.to_string().trim_end()))?;
+        let mut c: Config = toml::from_str(&text)
+            .map_err(|e| format!("{}: {}", path.display(), e.to_string().trim_end()))?;
         c.dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        let bad = |k: &str, m: &str| -> AnyResult<()> { Err(format!("{}: {k}: {m}", path.display()).into()) };
+        let bad = |k: &str, m: &str| -> AnyResult<Self> {
+            Err(format!("{}: {k}: {m}", path.display()).into())
+        };
         if !(c.main_body.mass > 0.0) || c.main_body.inertia.iter().any(|v| !(*v > 0.0)) {
             return bad("main_body", "mass and inertia must be positive");
         }
@@ -117,19 +121,39 @@ impl Config {
             return bad("yoke", "length and mass must be positive");
         }
         if c.hinge.torque_table.len() < 2 {
-            return bad("hinge.torque_table", "needs at least two [angle_deg, torque] rows");
+            return bad(
+                "hinge.torque_table",
+                "needs at least two [angle_deg, torque] rows",
+            );
         }
-        for (k, a) in [("fold.yoke", c.fold.yoke), ("fold.panel1", c.fold.panel1), ("fold.panel2", c.fold.panel2)] {
+        for (k, a) in [
+            ("fold.yoke", c.fold.yoke),
+            ("fold.panel1", c.fold.panel1),
+            ("fold.panel2", c.fold.panel2),
+        ] {
             if !(a > 0.0 && a <= 180.0) {
                 return bad(k, "a design angle in (0, 180] degrees");
             }
         }
         let last = c.hinge.torque_table.last().unwrap();
-        if last[0] < c.fold.yoke.max(c.fold.panel1).max(c.fold.panel2) || last[1] <= 0.0 && c.hinge.torque_table.iter().all(|r| r[1] <= 0.0) {
+        if last[0] < c.fold.yoke.max(c.fold.panel1).max(c.fold.panel2)
+            || last[1] <= 0.0 && c.hinge.torque_table.iter().all(|r| r[1] <= 0.0)
+        {
             return bad("hinge.torque_table", "must reach the design angles with a positive (opening) torque, else a hinge never reaches its lock angle");
         }
-        if c.pipeline.convergence_modes.is_empty() || c.pipeline.convergence_modes.iter().any(|&m| m == 0 || m > c.panel.normal_modes) {
-            return bad("pipeline.convergence_modes", &format!("mode counts in 1..={} (panel.normal_modes)", c.panel.normal_modes));
+        if c.pipeline.convergence_modes.is_empty()
+            || c.pipeline
+                .convergence_modes
+                .iter()
+                .any(|&m| m == 0 || m > c.panel.normal_modes)
+        {
+            return bad(
+                "pipeline.convergence_modes",
+                &format!(
+                    "mode counts in 1..={} (panel.normal_modes)",
+                    c.panel.normal_modes
+                ),
+            );
         }
         Ok(c)
     }
@@ -155,6 +179,10 @@ pub struct PanelUse {
     pub flexible: bool,
     /// The panel's mass (for the cable pretension of the ground test).
     pub mass: f64,
+    /// FE x of the root (R1, R2) and tip (R3, R4) hinge nodes (the fittings' centroids):
+    /// the hinge lines.
+    pub root_x: f64,
+    pub tip_x: f64,
 }
 
 /// A rigid transform x -> rot x + trans.
@@ -176,7 +204,11 @@ fn v(x: &Vector3<f64>) -> String {
 
 fn quat(r: &Rotation3<f64>) -> String {
     let q = nalgebra::UnitQuaternion::from_rotation_matrix(r);
-    let q = if q.w < 0.0 { -q.into_inner() } else { q.into_inner() };
+    let q = if q.w < 0.0 {
+        -q.into_inner()
+    } else {
+        q.into_inner()
+    };
     format!("[{:.12}, {:.12}, {:.12}, {:.12}]", q.w, q.i, q.j, q.k)
 }
 
@@ -212,16 +244,24 @@ pub fn scene(c: &Config, kind: Kind, p: &PanelUse, end_time: f64) -> String {
     // Deploy angles (about +z): yoke +, panel 1 -, panel 2 + (zig-zag).
     let deploy = [c.fold.yoke, -c.fold.panel1, c.fold.panel2];
     for (wing, side) in [("a", 1.0f64), ("b", -1.0f64)] {
-        // Hinge lines (deployed) at y = side * hinge_y[k], x = 0.
-        let hinge_y = [hw, hw + ly, hw + ly + PANEL_SPAN];
+        // Hinge lines (deployed) at y = side * hinge_y[k], x = 0; a panel's hinge lines are
+        // its fittings' centroids, p.root_x and p.tip_x along its span.
+        let hinge_y = [hw, hw + ly, hw + ly - p.root_x + p.tip_x];
+        let origin_y = [0.0, hinge_y[1] - p.root_x, hinge_y[2] - p.root_x];
         // Stowed pose of each body: turn every fold back by its deploy angle.
-        let mut pose = Pose { rot: Rotation3::identity(), trans: Vector3::zeros() };
+        let mut pose = Pose {
+            rot: Rotation3::identity(),
+            trans: Vector3::zeros(),
+        };
         let mut poses = Vec::new();
         for k in 0..3 {
             let c_w = pose.apply(&Vector3::new(0.0, side * hinge_y[k], 0.0));
             let axis = Unit::new_normalize(pose.rot * z);
             let r = Rotation3::from_axis_angle(&axis, -deploy[k].to_radians());
-            pose = Pose { rot: r * pose.rot, trans: r * (pose.trans - c_w) + c_w };
+            pose = Pose {
+                rot: r * pose.rot,
+                trans: r * (pose.trans - c_w) + c_w,
+            };
             poses.push(pose);
         }
         // Yoke: a bar along the wing, centre at deployed y = side (hw + ly / 2).
@@ -233,20 +273,36 @@ pub fn scene(c: &Config, kind: Kind, p: &PanelUse, end_time: f64) -> String {
         );
         // Panels: FE x along side * y, FE y along z, FE z = side * x; FE origin at the
         // root edge's bottom corner.
-        let fe = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[side * Vector3::y(), Vector3::z(), side * Vector3::x()]));
+        let fe = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[
+            side * Vector3::y(),
+            Vector3::z(),
+            side * Vector3::x(),
+        ]));
         for k in 1..3 {
             let pk = poses[k];
             s += &format!(
                 "[[body]]\nname = \"panel{k}_{wing}\"\nkind = \"flexible\"\nmodal = \"{}\"\nmodes = {}\nposition = {}\norientation = {}\n",
                 p.modal, p.modes,
-                v(&pk.apply(&Vector3::new(0.0, side * hinge_y[k], -half))),
+                v(&pk.apply(&Vector3::new(0.0, side * origin_y[k], -half))),
                 quat(&(pk.rot * fe))
             );
         }
         // Hinges, RSDAs, latches.
-        let names = ["main".to_string(), format!("yoke_{wing}"), format!("panel1_{wing}"), format!("panel2_{wing}")];
+        let names = [
+            "main".to_string(),
+            format!("yoke_{wing}"),
+            format!("panel1_{wing}"),
+            format!("panel2_{wing}"),
+        ];
         for k in 0..3 {
-            let inboard = if k == 0 { Pose { rot: Rotation3::identity(), trans: Vector3::zeros() } } else { poses[k - 1] };
+            let inboard = if k == 0 {
+                Pose {
+                    rot: Rotation3::identity(),
+                    trans: Vector3::zeros(),
+                }
+            } else {
+                poses[k - 1]
+            };
             let axis = inboard.rot * z;
             let d = deploy[k];
             for (h, zh) in hinge_z.iter().enumerate() {
@@ -265,7 +321,12 @@ pub fn scene(c: &Config, kind: Kind, p: &PanelUse, end_time: f64) -> String {
                     joint += &format!("interface1 = \"R{}\"\n", h + 3);
                 }
                 s += &joint;
-                let mut rows: Vec<(f64, f64)> = c.hinge.torque_table.iter().map(|r| (r[0] * d.signum(), r[1] * d.signum())).collect();
+                let mut rows: Vec<(f64, f64)> = c
+                    .hinge
+                    .torque_table
+                    .iter()
+                    .map(|r| (r[0] * d.signum(), r[1] * d.signum()))
+                    .collect();
                 rows.sort_by(|a, b| a.0.total_cmp(&b.0));
                 let table: Vec<String> = rows.iter().map(|(a, t)| format!("[{a}, {t}]")).collect();
                 s += &format!(
@@ -281,9 +342,24 @@ pub fn scene(c: &Config, kind: Kind, p: &PanelUse, end_time: f64) -> String {
         // Ground test: each yoke and panel hangs from an anchor above its deployed top.
         if let Kind::Ground { cable_length } = kind {
             let hangs = [
-                (names[1].clone(), poses[0], Vector3::new(0.0, side * (hw + ly / 2.0), half), c.yoke.mass),
-                (names[2].clone(), poses[1], Vector3::new(0.0, side * (hinge_y[1] + PANEL_SPAN / 2.0), half), p.mass),
-                (names[3].clone(), poses[2], Vector3::new(0.0, side * (hinge_y[2] + PANEL_SPAN / 2.0), half), p.mass),
+                (
+                    names[1].clone(),
+                    poses[0],
+                    Vector3::new(0.0, side * (hw + ly / 2.0), half),
+                    c.yoke.mass,
+                ),
+                (
+                    names[2].clone(),
+                    poses[1],
+                    Vector3::new(0.0, side * (origin_y[1] + PANEL_SPAN / 2.0), half),
+                    p.mass,
+                ),
+                (
+                    names[3].clone(),
+                    poses[2],
+                    Vector3::new(0.0, side * (origin_y[2] + PANEL_SPAN / 2.0), half),
+                    p.mass,
+                ),
             ];
             for (body, pose, top, mass) in hangs {
                 let anchor = top + Vector3::new(0.0, 0.0, cable_length);
@@ -321,7 +397,7 @@ pub struct LoadCase {
 pub fn body_file(model: &str, normal: usize, cases: &[LoadCase]) -> String {
     let mut s = format!("# Generated by `cargo xtask pipeline`.\nmodel = \"{model}\"\n");
     for k in 1..=4 {
-        s += &format!("[[interface]]\nname = \"R{k}\"\nnodes = \"r{k}\"\n");
+        s += &format!("[[interface]]\nname = \"R{k}\"\nnodes = \"r{k}\"\nspider = \"rigid\"\n");
     }
     s += &format!("[normal_modes]\ncount = {normal}\n");
     for c in cases {

@@ -178,10 +178,22 @@ fn static_json_and_errors() {
 }
 
 #[test]
-fn pipeline_writes_its_report() {
+fn pipeline_runs_the_papers_procedure_end_to_end_on_a_coarse_variant() {
+    // The satellite with 6 normal modes per panel and 8 s of deployment: the redundancy is
+    // reported, static modes are chosen on the expected hinge components, the convergence
+    // test picks a set, the free-floating orbit keeps zero angular momentum, every latch
+    // fires once.
     let dir = temp_dir("pipeline");
     let out = xtask()
-        .args(["pipeline", "--out", dir.to_str().unwrap(), "--modes", "6"])
+        .args([
+            "pipeline",
+            "--out",
+            dir.to_str().unwrap(),
+            "--modes",
+            "6",
+            "--end-time",
+            "8",
+        ])
         .output()
         .unwrap();
     assert!(
@@ -190,11 +202,148 @@ fn pipeline_writes_its_report() {
         String::from_utf8_lossy(&out.stderr)
     );
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
-    assert!(report.contains("53.0 Hz") && report.contains("Sturm check"));
+    for needle in [
+        "53.0",
+        "Sturm check",
+        "30 redundant hinge equations",
+        "Indeterminate reactions",
+        "Chosen components: X, Z",
+        "Picked:",
+        "ground test 12m, flexible",
+        "ground test 18m, rigid",
+    ] {
+        assert!(
+            report.contains(needle),
+            "report lacks \"{needle}\":\n{report}"
+        );
+    }
     let modes: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("panel_modes.json")).unwrap())
             .unwrap();
     assert_eq!(modes["modes"].as_array().unwrap().len(), 6);
+    for png in [
+        "reaction_x.png",
+        "reaction_y.png",
+        "reaction_torque.png",
+        "yaw.png",
+        "hinge_angles.png",
+        "cables.png",
+        "convergence.png",
+    ] {
+        let b = std::fs::read(dir.join(png)).unwrap();
+        assert_eq!(&b[1..4], b"PNG", "{png}");
+    }
+    assert!(dir.join("vtk/deployment/deployment.pvd").exists());
+    assert!(
+        dir.join("panel_static.body.toml").exists()
+            && std::fs::read_to_string(dir.join("panel_static.body.toml"))
+                .unwrap()
+                .contains("[[static_mode]]")
+    );
+    // The orbit run: angular momentum stays zero (it starts at rest, nothing external).
+    let csv = std::fs::read_to_string(dir.join("runs/orbit_final/results.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| -> Vec<f64> {
+        let k = header.iter().position(|c| *c == name).unwrap();
+        csv.lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(k).unwrap().parse().unwrap())
+            .collect()
+    };
+    let wz = col("main.wz");
+    let scale = 1679.0 * wz.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(scale > 0.0, "the main body turns");
+    for c in ["momentum.hx", "momentum.hy", "momentum.hz"] {
+        let h = col(c).iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(h < 1e-6 * scale, "{c} reaches {h:e} (scale {scale:e})");
+    }
+    let summary: Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("runs/orbit_final/summary.json")).unwrap(),
+    )
+    .unwrap();
+    let mut joints: Vec<&str> = summary["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["joint"].as_str().unwrap())
+        .collect();
+    joints.sort_unstable();
+    assert_eq!(
+        joints,
+        vec!["h00_a", "h00_b", "h10_a", "h10_b", "h20_a", "h20_b"],
+        "every latch once"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn pipeline_bad_configurations_name_the_stage() {
+    let dir = temp_dir("pipeline-bad");
+    let fix = root().join("fixtures/satellite");
+    std::fs::copy(fix.join("panel.toml"), dir.join("panel.toml")).unwrap();
+    let good = std::fs::read_to_string(fix.join("satellite.toml")).unwrap();
+    let run = |name: &str, text: &str| -> String {
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        let out = xtask()
+            .args([
+                "pipeline",
+                "--out",
+                dir.join("out").to_str().unwrap(),
+                "--modes",
+                "2",
+                "--end-time",
+                "8",
+                "--config",
+                path.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{name} was accepted");
+        String::from_utf8_lossy(&out.stderr).to_string()
+    };
+    // A missing file.
+    let out = xtask()
+        .args([
+            "pipeline",
+            "--out",
+            dir.join("out").to_str().unwrap(),
+            "--config",
+            dir.join("none.toml").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("none.toml"));
+    // A hinge whose spring gives out before the lock angle.
+    let e = run(
+        "stall.toml",
+        &good.replace(
+            "torque_table = [[0.0, 12.0], [90.0, 8.0], [180.0, 4.0], [210.0, 4.0]]",
+            "torque_table = [[0.0, 12.0], [60.0, 0.0], [210.0, 0.0]]\n",
+        ),
+    );
+    assert!(
+        e.contains("stage \"rigid run\"")
+            && e.contains("latches fired")
+            && e.contains("lock angle"),
+        "{e}"
+    );
+    // Hinges that are not where the panel's fittings are: the joints cannot be assembled.
+    let e = run(
+        "misplaced.toml",
+        &good.replace("hinge_y = [9.52, 38.08]", "hinge_y = [5.0, 38.08]"),
+    );
+    assert!(
+        e.contains("stage \"rigid run\"") && e.contains("away from the joint point"),
+        "{e}"
+    );
+    // An unknown key.
+    let e = run(
+        "typo.toml",
+        &good.replace("half_width = 30.0", "half_width = 30.0\nhalfwidth = 3.0"),
+    );
+    assert!(e.contains("typo.toml") && e.contains("halfwidth"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }
 

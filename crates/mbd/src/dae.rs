@@ -156,6 +156,8 @@ pub struct Workspace {
     pub flex: Vec<FlexWork>,
     /// Index in `effect_time` of the flexible bodies' inertia and elastic terms.
     pub flex_time: usize,
+    /// Why the last failed evaluation failed.
+    pub failure: Option<String>,
 }
 
 impl Workspace {
@@ -206,6 +208,7 @@ impl Workspace {
             timing: false,
             flex: model.flexible.iter().map(FlexWork::new).collect(),
             flex_time: model.forces.len() + 1,
+            failure: None,
         }
     }
 }
@@ -293,7 +296,17 @@ pub fn derivative(model: &Model, t: f64, y: &[f64], dy: &mut [f64], ws: &mut Wor
         let t0 = ws.timing.then(std::time::Instant::now);
         match flexible_terms(model, y, ws) {
             Some(p) => power_dissipated += p,
-            None => return false,
+            None => {
+                let bad = model
+                    .flexible
+                    .iter()
+                    .zip(&ws.flex)
+                    .find(|(_, w)| !w.ok)
+                    .map(|(f, _)| f.name.clone())
+                    .unwrap_or_default();
+                ws.failure = Some(format!("the mass matrix of flexible body \"{bad}\" is not positive definite (a mode that is, or nearly is, a rigid motion?)"));
+                return false;
+            }
         }
         if let Some(t0) = t0 {
             ws.effect_time[ws.flex_time] += t0.elapsed().as_secs_f64();
@@ -364,6 +377,7 @@ fn solve_accelerations(
         }
         if m <= SMALL_SCHUR {
             if !crate::dense::cholesky_in_place(&mut ws.schur_small[..m * m], m) {
+                ws.failure = Some(format!("singular constraint Jacobian ({m} independent equations at set-up; a special configuration or nearly dependent equations)"));
                 return false;
             }
             crate::dense::prepare_solve(&mut ws.schur_small[..m * m], m);
@@ -372,6 +386,9 @@ fn solve_accelerations(
                 ws.lambda[row] = ws.rhs_small[r];
             }
         } else if !solve_schur_faer(ws, m) {
+            ws.failure = Some(format!(
+                "singular constraint Jacobian ({m} independent equations at set-up)"
+            ));
             return false;
         }
     }
@@ -470,6 +487,10 @@ fn accelerations_from_multipliers(model: &Model, y: &[f64], dy: &mut [f64], ws: 
 
 use faer::reborrow::*;
 
+/// A row whose part independent of the earlier rows (mass-scaled) is below this fraction
+/// of its norm counts as dependent.
+const RANK_TOL: f64 = 1e-9;
+
 /// Chooses the independent constraint rows among `candidates` by Gram-Schmidt on the rows
 /// of `Phi_q M^-1/2` (earlier rows win); returns (independent, dependent).
 pub fn independent_rows(
@@ -504,7 +525,7 @@ pub fn independent_rows(
             }
         }
         let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
-        if norm0 > 0.0 && norm > 1e-9 * norm0 {
+        if norm0 > 0.0 && norm > RANK_TOL * norm0 {
             v.iter_mut().for_each(|x| *x /= norm);
             basis.push(v);
             ind.push(row);

@@ -577,7 +577,12 @@ pub fn run_until(
             let mut sys = Sys { model, ws: &mut ws };
             integ
                 .step(&mut sys, t, &mut y, settings.end_time)
-                .map_err(|e| MbdError::Integration(e.to_string()))?;
+                .map_err(|e| {
+                    MbdError::Integration(match &ws.failure {
+                        Some(why) => format!("{e}: {why}"),
+                        None => e.to_string(),
+                    })
+                })?;
         }
         let t1 = integ.dense().t1();
         // Latch crossings in (t_prev, t1]: locate the earliest by bisection on the dense output.
