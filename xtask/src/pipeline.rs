@@ -65,16 +65,123 @@ impl Run {
     }
 }
 
-/// Runs a scene written into `dir/runs/name/scene.toml` (modal paths relative to `dir`).
+/// The content-hash cache of the expensive stages (reductions and runs). An entry's key is
+/// the FNV-1a hash of everything its result depends on (the body file and the model and
+/// mesh bytes; the scene text and the modal files it reads) and this build's version; the
+/// entry also records the hashes of its output files, so a truncated or edited output is a
+/// miss and is recomputed, never used.
+#[derive(Default)]
+struct Cache {
+    hits: usize,
+    misses: usize,
+}
+
+fn hash(parts: &[&[u8]]) -> u64 {
+    let version = concat!(
+        env!("CARGO_PKG_NAME"),
+        " ",
+        env!("CARGO_PKG_VERSION"),
+        " cache 1"
+    );
+    let mut all: Vec<&[u8]> = vec![version.as_bytes()];
+    all.extend_from_slice(parts);
+    modes::modal_file::fnv1a64(&all)
+}
+
+fn file_hash(path: &Path) -> Option<u64> {
+    std::fs::read(path)
+        .ok()
+        .map(|b| modes::modal_file::fnv1a64(&[&b]))
+}
+
+impl Cache {
+    /// True if `meta` records `key` and every output still has its recorded hash.
+    fn valid(&self, meta: &Path, key: u64, outputs: &[&Path]) -> bool {
+        let Ok(text) = std::fs::read_to_string(meta) else {
+            return false;
+        };
+        let mut words = text.split_whitespace();
+        if words.next() != Some(format!("{key:016x}").as_str()) {
+            return false;
+        }
+        outputs.iter().all(|o| match (words.next(), file_hash(o)) {
+            (Some(w), Some(h)) => w == format!("{h:016x}"),
+            _ => false,
+        })
+    }
+    fn record(&self, meta: &Path, key: u64, outputs: &[&Path]) -> AnyResult<()> {
+        let mut text = format!("{key:016x}");
+        for o in outputs {
+            text.push_str(&format!(
+                " {:016x}",
+                file_hash(o).ok_or("cache: an output vanished")?
+            ));
+        }
+        write_text(meta, &text)
+    }
+}
+
+/// Reads a cached run back.
+fn load_run(rd: &Path) -> AnyResult<Run> {
+    let csv = std::fs::read_to_string(rd.join("results.csv"))?;
+    let mut lines = csv.lines();
+    let cols: Vec<String> = lines
+        .next()
+        .ok_or("empty results.csv")?
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    let mut rows = Vec::new();
+    for l in lines {
+        let r: Result<Vec<f64>, _> = l.split(',').map(|x| x.parse::<f64>()).collect();
+        let r = r?;
+        if r.len() != cols.len() {
+            return Err("results.csv: a short row".into());
+        }
+        rows.push(r);
+    }
+    let summary = serde_json::from_str(&std::fs::read_to_string(rd.join("summary.json"))?)?;
+    Ok(Run {
+        cols,
+        rows,
+        summary,
+    })
+}
+
+/// Runs a scene written into `dir/runs/name/scene.toml` (modal paths relative to `dir`),
+/// or reads it back from the cache when neither the scene nor its modal files changed.
+#[allow(clippy::too_many_arguments)]
 fn run_scene(
     dir: &Path,
     name: &str,
     text: &str,
     vtk_dir: Option<&Path>,
     stage: &str,
+    deps: &[PathBuf],
+    cache: &mut Cache,
 ) -> AnyResult<Run> {
     let rd = dir.join("runs").join(name);
     std::fs::create_dir_all(&rd)?;
+    let dep_bytes: Vec<Vec<u8>> = deps
+        .iter()
+        .map(|d| std::fs::read(d).unwrap_or_default())
+        .collect();
+    let flag: &[u8] = if vtk_dir.is_some() { b"vtk" } else { b"" };
+    let mut parts: Vec<&[u8]> = vec![text.as_bytes(), flag];
+    parts.extend(dep_bytes.iter().map(|b| b.as_slice()));
+    let key = hash(&parts);
+    let meta = rd.join("cache.key");
+    let mut outputs: Vec<PathBuf> = vec![rd.join("results.csv"), rd.join("summary.json")];
+    outputs.extend(vtk_dir.map(|d| d.join("deployment.pvd")));
+    let out_refs: Vec<&Path> = outputs.iter().map(PathBuf::as_path).collect();
+    if cache.valid(&meta, key, &out_refs) {
+        if let Ok(run) = load_run(&rd) {
+            cache.hits += 1;
+            return Ok(run);
+        }
+    }
+    cache.misses += 1;
+    std::fs::remove_file(&meta).ok();
     let path = dir.join(format!("{name}.scene.toml"));
     write_text(&path, text)?;
     write_text(&rd.join("scene.toml"), text)?;
@@ -129,6 +236,7 @@ fn run_scene(
         &rd.join("summary.json"),
         &serde_json::to_string_pretty(&summary)?,
     )?;
+    cache.record(&meta, key, &out_refs)?;
     Ok(Run {
         cols,
         rows,
@@ -330,21 +438,40 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
     bar.set_message(names[1]);
     let t = Instant::now();
     let model_rel = std::path::absolute(&model_file)?;
+    // The model's bytes and its mesh file's, for the cache keys.
+    let mut model_bytes = std::fs::read(&model_file)?;
+    if a.mesh == "gmsh" {
+        model_bytes.extend(std::fs::read(cfg.dir.join("panel.msh")).unwrap_or_default());
+    }
+    let mut cache = Cache::default();
     let reduce = |name: &str,
                   n: usize,
                   cases: &[LoadCase],
-                  stage: &str|
+                  stage: &str,
+                  cache: &mut Cache|
      -> AnyResult<modes::modal_file::ModalBody> {
         let body = satellite::body_file(&model_rel.display().to_string(), n, cases);
         let path = out.join(format!("{name}.body.toml"));
+        let modal = out.join(format!("{name}.modal"));
+        let meta = out.join(format!("{name}.modal.key"));
+        let key = hash(&[body.as_bytes(), &model_bytes]);
+        if cache.valid(&meta, key, &[&modal]) {
+            // The codec checks the magic, version and checksum too.
+            if let Ok(b) = modes::modal_file::codec::read(&modal) {
+                cache.hits += 1;
+                return Ok(b);
+            }
+        }
+        cache.misses += 1;
+        std::fs::remove_file(&meta).ok();
         write_text(&path, &body)?;
         let spec = modes::BodySpec::from_file(&path).map_err(|e| stage_err(stage, &e))?;
         let r = modes::reduce(&spec).map_err(|e| stage_err(stage, &e))?;
-        modes::modal_file::codec::write(&out.join(format!("{name}.modal")), &r.body)
-            .map_err(|e| stage_err(stage, &e))?;
+        modes::modal_file::codec::write(&modal, &r.body).map_err(|e| stage_err(stage, &e))?;
+        cache.record(&meta, key, &[&modal])?;
         Ok(r.body)
     };
-    let normal_body = reduce("panel_normal", normal, &[], names[1])?;
+    let normal_body = reduce("panel_normal", normal, &[], names[1], &mut cache)?;
     let cutoff = cfg.pipeline.frequency_cutoff;
     let (normal_sel, normal_cut) = modes_below(&normal_body, cutoff);
     let panel_mass = normal_body.invariants.mass;
@@ -384,6 +511,8 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
         ),
         None,
         names[2],
+        &[out.join("panel_normal.modal")],
+        &mut cache,
     )?;
     check_latches(&rigid, names[2], end_time)?;
     stages.push(Stage {
@@ -406,6 +535,8 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
         ),
         None,
         names[3],
+        &[out.join("panel_normal.modal")],
+        &mut cache,
     )?;
     check_latches(&normal_run, names[3], end_time)?;
     stages.push(Stage {
@@ -474,7 +605,7 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
         }
     }
     // The modal file with the chosen static modes beside the normal ones.
-    let static_body = reduce("panel_static", normal, &cases, names[4])?;
+    let static_body = reduce("panel_static", normal, &cases, names[4], &mut cache)?;
     let static_kept = static_body.modes.len().saturating_sub(normal);
     let static_max_hz = static_body
         .modes
@@ -509,7 +640,7 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
     let mut selections = std::collections::BTreeMap::new();
     for &n in &counts {
         let name = format!("panel_n{n}");
-        let body = reduce(&name, n, &[], names[5])?;
+        let body = reduce(&name, n, &[], names[5], &mut cache)?;
         let (sel, cut) = modes_below(&body, cutoff);
         let tr = Instant::now();
         let run = run_scene(
@@ -523,6 +654,8 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
             ),
             None,
             names[5],
+            &[out.join(format!("{name}.modal"))],
+            &mut cache,
         )?;
         conv.push((n, body.modes.len() - cut, run, tr.elapsed().as_secs_f64()));
         selections.insert(n, (sel, cut, body.modes.len()));
@@ -581,6 +714,8 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
         ),
         Some(&out.join("vtk/deployment")),
         names[6],
+        &[out.join(&final_modal)],
+        &mut cache,
     )?;
     let mut ground = Vec::new();
     for &len in &cfg.ground_test.cable_lengths {
@@ -597,6 +732,8 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
             ),
             None,
             names[6],
+            &[out.join(&final_modal)],
+            &mut cache,
         )?;
         check_latches(&flex, names[6], end_time)?;
         let rig = run_scene(
@@ -610,6 +747,8 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
             ),
             None,
             names[6],
+            &[out.join(&final_modal)],
+            &mut cache,
         )?;
         ground.push((len, tag, flex, rig));
     }
@@ -851,6 +990,7 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
         "| total | {:.2} |\n",
         t_total.elapsed().as_secs_f64()
     ));
+    md.push_str(&format!("\nCache: {} of {} reductions and runs reused (content hash of their inputs; their outputs checked by hash), {} recomputed.\n", cache.hits, cache.hits + cache.misses, cache.misses));
     let _ = two_pi;
     write_text(&out.join("report.md"), &md)?;
     bar.inc(1);
@@ -868,6 +1008,7 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
             .collect::<Vec<_>>()
             .join(", ")
     );
+    eprintln!("cache: {} reused, {} recomputed", cache.hits, cache.misses);
     eprintln!(
         "wrote {} (total {:.1} s)",
         out.join("report.md").display(),

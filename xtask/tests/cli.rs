@@ -273,6 +273,44 @@ fn pipeline_runs_the_papers_procedure_end_to_end_on_a_coarse_variant() {
         vec!["h00_a", "h00_b", "h10_a", "h10_b", "h20_a", "h20_b"],
         "every latch once"
     );
+    // A second run recomputes nothing; a truncated result and a corrupted modal file are
+    // detected and recomputed, not used.
+    let again = || {
+        let out = xtask()
+            .args([
+                "pipeline",
+                "--out",
+                dir.to_str().unwrap(),
+                "--modes",
+                "6",
+                "--end-time",
+                "8",
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stderr).to_string()
+    };
+    let e = again();
+    assert!(e.contains(" 0 recomputed"), "{e}");
+    let results = dir.join("runs/orbit_final/results.csv");
+    let full = std::fs::read(&results).unwrap();
+    std::fs::write(&results, &full[..full.len() / 2]).unwrap();
+    let modal = dir.join("panel_normal.modal");
+    let mut bytes = std::fs::read(&modal).unwrap();
+    bytes[200] ^= 0xff;
+    std::fs::write(&modal, &bytes).unwrap();
+    let e = again();
+    assert!(e.contains(" 2 recomputed"), "{e}");
+    assert_eq!(
+        std::fs::read(&results).unwrap(),
+        full,
+        "the recomputed run is the same run"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 

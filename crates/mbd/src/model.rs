@@ -196,7 +196,7 @@ pub enum LatchKind {
 }
 
 /// Baumgarte stabilisation `gamma - 2 alpha Phi_dot - beta^2 Phi`.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Baumgarte {
     pub alpha: f64,
     pub beta: f64,

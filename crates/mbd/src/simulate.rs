@@ -39,7 +39,7 @@ impl Settings {
 }
 
 /// A discrete event of the run.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Event {
     pub time: f64,
     pub kind: String,
@@ -49,7 +49,7 @@ pub struct Event {
 }
 
 /// The run summary (`summary.json`).
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Summary {
     pub steps: usize,
     pub rejected_steps: usize,
