@@ -71,7 +71,7 @@ impl Run {
 /// entry also records the hashes of its output files, so a truncated or edited output is a
 /// miss and is recomputed, never used.
 #[derive(Default)]
-struct Cache {
+pub(crate) struct Cache {
     hits: usize,
     misses: usize,
 }
@@ -151,7 +151,7 @@ fn load_run(rd: &Path) -> AnyResult<Run> {
 /// Runs a scene written into `dir/runs/name/scene.toml` (modal paths relative to `dir`),
 /// or reads it back from the cache when neither the scene nor its modal files changed.
 #[allow(clippy::too_many_arguments)]
-fn run_scene(
+pub(crate) fn run_scene(
     dir: &Path,
     name: &str,
     text: &str,
@@ -245,7 +245,7 @@ fn run_scene(
 }
 
 /// The main body's yaw (rotation about world z, degrees) from its Euler parameters.
-fn yaw(run: &Run) -> Vec<f64> {
+pub(crate) fn yaw(run: &Run) -> Vec<f64> {
     let (e0, e1, e2, e3) = (
         run.col("main.e0"),
         run.col("main.e1"),
@@ -264,7 +264,7 @@ fn yaw(run: &Run) -> Vec<f64> {
 
 /// The reaction of a hinge pair on its panel (body2), in the panel's axes (FE x span,
 /// FE y hinge line, FE z normal): `[X, Y, Z, RX, RY, RZ]` per output row.
-fn pair_on_panel(run: &Run, wing: &str, fold: usize) -> Vec<[f64; 6]> {
+pub(crate) fn pair_on_panel(run: &Run, wing: &str, fold: usize) -> Vec<[f64; 6]> {
     let g = format!(
         "{}+{}",
         satellite::hinge_name(wing, fold, 0),
@@ -299,7 +299,7 @@ const COMPONENTS: [&str; 6] = ["X", "Y", "Z", "RX", "RY", "RZ"];
 
 /// The scene's `modes` value for a body: every mode at or below `cutoff` Hz, and how many
 /// were left out.
-fn modes_below(body: &modes::modal_file::ModalBody, cutoff: f64) -> (String, usize) {
+pub(crate) fn modes_below(body: &modes::modal_file::ModalBody, cutoff: f64) -> (String, usize) {
     let kept: Vec<String> = body
         .modes
         .iter()
@@ -322,7 +322,7 @@ fn peak(v: &[f64]) -> f64 {
 }
 
 /// Relative difference of two histories: max |a - b| / max |b|.
-fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
+pub(crate) fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let d = (0..n).map(|i| (a[i] - b[i]).abs()).fold(0.0, f64::max);
     d / peak(b).max(1e-300)
@@ -639,13 +639,23 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
     let mut conv: Vec<(usize, usize, Run, f64)> = Vec::new(); // (normal, modes simulated, run, wall)
     let mut selections = std::collections::BTreeMap::new();
     for &n in &counts {
-        let name = format!("panel_n{n}");
+        // The largest set is the normal-modes run of stage 4: same file name, same scene,
+        // so the cache serves it.
+        let name = if n == normal {
+            "panel_normal".to_string()
+        } else {
+            format!("panel_n{n}")
+        };
         let body = reduce(&name, n, &[], names[5], &mut cache)?;
         let (sel, cut) = modes_below(&body, cutoff);
         let tr = Instant::now();
         let run = run_scene(
             out,
-            &format!("orbit_n{n}"),
+            &if n == normal {
+                "orbit_normal".to_string()
+            } else {
+                format!("orbit_n{n}")
+            },
             &satellite::scene(
                 &cfg,
                 Kind::Orbit,
@@ -696,7 +706,11 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
     // 7. Final runs: the picked set, orbit and ground test, rigid and flexible.
     bar.set_message(names[6]);
     let t = Instant::now();
-    let final_modal = format!("panel_n{picked}.modal");
+    let final_modal = if picked == normal {
+        "panel_normal.modal".to_string()
+    } else {
+        format!("panel_n{picked}.modal")
+    };
     let final_sel = selections[&picked].0.clone();
     let final_body = conv
         .iter()

@@ -12,7 +12,7 @@ use std::time::Instant;
 
 #[derive(Args, Debug)]
 pub struct StudyArgs {
-    /// `mesh`, `eigen`, `integrator`, `baumgarte`, `coupling` or `all`.
+    /// `mesh`, `eigen`, `integrator`, `baumgarte`, `coupling`, `modes` or `all`.
     pub name: String,
     /// Small sizes (seconds; what CI runs).
     #[arg(long)]
@@ -23,10 +23,9 @@ pub struct StudyArgs {
 
 pub fn run(a: StudyArgs) -> AnyResult<()> {
     let names: Vec<&str> = match a.name.as_str() {
-        "all" => vec!["mesh", "eigen", "integrator", "baumgarte", "coupling"],
-        n @ ("mesh" | "eigen" | "integrator" | "baumgarte" | "coupling") => vec![n],
-        "modes" => return Err("study \"modes\" needs the satellite scene (issue 6); available: mesh, eigen, integrator, baumgarte, coupling, all".into()),
-        other => return Err(format!("unknown study \"{other}\"; available: mesh, eigen, integrator, baumgarte, coupling, all").into()),
+        "all" => vec!["mesh", "eigen", "integrator", "baumgarte", "coupling", "modes"],
+        n @ ("mesh" | "eigen" | "integrator" | "baumgarte" | "coupling" | "modes") => vec![n],
+        other => return Err(format!("unknown study \"{other}\"; available: mesh, eigen, integrator, baumgarte, coupling, modes, all").into()),
     };
     for n in names {
         let dir = a.out.join(n);
@@ -36,6 +35,7 @@ pub fn run(a: StudyArgs) -> AnyResult<()> {
             "eigen" => eigen(&dir, a.quick)?,
             "integrator" => integrator(&dir, a.quick)?,
             "coupling" => coupling(&dir, a.quick)?,
+            "modes" => modes_study(&dir, a.quick)?,
             _ => baumgarte(&dir, a.quick)?,
         };
         println!("{table}");
@@ -479,6 +479,111 @@ fn coupling(dir: &Path, quick: bool) -> AnyResult<String> {
             label: "no 2nd order, no damping, rigid".into(),
             points: pts,
         }],
+        true,
+    )?;
+    Ok(table)
+}
+
+/// The paper's convergence test as a curve: the satellite orbit deployment with 1 to N
+/// fixed-interface normal modes per panel (modes up to the configuration's frequency
+/// cutoff simulated): error of the first hinge pair's total reaction (X, Z, RX, RZ on its
+/// panel) and of the main-body yaw against the largest set, and the run time.
+fn modes_study(dir: &Path, quick: bool) -> AnyResult<String> {
+    use crate::pipeline::{modes_below, pair_on_panel, rel_diff, run_scene, yaw, Cache};
+    use crate::satellite::{self, Config, Kind, PanelUse};
+    let cfg = Config::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/satellite/satellite.toml"),
+    )?;
+    let (counts, end_time): (Vec<usize>, f64) = if quick {
+        (vec![1, 2, 5], 8.0)
+    } else {
+        (vec![1, 2, 3, 5, 10, 20, 30], cfg.simulation.end_time)
+    };
+    let work = std::env::temp_dir().join(format!("flexmb-study-modes-{}", std::process::id()));
+    std::fs::create_dir_all(&work)?;
+    let model = std::path::absolute(cfg.dir.join(&cfg.panel.model))?;
+    let mut cache = Cache::default();
+    let mut runs = Vec::new();
+    for &n in &counts {
+        let body_path = work.join(format!("panel_n{n}.body.toml"));
+        write_text(
+            &body_path,
+            &satellite::body_file(&model.display().to_string(), n, &[]),
+        )?;
+        let body = modes::reduce(&modes::BodySpec::from_file(&body_path)?)?.body;
+        let modal = work.join(format!("panel_n{n}.modal"));
+        modes::modal_file::codec::write(&modal, &body)?;
+        let (sel, _) = modes_below(&body, cfg.pipeline.frequency_cutoff);
+        let kept = body
+            .modes
+            .iter()
+            .filter(|m| m.frequency_hz <= cfg.pipeline.frequency_cutoff)
+            .count();
+        let root = |name: &str| body.interface(name).map(|i| i.position[0]).unwrap_or(0.0);
+        let use_ = PanelUse {
+            modal: format!("panel_n{n}.modal"),
+            modes: sel,
+            flexible: true,
+            mass: body.invariants.mass,
+            root_x: root("R1"),
+            tip_x: root("R3"),
+        };
+        let t = Instant::now();
+        let run = run_scene(
+            &work,
+            &format!("orbit_n{n}"),
+            &satellite::scene(&cfg, Kind::Orbit, &use_, end_time),
+            None,
+            "study modes",
+            &[modal],
+            &mut cache,
+        )?;
+        runs.push((n, kept, run, t.elapsed().as_secs_f64()));
+    }
+    let reference = &runs.last().unwrap().2;
+    let (ref_yaw, ref_pair) = (yaw(reference), pair_on_panel(reference, "a", 1));
+    let mut table = format!("Satellite orbit deployment (fixtures/satellite, {end_time} s), normal modes per panel against the largest set ({} modes; modes above {} Hz left out, as in the pipeline). Reaction error: largest over X, Z, RX, RZ of the first hinge pair's total reaction on panel1_a, max difference over the run relative to the reference's peak; yaw error likewise for the main body's yaw.\n\n| normal modes | simulated | reaction error | yaw error | steps | wall s |\n|---:|---:|---:|---:|---:|---:|\n", counts.last().unwrap(), cfg.pipeline.frequency_cutoff);
+    let mut rows = Vec::new();
+    let (mut s_r, mut s_y) = (Vec::new(), Vec::new());
+    for (n, kept, run, wall) in &runs {
+        let p = pair_on_panel(run, "a", 1);
+        let er = [0usize, 2, 3, 5]
+            .iter()
+            .map(|&c| {
+                rel_diff(
+                    &p.iter().map(|x| x[c]).collect::<Vec<_>>(),
+                    &ref_pair.iter().map(|x| x[c]).collect::<Vec<_>>(),
+                )
+            })
+            .fold(0.0, f64::max);
+        let ey = rel_diff(&yaw(run), &ref_yaw);
+        table.push_str(&format!(
+            "| {n} | {kept} | {er:.3e} | {ey:.3e} | {} | {wall:.2} |\n",
+            run.summary.steps
+        ));
+        rows.push(json!({"normal_modes": n, "simulated": kept, "reaction_error": er, "yaw_error": ey, "steps": run.summary.steps, "wall_s": wall}));
+        if *n != *counts.last().unwrap() {
+            s_r.push((*wall, er.max(1e-16)));
+            s_y.push((*wall, ey.max(1e-16)));
+        }
+    }
+    save(dir, &rows)?;
+    std::fs::remove_dir_all(&work).ok();
+    loglog(
+        &dir.join("plot.png"),
+        "Normal modes per panel: error vs time (satellite orbit)",
+        "wall time [s]",
+        "error vs the largest set",
+        &[
+            Series {
+                label: "hinge reaction".into(),
+                points: s_r,
+            },
+            Series {
+                label: "main-body yaw".into(),
+                points: s_y,
+            },
+        ],
         true,
     )?;
     Ok(table)

@@ -612,7 +612,14 @@ fn studies_run_quick_with_well_formed_tables_and_falling_errors() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    for name in ["mesh", "eigen", "integrator", "baumgarte", "coupling"] {
+    for name in [
+        "mesh",
+        "eigen",
+        "integrator",
+        "baumgarte",
+        "coupling",
+        "modes",
+    ] {
         let table = std::fs::read_to_string(dir.join(name).join("table.md")).unwrap();
         // Every table row has as many cells as its header.
         let rows: Vec<&str> = table.lines().filter(|l| l.starts_with('|')).collect();
@@ -685,6 +692,18 @@ fn studies_run_quick_with_well_formed_tables_and_falling_errors() {
         .map(|r| r["flexible_terms_s"].as_f64().unwrap())
         .collect();
     assert!(ft[3] == 0.0 && ft[0] > 0.0, "{ft:?}");
+    // Modes: more normal modes, closer to the largest set (the last row is the reference).
+    // Mode 2 is the panel's torsion, which the deployment does not excite: 1 and 2 modes
+    // agree to the integration tolerance (rtol 1e-6), hence the 1e-6 slack.
+    let m = data("modes");
+    let er: Vec<f64> = m
+        .iter()
+        .map(|r| r["reaction_error"].as_f64().unwrap())
+        .collect();
+    assert!(
+        er.windows(2).all(|w| w[1] <= w[0] * (1.0 + 1e-6)) && *er.last().unwrap() == 0.0,
+        "{er:?}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 
