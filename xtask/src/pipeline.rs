@@ -440,8 +440,13 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
     let model_rel = std::path::absolute(&model_file)?;
     // The model's bytes and its mesh file's, for the cache keys.
     let mut model_bytes = std::fs::read(&model_file)?;
-    if a.mesh == "gmsh" {
-        model_bytes.extend(std::fs::read(cfg.dir.join("panel.msh")).unwrap_or_default());
+    let mesh_file = std::str::from_utf8(&model_bytes)
+        .ok()
+        .and_then(|t| t.parse::<toml::Table>().ok())
+        .and_then(|t| t.get("mesh")?.get("file")?.as_str().map(str::to_string));
+    if let Some(f) = mesh_file {
+        let dir = model_file.parent().unwrap_or(Path::new("."));
+        model_bytes.extend(std::fs::read(dir.join(f)).unwrap_or_default());
     }
     let mut cache = Cache::default();
     let reduce = |name: &str,
@@ -775,7 +780,6 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
     // 8. Report.
     bar.set_message(names[7]);
     let t = Instant::now();
-    let two_pi = 2.0 * std::f64::consts::PI;
     md.push_str("# flexmb pipeline report: satellite solar-array deployment\n\n");
     md.push_str(&format!("Configuration: `{}` (every assumed value, with its reason: `fixtures/satellite/README.md`). Panel model: `{}` ({} nodes, {} elements, {} free DOFs with the hinge nodes held, units {}). Simulated time {end_time} s per run.\n\n", config_path.display(), model_file.display(), model.mesh.nodes.len(), model.mesh.elements.len(), report.dofs, model.units));
     md.push_str("## 1. Panel modes (hinge nodes held)\n\n| mode | frequency Hz | residual |\n|---:|---:|---:|\n");
@@ -1005,7 +1009,6 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
         t_total.elapsed().as_secs_f64()
     ));
     md.push_str(&format!("\nCache: {} of {} reductions and runs reused (content hash of their inputs; their outputs checked by hash), {} recomputed.\n", cache.hits, cache.hits + cache.misses, cache.misses));
-    let _ = two_pi;
     write_text(&out.join("report.md"), &md)?;
     bar.inc(1);
     bar.finish_and_clear();
