@@ -536,14 +536,14 @@ pub fn independent_rows(
     (ind, dep)
 }
 
-/// The independent rows that combine into dependent row `dep` (least squares in the
-/// mass-scaled metric): the joints owning them share the indeterminate reaction.
-pub fn dependency_partners(
+/// The combination `Phi_dep = sum_r c_r Phi_r` of the independent rows that gives the
+/// dependent row `dep` (least squares): `(row, c_r)` for every row that takes part.
+pub fn dependency_coefficients(
     model: &Model,
     ws: &Workspace,
     independent: &[usize],
     dep: usize,
-) -> Vec<usize> {
+) -> Vec<(usize, f64)> {
     let n = model.dofs();
     let k = independent.len();
     if k == 0 {
@@ -560,7 +560,21 @@ pub fn dependency_partners(
     let cmax = (0..k).map(|r| c[(r, 0)].abs()).fold(0.0, f64::max);
     (0..k)
         .filter(|&r| c[(r, 0)].abs() > 1e-9 * cmax.max(1e-300))
-        .map(|r| independent[r])
+        .map(|r| (independent[r], c[(r, 0)]))
+        .collect()
+}
+
+/// The independent rows that combine into dependent row `dep` (least squares in the
+/// mass-scaled metric): the joints owning them share the indeterminate reaction.
+pub fn dependency_partners(
+    model: &Model,
+    ws: &Workspace,
+    independent: &[usize],
+    dep: usize,
+) -> Vec<usize> {
+    dependency_coefficients(model, ws, independent, dep)
+        .into_iter()
+        .map(|(r, _)| r)
         .collect()
 }
 

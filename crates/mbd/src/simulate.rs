@@ -57,6 +57,10 @@ pub struct Summary {
     pub wall_s: f64,
     pub redundant_constraints: Vec<String>,
     pub indeterminate_joints: Vec<String>,
+    /// The reaction components (`JOINT.fx` ... `.jtz`) the redundant equations leave
+    /// undetermined: reported NaN; the others of an indeterminate joint are numbers.
+    #[serde(default)]
+    pub indeterminate_components: Vec<String>,
     pub max_constraint_violation: f64,
     pub events: Vec<Event>,
     pub effects_wall_s: std::collections::BTreeMap<String, f64>,
@@ -208,6 +212,17 @@ pub fn reaction(
     y: &[f64],
     ws: &Workspace,
 ) -> (Vector3<f64>, Vector3<f64>) {
+    reaction_for(model, j, y, ws, &ws.lambda)
+}
+
+/// [`reaction`] for the multipliers `lambda` (one per constraint row).
+pub fn reaction_for(
+    model: &Model,
+    j: usize,
+    y: &[f64],
+    ws: &Workspace,
+    lambda: &[f64],
+) -> (Vector3<f64>, Vector3<f64>) {
     let joint = &model.joints[j];
     let l = ws.layout;
     let rows = joint.row0..joint.row0 + joint.rows();
@@ -216,7 +231,7 @@ pub fn reaction(
         let mut f = [0.0; 6];
         for r in rows.clone() {
             for k in 0..6 {
-                f[k] -= ws.phi_q[(r, 6 * i + k)] * ws.lambda[r];
+                f[k] -= ws.phi_q[(r, 6 * i + k)] * lambda[r];
             }
         }
         let view = l.view(y, b);
@@ -407,6 +422,62 @@ pub fn run_until(
     }
     indeterminate.sort_unstable();
     indeterminate.dedup();
+    // Which reaction components the dependent rows leave undetermined: along each null
+    // direction of Phi_q^T (a dependent row minus its combination of independent rows) a
+    // component that changes is indeterminate; one that does not (e.g. the torque about a
+    // hinge pair's free axis, or a component a flexible body's static modes pin down) is
+    // reported.
+    let mut indeterminate_part = vec![[false; 12]; model.joints.len()];
+    {
+        let frames: Vec<nalgebra::Matrix3<f64>> = model
+            .joints
+            .iter()
+            .map(|j| ws.layout.view(&y, j.m1.body).a * j.m1.frame_b)
+            .collect();
+        let mut lam = vec![0.0; ws.rows];
+        for &d in &dep {
+            lam.iter_mut().for_each(|v| *v = 0.0);
+            lam[d] = 1.0;
+            let coeffs = dae::dependency_coefficients(model, &ws, &ind, d);
+            for &(r, c) in &coeffs {
+                lam[r] -= c;
+            }
+            let mut touched: Vec<usize> = coeffs.iter().map(|&(r, _)| row_owner(r)).collect();
+            touched.push(row_owner(d));
+            touched.sort_unstable();
+            touched.dedup();
+            let vals: Vec<[f64; 12]> = touched
+                .iter()
+                .map(|&jn| {
+                    let (f, t) = reaction_for(model, jn, &y, &ws, &lam);
+                    let (fj, tj) = (frames[jn].transpose() * f, frames[jn].transpose() * t);
+                    [
+                        f[0], f[1], f[2], t[0], t[1], t[2], fj[0], fj[1], fj[2], tj[0], tj[1],
+                        tj[2],
+                    ]
+                })
+                .collect();
+            let scale = vals.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+            for (k, &jn) in touched.iter().enumerate() {
+                for c in 0..12 {
+                    if vals[k][c].abs() > 1e-9 * scale {
+                        indeterminate_part[jn][c] = true;
+                    }
+                }
+            }
+        }
+    }
+    let component_names = [
+        "fx", "fy", "fz", "tx", "ty", "tz", "jfx", "jfy", "jfz", "jtx", "jty", "jtz",
+    ];
+    let mut indeterminate_components: Vec<String> = Vec::new();
+    for (jn, j) in model.joints.iter().enumerate() {
+        for c in 0..12 {
+            if indeterminate_part[jn][c] {
+                indeterminate_components.push(format!("{}.{}", j.name, component_names[c]));
+            }
+        }
+    }
     ws.active[..ind.len()].copy_from_slice(&ind);
     ws.n_active = ind.len();
     for (k, j) in model.joints.iter().enumerate() {
@@ -438,6 +509,7 @@ pub fn run_until(
             .iter()
             .map(|&j| model.joints[j].name.clone())
             .collect(),
+        indeterminate_components,
         max_constraint_violation: 0.0,
         events: Vec::new(),
         effects_wall_s: Default::default(),
@@ -504,9 +576,12 @@ pub fn run_until(
             let vals = [
                 f[0], f[1], f[2], tq[0], tq[1], tq[2], fj[0], fj[1], fj[2], tj[0], tj[1], tj[2],
             ];
-            let nan = indeterminate.contains(&jn);
             for (q, v) in vals.iter().enumerate() {
-                out[k + q] = if nan { f64::NAN } else { *v };
+                out[k + q] = if indeterminate_part[jn][q] {
+                    f64::NAN
+                } else {
+                    *v
+                };
             }
             peak = peak.max(f.norm());
             k += 12;

@@ -236,6 +236,21 @@ fn redundant_coaxial_hinges_are_detected_and_move_like_one_hinge() {
         b.col("pivot2.fz").iter().all(|v| v.is_nan()),
         "indeterminate reactions are reported as NaN, not numbers"
     );
+    // Per component: the split of the forces and of the bending torques is indeterminate,
+    // the torque about the free axis (world y here) is not: it is zero at both hinges.
+    let ic = &b.summary.indeterminate_components;
+    assert!(
+        ic.contains(&"pivot2.fx".to_string()) && ic.contains(&"pivot.tx".to_string()),
+        "{ic:?}"
+    );
+    assert!(
+        !ic.contains(&"pivot2.ty".to_string()) && !ic.contains(&"pivot.ty".to_string()),
+        "{ic:?}"
+    );
+    assert!(
+        b.col("pivot2.ty").iter().all(|v| v.abs() < 1e-9),
+        "no torque about the hinge axis"
+    );
     // The pair's total is determinate: it equals the single hinge's reaction (the pair's
     // second point is on the axis, so forces and torques about the first point agree).
     for c in ["fx", "fy", "fz", "tx", "ty", "tz"] {
