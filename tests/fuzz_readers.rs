@@ -198,3 +198,57 @@ fn modal_file_reader_never_panics() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn flexible_scene_builder_never_panics() {
+    // A flexible scene (modes list, damping, initial modal state, interfaces on a joint, a
+    // TSDA and a cable) damaged as text; and the same scene over damaged modal files whose
+    // payload still decodes (re-checksummed), so the builder sees consistent-looking garbage.
+    let dir = std::env::temp_dir().join(format!("flexmb-fuzz-flex-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(
+        dir.join("plate.toml"),
+        MODEL.replace("[[fix]]\nnodes = \"x0\"\ndofs = [1, 2, 3, 4, 5, 6]\n", ""),
+    )
+    .unwrap();
+    std::fs::write(dir.join("body.toml"), "model = \"plate.toml\"\n[[interface]]\nname = \"root\"\nnodes = \"x0\"\nspider = \"rigid\"\n[[interface]]\nname = \"tip\"\nnodes = \"tip\"\n[normal_modes]\ncount = 3\n").unwrap();
+    let spec = modes::BodySpec::from_file(dir.join("body.toml")).unwrap();
+    let body = modes::reduce(&spec).unwrap().body;
+    let bytes = modes::modal_file::codec::encode(&body).unwrap();
+    std::fs::write(dir.join("p.modal"), &bytes).unwrap();
+    let scene = "[simulation]\nend_time = 0.05\noutput_step = 0.01\n[effects]\ngravity = [0.0, 0.0, -9.81]\nsecond_order_coupling = true\n[[body]]\nname = \"panel\"\nkind = \"flexible\"\nmodal = \"p.modal\"\nposition = [0.0, 0.0, 0.0]\nmodes = [1, 3]\ndamping_ratio = [0.01, 0.02]\nmodal_coordinates = [0.001, 0.0]\n[[joint]]\nname = \"hinge\"\nkind = \"revolute\"\nbody1 = \"ground\"\nbody2 = \"panel\"\ninterface2 = \"root\"\naxis = [0.0, 1.0, 0.0]\n[[force]]\nkind = \"tsda\"\nbody1 = \"ground\"\npoint1 = [1.0, 0.25, -1.0]\nbody2 = \"panel\"\ninterface2 = \"tip\"\nstiffness = 10.0\n[[force]]\nkind = \"cable\"\nbody = \"panel\"\ninterface = \"tip\"\nanchor = [1.0, 0.25, 2.0]\nea = 100.0\n";
+    let path = dir.join("scene.toml");
+    fuzz("flexible scene", 9, scene.as_bytes(), |b| {
+        if let Ok(s) = mbd::scene::Scene::from_toml(&String::from_utf8_lossy(b), &path) {
+            let _ = s.build("fuzz.toml");
+        }
+    });
+    let good = mbd::scene::Scene::from_toml(scene, &path).unwrap();
+    assert!(good.build("scene.toml").is_ok());
+    let mut rng = Rng(10);
+    for k in 0..iterations() / 3 {
+        let mut m = bytes.clone();
+        let payload = 20..m.len() - 8;
+        for _ in 0..1 + rng.below(3) {
+            let i = payload.start + rng.below(payload.len());
+            m[i] ^= 1 << rng.below(8);
+        }
+        let sum = modes::modal_file::fnv1a64(&[&m[payload.clone()]]);
+        let n = m.len();
+        m[n - 8..].copy_from_slice(&sum.to_le_bytes());
+        std::fs::write(dir.join("p.modal"), &m).unwrap();
+        if catch_unwind(AssertUnwindSafe(|| {
+            let _ = good.build("scene.toml");
+        }))
+        .is_err()
+        {
+            let dump = std::env::temp_dir().join(format!("flexmb-fuzz-flex-modal-{k}.modal"));
+            let _ = std::fs::write(&dump, &m);
+            panic!(
+                "the scene builder panicked on damaged modal file {k} (saved to {})",
+                dump.display()
+            );
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -105,6 +105,7 @@ impl FlexibleBody {
             message: m,
         };
         let total = file.modes.len();
+        check_consistent(file).map_err(|m| bad(format!("the modal file is inconsistent: {m}")))?;
         let numbers: Vec<usize> = match &sel.modes {
             None => (1..=total).collect(),
             Some(list) => {
@@ -244,4 +245,63 @@ impl FlexibleBody {
     pub fn interface(&self, name: &str) -> Option<usize> {
         self.interfaces.iter().position(|i| i.name == name)
     }
+}
+
+/// The sizes a modal file's parts must agree on (a decodable file can still be garbage).
+fn check_consistent(file: &ModalBody) -> std::result::Result<(), String> {
+    let n = file.modes.len();
+    let inv = &file.invariants;
+    if inv.modes != n
+        || inv.participation.len() != n
+        || inv.rotation_coupling.len() != n
+        || inv.position_mode_moments.len() != n
+    {
+        return Err(format!("{n} modes but invariants for {}", inv.modes));
+    }
+    if inv.mode_mode_moments.len() != 9 * n * n {
+        return Err(format!(
+            "mode-mode moments hold {} values, {} expected",
+            inv.mode_mode_moments.len(),
+            9 * n * n
+        ));
+    }
+    if !(inv.mass.is_finite() && inv.mass > 0.0) {
+        return Err(format!("mass {}", inv.mass));
+    }
+    for i in &file.interfaces {
+        if i.rows.len() != n {
+            return Err(format!(
+                "interface \"{}\" has {} mode rows for {n} modes",
+                i.name,
+                i.rows.len()
+            ));
+        }
+    }
+    let nn = file.mesh.nodes.len();
+    if file.mesh.shapes.len() != n * nn * 6 {
+        return Err(format!(
+            "{} shape values for {n} modes of {nn} nodes",
+            file.mesh.shapes.len()
+        ));
+    }
+    if file
+        .mesh
+        .elements
+        .iter()
+        .flatten()
+        .any(|&v| v as usize >= nn)
+    {
+        return Err("an element names a node beyond the mesh".into());
+    }
+    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    if !finite(&inv.mode_mode_moments)
+        || !finite(&file.mesh.shapes)
+        || file
+            .modes
+            .iter()
+            .any(|m| !m.eigenvalue.is_finite() || !m.damping_ratio.is_finite())
+    {
+        return Err("non-finite values".into());
+    }
+    Ok(())
 }
