@@ -517,35 +517,7 @@ fn bench_mbd(a: &BenchArgs) -> AnyResult<()> {
         ours.push((err(p), wall));
     }
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("bench/exudyn_chain.py");
-    let python = ["python3", "python"]
-        .iter()
-        .map(PathBuf::from)
-        .chain(std::iter::once(
-            std::path::absolute(a.out.join("venv/bin/python")).unwrap_or_default(),
-        ))
-        .find(|py| {
-            Command::new(py)
-                .args(["-c", "import exudyn"])
-                .output()
-                .map(|o| o.status.success())
-                .unwrap_or(false)
-        });
-    let python = match python {
-        Some(p) => Some(p),
-        None => {
-            eprintln!("installing exudyn with pip ...");
-            let ok = Command::new("python3")
-                .args(["-m", "pip", "install", "-q", "exudyn"])
-                .status()
-                .map(|s| s.success())
-                .unwrap_or(false);
-            if ok {
-                Some(PathBuf::from("python3"))
-            } else {
-                None
-            }
-        }
-    };
+    let python = crate::bench_flex::exudyn_python(&a.out);
     let mut peer = Vec::new();
     match &python {
         Some(py) => {

@@ -392,7 +392,7 @@ fn solve_accelerations(
             return false;
         }
     }
-    accelerations_from_multipliers(model, y, dy, ws);
+    accelerations_from_multipliers(model, dy, ws);
     true
 }
 
@@ -439,14 +439,15 @@ fn solve_schur_faer(ws: &mut Workspace, m: usize) -> bool {
 }
 
 /// `v_dot = M^-1 (Q - Phi_q^T lambda)` per body.
-fn accelerations_from_multipliers(model: &Model, y: &[f64], dy: &mut [f64], ws: &mut Workspace) {
+fn accelerations_from_multipliers(model: &Model, dy: &mut [f64], ws: &mut Workspace) {
     let l = ws.layout;
     let m = ws.n_active;
     for (b, body) in model.bodies.iter().enumerate() {
         if let Some(fi) = body.flex {
             let fb = &model.flexible[fi];
             let fw = &mut ws.flex[fi];
-            let a = rotation(&quat(y, l.p(b)).normalize());
+            // A, like the factor, from this evaluation's `flexible_terms`.
+            let a = fw.rotation;
             let (rigid, modal) = model.body_dofs(b);
             for (i, d) in rigid.chain(modal).enumerate() {
                 let mut s = ws.q[d];

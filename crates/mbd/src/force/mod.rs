@@ -95,12 +95,12 @@ pub fn apply(model: &Model, fe: &ForceElement, y: &[f64], ws: &mut Workspace) ->
         } => {
             let j = &model.joints[*joint];
             let reference = ws.angle_ref[*joint];
-            let (theta, rate) = joint_angle(model, j, y, ws, reference);
+            let (theta, rate, row, f) = joint_angle_full(model, j, y, ws, reference);
             let mut torque = -stiffness * (theta - angle0) - damping * rate;
             if let Some(tab) = table {
                 torque += tab.eval(theta);
             }
-            axis_torque(model, ws, y, j, torque, reference);
+            axis_torque(model, ws, j, &row, &f, torque);
             damping * rate * rate
         }
     }
@@ -109,15 +109,15 @@ pub fn apply(model: &Model, fe: &ForceElement, y: &[f64], ws: &mut Workspace) ->
 /// A torque driving the joint angle: generalised force `torque * d theta / d q` (equal
 /// and opposite torques about the axis on rigid bodies; on a flexible body it also
 /// loads the modes through the interface rotation).
+/// `row` and `f` are the angle's row and marker frames from [`joint_angle_full`].
 fn axis_torque(
     model: &Model,
     ws: &mut Workspace,
-    y: &[f64],
     j: &crate::model::Joint,
+    row: &crate::joint::Row,
+    f: &[crate::joint::MarkerFrame; 2],
     torque: f64,
-    reference: f64,
 ) {
-    let (_, _, row, f) = joint_angle_full(model, j, y, ws, reference);
     let q = &mut ws.q;
     for_each_dof(model, &j.m1, &f[0], &row.g1, torque, |c, v| q[c] += v);
     for_each_dof(model, &j.m2, &f[1], &row.g2, torque, |c, v| q[c] += v);
@@ -131,9 +131,9 @@ pub fn latch_springs(model: &Model, y: &[f64], ws: &mut Workspace) -> f64 {
             if ws.lock_on[k] {
                 let j = &model.joints[latch.joint];
                 let reference = ws.angle_ref[latch.joint];
-                let (theta, rate) = joint_angle(model, j, y, ws, reference);
+                let (theta, rate, row, f) = joint_angle_full(model, j, y, ws, reference);
                 let torque = -stiffness * (theta - latch.angle) - damping * rate;
-                axis_torque(model, ws, y, j, torque, reference);
+                axis_torque(model, ws, j, &row, &f, torque);
                 power += damping * rate * rate;
             }
         }
