@@ -244,6 +244,82 @@ pub(crate) fn run_scene(
     })
 }
 
+/// `run_scene` for a scene another run of this pipeline (`source`, same text and
+/// modal files) has already simulated: its results are copied under `name` and the VTK
+/// series written from its output rows, instead of simulating again. Cached and checked
+/// like a run.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn reuse_run(
+    dir: &Path,
+    source: &str,
+    name: &str,
+    text: &str,
+    vtk_dir: Option<&Path>,
+    stage: &str,
+    deps: &[PathBuf],
+    cache: &mut Cache,
+) -> AnyResult<Run> {
+    let src = dir.join("runs").join(source);
+    let same = std::fs::read_to_string(src.join("scene.toml")).is_ok_and(|t| t == text);
+    let Ok(run) = load_run(&src).and_then(|r| if same { Ok(r) } else { Err("".into()) }) else {
+        return run_scene(dir, name, text, vtk_dir, stage, deps, cache);
+    };
+    let rd = dir.join("runs").join(name);
+    std::fs::create_dir_all(&rd)?;
+    let dep_bytes: Vec<Vec<u8>> = deps
+        .iter()
+        .map(|d| std::fs::read(d).unwrap_or_default())
+        .collect();
+    let flag: &[u8] = if vtk_dir.is_some() { b"vtk" } else { b"" };
+    let mut parts: Vec<&[u8]> = vec![text.as_bytes(), flag];
+    parts.extend(dep_bytes.iter().map(|b| b.as_slice()));
+    let key = hash(&parts);
+    let meta = rd.join("cache.key");
+    let mut outputs: Vec<PathBuf> = vec![rd.join("results.csv"), rd.join("summary.json")];
+    outputs.extend(vtk_dir.map(|d| d.join("deployment.pvd")));
+    let out_refs: Vec<&Path> = outputs.iter().map(PathBuf::as_path).collect();
+    if cache.valid(&meta, key, &out_refs) {
+        if let Ok(run) = load_run(&rd) {
+            cache.hits += 1;
+            return Ok(run);
+        }
+    }
+    cache.misses += 1;
+    std::fs::remove_file(&meta).ok();
+    write_text(&rd.join("scene.toml"), text)?;
+    for f in ["results.csv", "summary.json"] {
+        let bytes = std::fs::read(src.join(f))?;
+        let tmp = rd.join(format!("{f}.tmp"));
+        std::fs::write(&tmp, bytes)?;
+        std::fs::rename(&tmp, rd.join(f))?;
+    }
+    if let Some(d) = vtk_dir {
+        let ctx = |e: &dyn std::fmt::Display| format!("stage \"{stage}\", run {name}: {e}");
+        // The model is rebuilt from the scene (its modal paths are relative to `dir`).
+        let path = dir.join(format!("{name}.scene.toml"));
+        write_text(&path, text)?;
+        let built = mbd::scene::Scene::from_file(&path)
+            .map_err(|e| ctx(&e))
+            .and_then(|scene| {
+                scene
+                    .build(&path.display().to_string())
+                    .map_err(|e| ctx(&e))
+            });
+        std::fs::remove_file(&path).ok();
+        let (model, _) = built?;
+        if !model.flexible.is_empty() {
+            let mut series = crate::vtk_series::VtkSeries::new(&model, &run.cols, d)?;
+            // Every tenth output row, as a streamed run writes it.
+            for row in run.rows.iter().step_by(10) {
+                series.write_row(&model, row)?;
+            }
+            series.finish()?;
+        }
+    }
+    cache.record(&meta, key, &out_refs)?;
+    Ok(run)
+}
+
 /// The main body's yaw (rotation about world z, degrees) from its Euler parameters.
 pub(crate) fn yaw(run: &Run) -> Vec<f64> {
     let (e0, e1, e2, e3) = (
@@ -275,6 +351,12 @@ pub(crate) fn pair_on_panel(run: &Run, wing: &str, fold: usize) -> Vec<[f64; 6]>
     } else {
         format!("panel2_{wing}")
     };
+    joint_on_panel(run, &g, &panel)
+}
+
+/// A joint's (or joint group's) reaction on `panel` (its body 2), in the panel's axes:
+/// [X, Y, Z, RX, RY, RZ] per output row; NaN where a component is indeterminate.
+pub(crate) fn joint_on_panel(run: &Run, g: &str, panel: &str) -> Vec<[f64; 6]> {
     let f: Vec<Vec<f64>> = ["fx", "fy", "fz", "tx", "ty", "tz"]
         .iter()
         .map(|c| run.col(&format!("{g}.{c}")))
@@ -288,11 +370,76 @@ pub(crate) fn pair_on_panel(run: &Run, wing: &str, fold: usize) -> Vec<[f64; 6]>
             let a = mbd::kinematics::rotation(
                 &nalgebra::Vector4::new(e[0][i], e[1][i], e[2][i], e[3][i]).normalize(),
             );
-            let fb = a.transpose() * nalgebra::Vector3::new(f[0][i], f[1][i], f[2][i]);
-            let tb = a.transpose() * nalgebra::Vector3::new(f[3][i], f[4][i], f[5][i]);
+            let fb = to_axes(&a, [f[0][i], f[1][i], f[2][i]]);
+            let tb = to_axes(&a, [f[3][i], f[4][i], f[5][i]]);
             [fb[0], fb[1], fb[2], tb[0], tb[1], tb[2]]
         })
         .collect()
+}
+
+/// One simulation of the pipeline: run name, scene text, VTK folder, the files it reads.
+pub(crate) struct Job {
+    pub name: String,
+    pub text: String,
+    pub vtk: Option<PathBuf>,
+    pub deps: Vec<PathBuf>,
+}
+
+/// Runs independent jobs on the machine's cores (each simulation is sequential) and
+/// returns their runs in the jobs' order; the first failure, by job order, is the error.
+pub(crate) fn run_jobs(
+    dir: &Path,
+    jobs: Vec<Job>,
+    stage: &str,
+    cache: &mut Cache,
+) -> AnyResult<Vec<Run>> {
+    use rayon::prelude::*;
+    let results: Vec<(Result<Run, String>, Cache)> = jobs
+        .par_iter()
+        .with_max_len(1)
+        .map(|j| {
+            let mut c = Cache::default();
+            let r = run_scene(
+                dir,
+                &j.name,
+                &j.text,
+                j.vtk.as_deref(),
+                stage,
+                &j.deps,
+                &mut c,
+            )
+            .map_err(|e| e.to_string());
+            (r, c)
+        })
+        .collect();
+    let mut runs = Vec::new();
+    for (r, c) in results {
+        cache.hits += c.hits;
+        cache.misses += c.misses;
+        runs.push(r?);
+    }
+    Ok(runs)
+}
+
+/// `A^T x` where some world components of x may be indeterminate (NaN): a body-axis
+/// component is NaN only if an indeterminate one enters it with a weight above 1e-3.
+/// The deformed panel's frame tilts against the hinge axis by 1e-6 to 1e-5 rad; the
+/// indeterminate axial split would leak into its span and normal components by that
+/// fraction, and is left out of them (the solver's own split, multiplier 0 on the
+/// dependent row, is what they contain).
+fn to_axes(a: &nalgebra::Matrix3<f64>, x: [f64; 3]) -> [f64; 3] {
+    let mut out = [0.0; 3];
+    for (k, o) in out.iter_mut().enumerate() {
+        for (l, &xl) in x.iter().enumerate() {
+            let w = a[(l, k)];
+            if xl.is_finite() {
+                *o += w * xl;
+            } else if w.abs() > 1e-3 {
+                *o = f64::NAN;
+            }
+        }
+    }
+    out
 }
 
 const COMPONENTS: [&str; 6] = ["X", "Y", "Z", "RX", "RY", "RZ"];
@@ -497,6 +644,7 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
         modal: modal.into(),
         modes: modes.into(),
         flexible,
+        implicit: None,
         mass: panel_mass,
         root_x,
         tip_x,
@@ -623,12 +771,21 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
     });
     bar.inc(1);
 
-    // 6. Convergence test on the number of normal modes. The static modes are not in these
-    // runs (see the report): the in-plane ones of this thin-skin panel reach kHz, the
-    // explicit integrator would need ~1e5 steps per second, and without them (frequency
-    // cutoff) the hinge rows are only weakly independent.
+    // 6. Convergence test on the number of normal modes, each with the chosen static
+    // modes: the paper's step 5. The static modes reach kHz (in-plane, thin skins), so
+    // these runs use the error-controlled implicit integrator, whose L-stability damps
+    // what it does not resolve; the runs are independent and share the cores.
     bar.set_message(names[5]);
     let t = Instant::now();
+    let implicit = satellite::Implicit {
+        rtol: cfg.pipeline.static_rtol,
+        atol: cfg.pipeline.static_atol,
+        max_step: cfg.pipeline.static_max_step,
+    };
+    let with_static = |modal: &str| PanelUse {
+        implicit: Some(implicit),
+        ..use_modal(modal, "\"all\"", true)
+    };
     let mut counts: Vec<usize> = cfg
         .pipeline
         .convergence_modes
@@ -641,60 +798,79 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
     }
     counts.sort_unstable();
     counts.dedup();
-    let mut conv: Vec<(usize, usize, Run, f64)> = Vec::new(); // (normal, modes simulated, run, wall)
-    let mut selections = std::collections::BTreeMap::new();
-    for &n in &counts {
-        // The largest set is the normal-modes run of stage 4: same file name, same scene,
-        // so the cache serves it.
-        let name = if n == normal {
-            "panel_normal".to_string()
+    let static_file = |n: usize| {
+        // The largest set is stage 5's file: same name and content, so the cache serves it.
+        if n == normal {
+            "panel_static".to_string()
         } else {
-            format!("panel_n{n}")
-        };
-        let body = reduce(&name, n, &[], names[5], &mut cache)?;
-        let (sel, cut) = modes_below(&body, cutoff);
-        let tr = Instant::now();
-        let run = run_scene(
-            out,
-            &if n == normal {
-                "orbit_normal".to_string()
-            } else {
-                format!("orbit_n{n}")
-            },
-            &satellite::scene(
+            format!("panel_s{n}")
+        }
+    };
+    let mut jobs = Vec::new();
+    let mut simulated = Vec::new();
+    for &n in &counts {
+        let name = static_file(n);
+        let body = reduce(&name, n, &cases, names[5], &mut cache)?;
+        simulated.push(body.modes.len());
+        jobs.push(Job {
+            name: format!("orbit_s{n}"),
+            text: satellite::scene(
                 &cfg,
                 Kind::Orbit,
-                &use_modal(&format!("{name}.modal"), &sel, true),
+                &with_static(&format!("{name}.modal")),
                 end_time,
             ),
-            None,
-            names[5],
-            &[out.join(format!("{name}.modal"))],
-            &mut cache,
-        )?;
-        conv.push((n, body.modes.len() - cut, run, tr.elapsed().as_secs_f64()));
-        selections.insert(n, (sel, cut, body.modes.len()));
+            vtk: None,
+            deps: vec![out.join(format!("{name}.modal"))],
+        });
     }
+    // The largest first: it is the longest, and the others fill the other core.
+    jobs.reverse();
+    let mut conv_runs = run_jobs(out, jobs, names[5], &mut cache)?;
+    conv_runs.reverse();
+    let conv: Vec<(usize, usize, Run)> = counts
+        .iter()
+        .zip(&simulated)
+        .zip(conv_runs)
+        .map(|((&n, &m), r)| (n, m, r))
+        .collect();
     let reference = &conv.last().unwrap().2;
     let ref_yaw = yaw(reference);
+    // With static modes each hinge's reaction is determinate in the chosen components:
+    // the error is measured on the first hinge alone (h10_a), or on its pair where a
+    // component stayed indeterminate.
+    let first_hinge = satellite::hinge_name("a", 1, 0);
+    let ref_hinge = joint_on_panel(reference, &first_hinge, "panel1_a");
     let ref_pair = pair_on_panel(reference, "a", 1);
     let metric = |run: &Run| -> (f64, f64) {
         let y = yaw(run);
+        let h = joint_on_panel(run, &first_hinge, "panel1_a");
         let p = pair_on_panel(run, "a", 1);
         let mut e = 0.0f64;
         for &c in &chosen {
-            let a: Vec<f64> = p.iter().map(|x| x[c]).collect();
-            let b: Vec<f64> = ref_pair.iter().map(|x| x[c]).collect();
+            let determinate = ref_hinge.iter().all(|x| x[c].is_finite());
+            let (mine, theirs) = if determinate {
+                (&h, &ref_hinge)
+            } else {
+                (&p, &ref_pair)
+            };
+            let a: Vec<f64> = mine.iter().map(|x| x[c]).collect();
+            let b: Vec<f64> = theirs.iter().map(|x| x[c]).collect();
             e = e.max(rel_diff(&a, &b));
         }
         (e, rel_diff(&y, &ref_yaw))
     };
     let conv_rows: Vec<(usize, usize, f64, f64, f64, usize)> = conv
         .iter()
-        .map(|(n, m, r, w)| {
+        .map(|(n, m, r)| {
             let (er, ey) = metric(r);
-            (*n, *m, er, ey, *w, r.summary.steps)
+            (*n, *m, er, ey, r.summary.wall_s, r.summary.steps)
         })
+        .collect();
+    let hinge_determinate: Vec<&str> = chosen
+        .iter()
+        .filter(|&&c| ref_hinge.iter().all(|x| x[c].is_finite()))
+        .map(|&c| COMPONENTS[c])
         .collect();
     let tol = cfg.pipeline.convergence_tolerance;
     let picked = conv_rows
@@ -708,67 +884,60 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
     });
     bar.inc(1);
 
-    // 7. Final runs: the picked set, orbit and ground test, rigid and flexible.
+    // 7. Final runs: the picked set with its static modes (the orthonormalised file),
+    // orbit and ground test, flexible and rigid.
     bar.set_message(names[6]);
     let t = Instant::now();
-    let final_modal = if picked == normal {
-        "panel_normal.modal".to_string()
-    } else {
-        format!("panel_n{picked}.modal")
-    };
-    let final_sel = selections[&picked].0.clone();
+    let final_modal = format!("{}.modal", static_file(picked));
     let final_body = conv
         .iter()
-        .position(|c| c.0 == picked)
-        .map(|k| conv[k].1)
+        .find(|c| c.0 == picked)
+        .map(|c| c.1)
         .unwrap_or(0);
-    let orbit = run_scene(
+    let final_deps = vec![out.join(&final_modal)];
+    // The flexible orbit run of the picked set is the convergence test's run of it: its
+    // results are reused, with the VTK series written from them.
+    let orbit = reuse_run(
         out,
+        &format!("orbit_s{picked}"),
         "orbit_final",
-        &satellite::scene(
-            &cfg,
-            Kind::Orbit,
-            &use_modal(&final_modal, &final_sel, true),
-            end_time,
-        ),
+        &satellite::scene(&cfg, Kind::Orbit, &with_static(&final_modal), end_time),
         Some(&out.join("vtk/deployment")),
         names[6],
-        &[out.join(&final_modal)],
+        &final_deps,
         &mut cache,
     )?;
-    let mut ground = Vec::new();
+    check_latches(&orbit, names[6], end_time)?;
+    let mut jobs = Vec::new();
+    let mut tags = Vec::new();
     for &len in &cfg.ground_test.cable_lengths {
         let k = Kind::Ground { cable_length: len };
         let tag = format!("{:.0}m", len * 0.0254);
-        let flex = run_scene(
-            out,
-            &format!("ground_{tag}"),
-            &satellite::scene(
-                &cfg,
-                k,
-                &use_modal(&final_modal, &final_sel, true),
-                end_time,
-            ),
-            None,
-            names[6],
-            &[out.join(&final_modal)],
-            &mut cache,
-        )?;
-        check_latches(&flex, names[6], end_time)?;
-        let rig = run_scene(
-            out,
-            &format!("ground_{tag}_rigid"),
-            &satellite::scene(
+        jobs.push(Job {
+            name: format!("ground_{tag}"),
+            text: satellite::scene(&cfg, k, &with_static(&final_modal), end_time),
+            vtk: None,
+            deps: final_deps.clone(),
+        });
+        jobs.push(Job {
+            name: format!("ground_{tag}_rigid"),
+            text: satellite::scene(
                 &cfg,
                 k,
                 &use_modal(&final_modal, "\"all\"", false),
                 end_time,
             ),
-            None,
-            names[6],
-            &[out.join(&final_modal)],
-            &mut cache,
-        )?;
+            vtk: None,
+            deps: final_deps.clone(),
+        });
+        tags.push((len, tag));
+    }
+    let mut finals = run_jobs(out, jobs, names[6], &mut cache)?.into_iter();
+    let mut ground = Vec::new();
+    for (len, tag) in tags {
+        let flex = finals.next().expect("ground run");
+        check_latches(&flex, names[6], end_time)?;
+        let rig = finals.next().expect("rigid ground run");
         ground.push((len, tag, flex, rig));
     }
     stages.push(Stage {
@@ -801,7 +970,7 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
         ));
     }
     md.push_str("\nThe paper reports panel modes at 53.0 and 61.5 Hz without the panel's size, hinge positions or boundary conditions. With the reading of Table A1 stated in the README (skin moduli in MPa, core shear moduli in lb/in^2) and the panel held at its four hinge nodes, this model's frequencies are the ones above; nothing was tuned towards the paper's.\n\n");
-    md.push_str(&format!("## 2. Modal body, normal modes\n\n{} fixed-interface modes, {:.3} to {:.3} Hz; panel mass {:.5} lbf s^2/in ({:.2} lb). The multibody runs keep the modes at or below {cutoff} Hz (`[pipeline] frequency_cutoff`): {} of the normal modes are left out here.\n\n", normal_body.modes.len(), normal_body.modes[0].frequency_hz, normal_body.modes.last().unwrap().frequency_hz, panel_mass, panel_mass * satellite::G, normal_cut));
+    md.push_str(&format!("## 2. Modal body, normal modes\n\n{} fixed-interface modes, {:.3} to {:.3} Hz; panel mass {:.5} lbf s^2/in ({:.2} lb). The normal-modes run of stage 4 (explicit dopri5, whose step the highest mode bounds) keeps the modes at or below {cutoff} Hz (`[pipeline] frequency_cutoff`): {} of the normal modes are left out there. The runs with static modes (stages 6 and 7) keep every mode.\n\n", normal_body.modes.len(), normal_body.modes[0].frequency_hz, normal_body.modes.last().unwrap().frequency_hz, panel_mass, panel_mass * satellite::G, normal_cut));
     md.push_str("## 3. Rigid run\n\n");
     md.push_str(&format!("{} redundant hinge equations: {}.\n\nIndeterminate reactions (reported NaN in results.csv; each pair's total, `J1+J2.*`, is determinate): {}.\n\n{} steps, {:.2} s, {} latch events.\n\n", rigid.summary.redundant_constraints.len(), rigid.summary.redundant_constraints.join(", "), rigid.summary.indeterminate_joints.join(", "), rigid.summary.steps, rigid.summary.wall_s, rigid.summary.events.len()));
     md.push_str("## 4. Normal-modes run\n\n");
@@ -835,27 +1004,40 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
             ));
         }
     }
-    md.push_str(&format!("\nThe `[[static_mode]]` tables are in `panel_static.body.toml`, the modal file `panel_static.modal`. In the floating frame the rigid-body motions these cases span (a unit at all four nodes is a translation) are removed by the orthonormalisation: {} cases leave {} static modes beside the {normal} normal ones; the stiffest reaches {static_max_hz:.0} Hz.\n\n**Not simulated yet.** The static modes do not enter the convergence test and final runs below: the in-plane ones of this thin-skin panel reach kHz, so the explicit integrator needs about 1e5 steps per simulated second, SDIRK2 with its finite-difference Jacobian failed its Newton iteration on this scene, and keeping only the static modes under the frequency cutoff leaves the hinge equations nearly dependent (a singular Schur complement). The runs below therefore use normal modes only: each hinge pair's total reaction (`J1+J2.*`) is determinate, the split between its two hinges is reported as indeterminate.\n\n", cases.len(), static_kept));
-    md.push_str("## 6. Convergence on the number of normal modes\n\nNormal modes only (see above). Error against the largest set: hinge-pair total reaction (chosen components, pair h10_a+h11_a on panel1_a) and main-body yaw, max difference over the run relative to the reference's peak.\n\n| normal modes | modes in the file | simulated (<= cutoff) | reaction error | yaw error | steps | wall s |\n|---:|---:|---:|---:|---:|---:|---:|\n");
+    md.push_str(&format!("\nThe `[[static_mode]]` tables are in `panel_static.body.toml`, the modal file `panel_static.modal`. In the floating frame the rigid-body motions these cases span (a unit at all four nodes is a translation) are removed by the orthonormalisation: {} cases leave {} static modes beside the {normal} normal ones; the stiffest reaches {static_max_hz:.0} Hz.\n\nThese runs (stages 6 and 7) use `integrator = \"sdirk2\"` with `adaptive = true` (rtol {:e}, atol {:e}, max_step {} s; `[pipeline] static_*`): the static modes are too stiff for the explicit method (about 1e5 steps per simulated second), and the L-stable implicit method damps what its step does not resolve. With them the hinge equations of each panel are no longer redundant in {}: each hinge's reaction in those components is determinate, not only its pair's. The components without a static mode stay indeterminate (NaN in `results.csv`, listed in `summary.json`).\n\n", cases.len(), static_kept, implicit.rtol, implicit.atol, implicit.max_step, if hinge_determinate.is_empty() { "no component".to_string() } else { hinge_determinate.join(", ") }));
+    md.push_str("## 6. Convergence on the number of normal modes\n\nEach set with the chosen static modes, orthonormalised together (the paper's step 5). Error against the largest set: the reaction of the first hinge h10_a on panel1_a in the chosen components (its pair h10_a+h11_a where a component stays indeterminate), and the main-body yaw; max difference over the run relative to the reference's peak. Wall time: the simulation alone.\n\n| normal modes | static modes | modes simulated | reaction error | yaw error | steps | wall s |\n|---:|---:|---:|---:|---:|---:|---:|\n");
     for r in &conv_rows {
         md.push_str(&format!(
             "| {} | {} | {} | {:.3e} | {:.3e} | {} | {:.2} |\n",
-            r.0, selections[&r.0].2, r.1, r.2, r.3, r.5, r.4
+            r.0,
+            r.1.saturating_sub(r.0),
+            r.1,
+            r.2,
+            r.3,
+            r.5,
+            r.4
         ));
     }
-    md.push_str(&format!("\nPicked: {picked} normal modes ({final_body} simulated), the smallest set within {:.0}% of the reference in both.\n\n", tol * 100.0));
-    md.push_str("## 7. Final runs\n\n| run | steps | wall s | latch events | redundant equations | max violation | peak pair reaction X on panel1_a lbf | final yaw deg |\n|---|---:|---:|---:|---:|---:|---:|---:|\n");
+    md.push_str(&format!("\nPicked: {picked} normal modes with the static modes ({final_body} modes simulated per panel, `{final_modal}`), the smallest set within {:.0}% of the reference in both.\n\n", tol * 100.0));
+    md.push_str("## 7. Final runs\n\nFlexible runs: the picked set with its static modes; rigid runs: the same file with `flexibility = false`. The hinge h10_a alone is indeterminate on rigid panels (shown as NaN).\n\n| run | steps | wall s | latch events | redundant equations | max violation | peak pair reaction X on panel1_a lbf | peak h10_a reaction X lbf | final yaw deg |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     let mut row = |name: &str, r: &Run| {
         let p = pair_on_panel(r, "a", 1);
+        let h = joint_on_panel(r, &first_hinge, "panel1_a");
+        let hx: Vec<f64> = h.iter().map(|x| x[0]).collect();
         let y = yaw(r);
         md.push_str(&format!(
-            "| {name} | {} | {:.2} | {} | {} | {:.1e} | {:.3e} | {:.4} |\n",
+            "| {name} | {} | {:.2} | {} | {} | {:.1e} | {:.3e} | {} | {:.4} |\n",
             r.summary.steps,
             r.summary.wall_s,
             r.summary.events.len(),
             r.summary.redundant_constraints.len(),
             r.summary.max_constraint_violation,
             peak(&p.iter().map(|x| x[0]).collect::<Vec<_>>()),
+            if hx.iter().all(|v| v.is_finite()) {
+                format!("{:.3e}", peak(&hx))
+            } else {
+                "NaN".to_string()
+            },
             y.last().copied().unwrap_or(f64::NAN)
         ));
     };
@@ -884,21 +1066,30 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
     ] {
         let pr = pair_on_panel(&rigid, "a", 1);
         let pf = pair_on_panel(&orbit, "a", 1);
+        let hf = joint_on_panel(&orbit, &first_hinge, "panel1_a");
+        let mut series = vec![
+            Series {
+                label: "pair, rigid".into(),
+                points: ts(&rigid, &pr.iter().map(|x| x[c]).collect::<Vec<_>>()),
+            },
+            Series {
+                label: "pair, flexible".into(),
+                points: ts(&orbit, &pf.iter().map(|x| x[c]).collect::<Vec<_>>()),
+            },
+        ];
+        // The single hinge where the static modes make it determinate.
+        if hf.iter().all(|x| x[c].is_finite()) {
+            series.push(Series {
+                label: "h10_a alone, flexible".into(),
+                points: ts(&orbit, &hf.iter().map(|x| x[c]).collect::<Vec<_>>()),
+            });
+        }
         lines(
             &out.join(file),
-            &format!("Hinge pair h10_a+h11_a on panel1_a: {label}"),
+            &format!("First hinges on panel1_a (pair h10_a+h11_a): {label}"),
             "time [s]",
             label,
-            &[
-                Series {
-                    label: "rigid".into(),
-                    points: ts(&rigid, &pr.iter().map(|x| x[c]).collect::<Vec<_>>()),
-                },
-                Series {
-                    label: "flexible".into(),
-                    points: ts(&orbit, &pf.iter().map(|x| x[c]).collect::<Vec<_>>()),
-                },
-            ],
+            &series,
             &events,
         )?;
     }
@@ -967,7 +1158,7 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
     }
     loglog(
         &out.join("convergence.png"),
-        "Convergence on the number of normal modes",
+        "Convergence on the number of normal modes (with static modes)",
         "normal modes per panel",
         "error vs largest set (reaction, yaw)",
         &[

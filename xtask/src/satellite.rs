@@ -97,6 +97,29 @@ pub struct PipelineSettings {
     pub convergence_modes: Vec<usize>,
     pub convergence_tolerance: f64,
     pub frequency_cutoff: f64,
+    /// The runs with static modes (stages 6 and 7): sdirk2 with error control.
+    #[serde(default = "default_static_tol")]
+    pub static_rtol: f64,
+    #[serde(default = "default_static_tol")]
+    pub static_atol: f64,
+    #[serde(default = "default_static_max_step")]
+    pub static_max_step: f64,
+}
+
+fn default_static_tol() -> f64 {
+    1e-4
+}
+fn default_static_max_step() -> f64 {
+    0.01
+}
+
+/// Integrator settings of a run with stiff (static) modes: `integrator = "sdirk2"`,
+/// `adaptive = true`.
+#[derive(Clone, Copy, Debug)]
+pub struct Implicit {
+    pub rtol: f64,
+    pub atol: f64,
+    pub max_step: f64,
 }
 
 /// Gravity, in/s^2.
@@ -177,6 +200,9 @@ pub struct PanelUse {
     pub modes: String,
     /// false: the `flexibility = false` effect (rigid panels of the same mass properties).
     pub flexible: bool,
+    /// Some: integrate with the error-controlled implicit method (static modes), else
+    /// with dopri5 at `[simulation]`'s tolerances.
+    pub implicit: Option<Implicit>,
     /// The panel's mass (for the cable pretension of the ground test).
     pub mass: f64,
     /// FE x of the root (R1, R2) and tip (R3, R4) hinge nodes (the fittings' centroids):
@@ -222,12 +248,23 @@ pub fn hinge_name(wing: &str, k: usize, h: usize) -> String {
 pub fn scene(c: &Config, kind: Kind, p: &PanelUse, end_time: f64) -> String {
     let z = Vector3::z();
     let ground = matches!(kind, Kind::Ground { .. });
+    let (integrator, rtol, atol, max_step) = match p.implicit {
+        Some(i) => (
+            "integrator = \"sdirk2\"\nadaptive = true\n",
+            i.rtol,
+            i.atol,
+            i.max_step,
+        ),
+        None => (
+            "",
+            c.simulation.rtol,
+            c.simulation.atol,
+            c.simulation.output_step,
+        ),
+    };
     let mut s = format!(
-        "units = \"{}\"\n[simulation]\nend_time = {end_time}\noutput_step = {}\nrtol = {:e}\natol = {:e}\nmax_step = {}\n[effects]\nflexibility = {}\n{}",
+        "units = \"{}\"\n[simulation]\nend_time = {end_time}\noutput_step = {}\n{integrator}rtol = {rtol:e}\natol = {atol:e}\nmax_step = {max_step}\n[effects]\nflexibility = {}\n{}",
         c.units,
-        c.simulation.output_step,
-        c.simulation.rtol,
-        c.simulation.atol,
         c.simulation.output_step,
         p.flexible,
         if ground { format!("gravity = [0.0, 0.0, {}]\n", -G) } else { String::new() }

@@ -524,6 +524,7 @@ fn modes_study(dir: &Path, quick: bool) -> AnyResult<String> {
             modal: format!("panel_n{n}.modal"),
             modes: sel,
             flexible: true,
+            implicit: None,
             mass: body.invariants.mass,
             root_x: root("R1"),
             tip_x: root("R3"),

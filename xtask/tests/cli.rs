@@ -208,6 +208,7 @@ fn pipeline_runs_the_papers_procedure_end_to_end_on_a_coarse_variant() {
         "30 redundant hinge equations",
         "Indeterminate reactions",
         "Chosen components: X, Z",
+        "no longer redundant in X, Z",
         "Picked:",
         "ground test 12m, flexible",
         "ground test 18m, rigid",
@@ -240,7 +241,6 @@ fn pipeline_runs_the_papers_procedure_end_to_end_on_a_coarse_variant() {
                 .unwrap()
                 .contains("[[static_mode]]")
     );
-    // The orbit run: angular momentum stays zero (it starts at rest, nothing external).
     let csv = std::fs::read_to_string(dir.join("runs/orbit_final/results.csv")).unwrap();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     let col = |name: &str| -> Vec<f64> {
@@ -250,12 +250,50 @@ fn pipeline_runs_the_papers_procedure_end_to_end_on_a_coarse_variant() {
             .map(|l| l.split(',').nth(k).unwrap().parse().unwrap())
             .collect()
     };
-    let wz = col("main.wz");
-    let scale = 1679.0 * wz.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    assert!(scale > 0.0, "the main body turns");
-    for c in ["momentum.hx", "momentum.hy", "momentum.hz"] {
-        let h = col(c).iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        assert!(h < 1e-6 * scale, "{c} reaches {h:e} (scale {scale:e})");
+    // With the static modes the split between the coaxial hinges is determinate in the
+    // span direction: each hinge's force is a number, and the two add up to the pair's
+    // total (an equivalence: the group total is summed from the same multipliers).
+    let (h0, h1, pair) = (col("h10_a.fx"), col("h11_a.fx"), col("h10_a+h11_a.fx"));
+    let peak = pair.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(peak > 0.0);
+    for i in 0..pair.len() {
+        assert!(
+            h0[i].is_finite() && h1[i].is_finite(),
+            "row {i}: indeterminate"
+        );
+        assert!(
+            (h0[i] + h1[i] - pair[i]).abs() <= 1e-9 * peak,
+            "row {i}: {} + {} vs {}",
+            h0[i],
+            h1[i],
+            pair[i]
+        );
+    }
+    // Angular momentum stays zero to within the integration error. It is quadratic in
+    // the state, so no Runge-Kutta method keeps it exactly: its drift is a local-error
+    // effect bounded by the tolerance. The normal-modes run (dopri5, rtol 1e-6) must keep
+    // it to 1e-6 of its scale (I_zz max |w_z|), the final run with static modes (sdirk2,
+    // rtol 1e-4 from satellite.toml) to 10 x its rtol.
+    for (run, bound) in [("orbit_normal", 1e-6), ("orbit_final", 10.0 * 1e-4)] {
+        let csv = std::fs::read_to_string(dir.join(format!("runs/{run}/results.csv"))).unwrap();
+        let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        let col = |name: &str| -> Vec<f64> {
+            let k = header.iter().position(|c| *c == name).unwrap();
+            csv.lines()
+                .skip(1)
+                .map(|l| l.split(',').nth(k).unwrap().parse().unwrap())
+                .collect()
+        };
+        let wz = col("main.wz");
+        let scale = 1679.0 * wz.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(scale > 0.0, "{run}: the main body turns");
+        for c in ["momentum.hx", "momentum.hy", "momentum.hz"] {
+            let h = col(c).iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            assert!(
+                h < bound * scale,
+                "{run}: {c} reaches {h:e} (scale {scale:e})"
+            );
+        }
     }
     let summary: Value = serde_json::from_str(
         &std::fs::read_to_string(dir.join("runs/orbit_final/summary.json")).unwrap(),

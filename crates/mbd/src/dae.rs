@@ -15,7 +15,7 @@
 //! reported indeterminate). Every buffer lives in [`Workspace`]: an evaluation allocates
 //! nothing.
 
-use crate::flexible::inertia::{self, FlexWork};
+use crate::flexible::inertia::{self, dot, FlexWork};
 use crate::flexible::FlexibleBody;
 use crate::force;
 use crate::joint;
@@ -131,6 +131,8 @@ pub struct Workspace {
     pub q: Vec<f64>,
     /// M^-1 Phi_q^T on the active rows.
     pub minv_phit: Mat<f64>,
+    /// The active rows of `phi_q` as columns (n x rows), on their bodies' DOFs.
+    pub phi_rows: Mat<f64>,
     pub schur: Mat<f64>,
     pub rhs: Mat<f64>,
     /// The Schur complement column-major (leading dimension m) and its right-hand side.
@@ -192,6 +194,7 @@ impl Workspace {
             phi_q: Mat::zeros(rows, n),
             q: vec![0.0; n],
             minv_phit: Mat::zeros(n, rows),
+            phi_rows: Mat::zeros(n, rows),
             schur: Mat::zeros(rows, rows),
             rhs: Mat::zeros(rows, 1),
             schur_small: vec![0.0; rows * rows],
@@ -346,30 +349,47 @@ fn solve_accelerations(
             &mut ws.flex,
             ws.minv_phit.as_mut(),
         );
+        // The active rows' gradients as contiguous columns (phi_q is row-strided), on
+        // their bodies' DOFs only: every product below is a dot of contiguous slices.
+        for (r, &row) in ws.active[..m].iter().enumerate() {
+            let br = ws.row_bodies[row];
+            let col = ws.phi_rows.col_as_slice_mut(r);
+            for &b in br.iter().filter(|&&b| b != usize::MAX) {
+                let (rigid, modal) = model.body_dofs(b);
+                for d in rigid.chain(modal) {
+                    col[d] = ws.phi_q[(row, d)];
+                }
+            }
+        }
+        let v = &y[l.vel0()..];
         for (r, &row) in ws.active[..m].iter().enumerate() {
             let mut phidot = ws.phi_t[row];
             let mut pq = 0.0;
             let br = ws.row_bodies[row];
+            let pr = ws.phi_rows.col_as_slice(r);
+            let xr = ws.minv_phit.col_as_slice(r);
             for &b in br.iter().filter(|&&b| b != usize::MAX) {
                 let (rigid, modal) = model.body_dofs(b);
-                for d in rigid.chain(modal) {
-                    phidot += ws.phi_q[(row, d)] * y[l.vel0() + d];
-                    pq += ws.minv_phit[(d, r)] * ws.q[d];
+                for range in [rigid, modal] {
+                    phidot += dot(&pr[range.clone()], &v[range.clone()]);
+                    pq += dot(&xr[range.clone()], &ws.q[range]);
                 }
             }
-            for (c, &col) in ws.active[..m].iter().enumerate() {
+            // The Schur complement is symmetric: the lower triangle, mirrored.
+            for (c, &col) in ws.active[..=r].iter().enumerate() {
                 let bc = ws.row_bodies[col];
+                let xc = ws.minv_phit.col_as_slice(c);
                 let mut sum = 0.0;
                 for &b in br
                     .iter()
                     .filter(|&&b| b != usize::MAX && (b == bc[0] || b == bc[1]))
                 {
                     let (rigid, modal) = model.body_dofs(b);
-                    for d in rigid.chain(modal) {
-                        sum += ws.phi_q[(row, d)] * ws.minv_phit[(d, c)];
-                    }
+                    sum += dot(&pr[rigid.clone()], &xc[rigid]);
+                    sum += dot(&pr[modal.clone()], &xc[modal]);
                 }
                 ws.schur_small[c * m + r] = sum;
+                ws.schur_small[r * m + c] = sum;
             }
             let gamma =
                 ws.gamma[row] - 2.0 * baum.alpha * phidot - baum.beta * baum.beta * ws.phi[row];
@@ -377,7 +397,7 @@ fn solve_accelerations(
         }
         if m <= SMALL_SCHUR {
             if !crate::dense::cholesky_in_place(&mut ws.schur_small[..m * m], m) {
-                ws.failure = Some(format!("singular constraint Jacobian ({m} independent equations at set-up; a special configuration or nearly dependent equations)"));
+                ws.failure = Some(format!("singular constraint Jacobian ({m} independent equations in use; a special configuration or nearly dependent equations)"));
                 return false;
             }
             crate::dense::prepare_solve(&mut ws.schur_small[..m * m], m);
@@ -387,7 +407,7 @@ fn solve_accelerations(
             }
         } else if !solve_schur_faer(ws, m) {
             ws.failure = Some(format!(
-                "singular constraint Jacobian ({m} independent equations at set-up)"
+                "singular constraint Jacobian ({m} independent equations in use)"
             ));
             return false;
         }
@@ -489,8 +509,14 @@ fn accelerations_from_multipliers(model: &Model, dy: &mut [f64], ws: &mut Worksp
 use faer::reborrow::*;
 
 /// A row whose part independent of the earlier rows (mass-scaled) is below this fraction
-/// of its norm counts as dependent.
-const RANK_TOL: f64 = 1e-9;
+/// of its norm counts as dependent. A row independent by a fraction `e` puts a pivot of
+/// about `e^2` (relative) into the Schur complement, so its multiplier carries roundoff
+/// amplified by `1 / e^2`: 1e-8 of the reaction at this tolerance, while below ~1e-8 the
+/// Cholesky factor breaks down. Coaxial hinges on a deformed flexible panel are such a
+/// case: the hinge nodes' small deflection across the axis makes the rows along the axis
+/// "independent" by 1e-6 to 1e-5, which says nothing about how the structure splits that
+/// load (no mode deforms the panel along the axis there).
+const RANK_TOL: f64 = 1e-4;
 
 /// Chooses the independent constraint rows among `candidates` by Gram-Schmidt on the rows
 /// of `Phi_q M^-1/2` (earlier rows win); returns (independent, dependent).
@@ -673,8 +699,7 @@ pub fn update_flexible_mass(model: &Model, y: &[f64], ws: &mut Workspace) -> boo
         let (eta, _) = l.modal(y, fb);
         let fw = &mut ws.flex[fi];
         fw.rotation = rotation(&quat(y, l.p(fb.body)).normalize());
-        fw.s = inertia::first_moment(fb, eta);
-        fw.j = inertia::inertia(fb, eta);
+        fw.prepare(fb, eta, None);
         ok &= fw.factor(fb, eta);
     }
     ok
@@ -696,11 +721,19 @@ fn flexible_terms(model: &Model, y: &[f64], ws: &mut Workspace) -> Option<f64> {
         let c0 = 6 * nb + fb.eta0;
         let q_eta = &mut ws.q[c0..c0 + fb.modes()];
         let fw = &mut ws.flex[fi];
-        fw.s = inertia::first_moment(fb, eta);
-        fw.j = inertia::inertia(fb, eta);
+        fw.prepare(fb, eta, Some(eta_dot));
         fw.rotation = a;
         inertia::add_quadratic_velocity_forces(
-            fb, eta, eta_dot, &w, &fw.s, &fw.j, &mut q_r, &mut q_w, q_eta,
+            fb,
+            eta,
+            eta_dot,
+            &w,
+            &fw.s,
+            &fw.j,
+            fw.terms.as_ref(),
+            &mut q_r,
+            &mut q_w,
+            q_eta,
         );
         for a in 0..fb.modes() {
             let fd = fb.damping[a] * eta_dot[a];

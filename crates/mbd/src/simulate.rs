@@ -21,6 +21,8 @@ pub struct Settings {
     pub atol: f64,
     pub max_step: f64,
     pub projection: bool,
+    /// sdirk2: error-controlled step instead of the fixed `max_step`.
+    pub adaptive: bool,
 }
 
 impl Settings {
@@ -34,6 +36,7 @@ impl Settings {
             atol: s.atol,
             max_step: s.max_step.unwrap_or(s.output_step),
             projection: s.projection,
+            adaptive: s.adaptive,
         }
     }
 }
@@ -54,6 +57,10 @@ pub struct Summary {
     pub steps: usize,
     pub rejected_steps: usize,
     pub evaluations: usize,
+    /// Finite-difference Jacobians formed (sdirk2; each costs one evaluation per
+    /// position and velocity).
+    #[serde(default)]
+    pub jacobians: usize,
     pub wall_s: f64,
     pub redundant_constraints: Vec<String>,
     pub indeterminate_joints: Vec<String>,
@@ -89,8 +96,16 @@ impl System for Sys<'_> {
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> bool {
         dae::derivative(self.model, t, y, dy, self.ws)
     }
+    /// y = (positions, velocities, dissipated energy): the positions' rates are the
+    /// velocities through the Euler-parameter map, the dissipated energy a quadrature.
+    fn second_order(&self) -> Option<(usize, usize)> {
+        let l = &self.ws.layout;
+        Some((l.vel0(), l.dissipated() - l.vel0()))
+    }
 }
 
+// One per run, never in a collection: the size difference of the variants costs nothing.
+#[allow(clippy::large_enum_variant)]
 enum Integrator {
     Dopri(Dopri5),
     Sdirk(Sdirk2),
@@ -116,8 +131,9 @@ impl Integrator {
         }
     }
     fn reset(&mut self) {
-        if let Self::Dopri(d) = self {
-            d.reset();
+        match self {
+            Self::Dopri(d) => d.reset(),
+            Self::Sdirk(s) => s.reset(),
         }
     }
     fn stats(&self) -> Stats {
@@ -486,7 +502,14 @@ pub fn run_until(
         }
     }
     let mut integ = match settings.integrator.as_str() {
-        "sdirk2" => Integrator::Sdirk(Sdirk2::new(y.len(), settings.max_step)),
+        "sdirk2" => Integrator::Sdirk(Sdirk2::new(
+            y.len(),
+            settings.max_step,
+            settings.rtol,
+            settings.atol,
+            settings.adaptive,
+            Sys { model, ws: &mut ws }.second_order(),
+        )),
         _ => Integrator::Dopri(Dopri5::new(
             y.len(),
             settings.rtol,
@@ -503,6 +526,7 @@ pub fn run_until(
         steps: 0,
         rejected_steps: 0,
         evaluations: 0,
+        jacobians: 0,
         wall_s: 0.0,
         redundant_constraints: redundant,
         indeterminate_joints: indeterminate
@@ -791,6 +815,7 @@ pub fn run_until(
     summary.steps = stats.steps;
     summary.rejected_steps = stats.rejected_steps;
     summary.evaluations = stats.evaluations;
+    summary.jacobians = stats.jacobians;
     summary.energy_final = out[energy_col] + out[energy_col + 1];
     summary.wall_s = wall.elapsed().as_secs_f64();
     if model.gravity.is_some() {

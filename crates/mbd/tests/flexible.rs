@@ -754,3 +754,63 @@ fn the_flexible_pendulum_follows_the_planar_lagrange_equations() {
     }
     assert!(q_scale > 1e-4, "the panel bends ({q_scale:e})");
 }
+
+#[test]
+fn the_per_evaluation_fast_paths_equal_the_term_by_term_equations() {
+    // The evaluation solves M(eta) through its 6 x 6 frame Schur complement and takes
+    // the second-order sums from per-state contractions. Reference: the same equations
+    // term by term (inertia(), the loops of add_quadratic_velocity_forces without
+    // contractions) and the full (6 + n) mass matrix of mass_matrix(), multiplied back.
+    // General values, a deformed and spinning body.
+    let dir = temp_dir("fastpaths");
+    let file = make_modal(&dir, "free", &plate_model(0.004, 7e10, ""), &free_body());
+    let n = file.modes.len();
+    let sel = mbd::flexible::ModeSelection {
+        modes: None,
+        damping_ratio: None,
+        second_order: true,
+    };
+    let fb = mbd::flexible::FlexibleBody::from_modal("free", 0, 0, &file, &sel, "test").unwrap();
+    let eta: Vec<f64> = (0..n)
+        .map(|a| 0.02 * (a as f64 * 1.7 + 0.3).sin())
+        .collect();
+    let etad: Vec<f64> = (0..n).map(|a| 0.5 * (a as f64 * 0.6 + 1.1).cos()).collect();
+    let w = nalgebra::Vector3::new(0.7, -1.3, 2.1);
+    let mut fw = mbd::flexible::inertia::FlexWork::new(&fb);
+    fw.prepare(&fb, &eta, Some(&etad));
+    let j_ref = mbd::flexible::inertia::inertia(&fb, &eta);
+    assert!(
+        (fw.j - j_ref).norm() < 1e-13 * j_ref.norm(),
+        "J {} vs {}",
+        fw.j,
+        j_ref
+    );
+    let forces = |terms: Option<&mbd::flexible::inertia::SecondOrderTerms>| {
+        let (mut qr, mut qw) = (nalgebra::Vector3::zeros(), nalgebra::Vector3::zeros());
+        let mut qe = vec![0.0; n];
+        mbd::flexible::inertia::add_quadratic_velocity_forces(
+            &fb, &eta, &etad, &w, &fw.s, &fw.j, terms, &mut qr, &mut qw, &mut qe,
+        );
+        (qr, qw, qe)
+    };
+    let (r1, w1, e1) = forces(fw.terms.as_ref());
+    let (r0, w0, e0) = forces(None);
+    let scale = e0.iter().fold(w0.norm(), |m, v| m.max(v.abs()));
+    assert!((r1 - r0).norm() <= 1e-12 * r0.norm().max(1e-300));
+    assert!((w1 - w0).norm() <= 1e-12 * scale, "{w1} vs {w0}");
+    for a in 0..n {
+        assert!((e1[a] - e0[a]).abs() <= 1e-12 * scale, "mode {a}");
+    }
+    // M^-1 b through the Schur complement, times the full M, gives b back.
+    assert!(fw.factor(&fb, &eta));
+    let dim = 6 + n;
+    let mut m = vec![0.0; dim * dim];
+    mbd::flexible::inertia::mass_matrix(&fb, &eta, &fw.s, &fw.j, &mut m);
+    let b: Vec<f64> = (0..dim).map(|i| (i as f64 * 0.37 + 0.2).sin()).collect();
+    fw.rhs.copy_from_slice(&b);
+    fw.solve_rhs();
+    for r in 0..dim {
+        let mx: f64 = (0..dim).map(|c| m[c * dim + r] * fw.rhs[c]).sum();
+        assert!((mx - b[r]).abs() < 1e-10, "row {r}: {mx} vs {}", b[r]);
+    }
+}

@@ -29,15 +29,89 @@
 //! energy, so the body conserves energy and momentum. Leaving out second-order coupling
 //! drops exactly the terms quadratic in the deformation (`S_ab`), again consistently.
 
-use super::FlexibleBody;
+use super::{FlexibleBody, SecondOrder};
 use crate::kinematics::skew;
 use nalgebra::{Matrix3, Vector3};
 
+/// The contractions of the second-order invariants with the current `eta` and
+/// `eta_dot`, computed once per evaluation (15 mat-vecs of n x n, `15 n^2` flops): every
+/// second-order term of M(eta) and of the quadratic-velocity forces is then `O(n)`.
+///
+/// `t[(3 k + l) n + a] = sum_b S_ab[(k, l)] eta_b`, `u[k n + a] = sum_b (integral rho
+/// Phi_b x Phi_a)_k eta_b` (the eta part of `M_we[:, a]`), `v` the same with `eta_dot`.
+pub struct SecondOrderTerms {
+    pub t: Vec<f64>,
+    pub u: Vec<f64>,
+    pub v: Vec<f64>,
+}
+
+impl SecondOrderTerms {
+    pub fn new(n: usize) -> Self {
+        Self {
+            t: vec![0.0; 9 * n],
+            u: vec![0.0; 3 * n],
+            v: vec![0.0; 3 * n],
+        }
+    }
+
+    /// Contractions at `eta` (and `eta_dot` if given; `v` is left as it was otherwise).
+    pub fn update(&mut self, so: &SecondOrder, eta: &[f64], eta_dot: Option<&[f64]>) {
+        let n = eta.len();
+        for (row, t) in so.s_kl.chunks_exact(n).zip(self.t.iter_mut()) {
+            *t = dot(row, eta);
+        }
+        for (row, u) in so.cross_k.chunks_exact(n).zip(self.u.iter_mut()) {
+            *u = dot(row, eta);
+        }
+        if let Some(ed) = eta_dot {
+            for (row, v) in so.cross_k.chunks_exact(n).zip(self.v.iter_mut()) {
+                *v = dot(row, ed);
+            }
+        }
+    }
+
+    /// `sum_ab x_a eta_b S_ab` (with `x = eta`: the quadratic part of J's integrand).
+    fn s_contracted(&self, x: &[f64]) -> Matrix3<f64> {
+        let n = x.len();
+        Matrix3::from_fn(|k, l| dot(x, &self.t[(3 * k + l) * n..(3 * k + l + 1) * n]))
+    }
+
+    fn u_col(&self, a: usize, n: usize) -> Vector3<f64> {
+        Vector3::new(self.u[a], self.u[n + a], self.u[2 * n + a])
+    }
+}
+
+/// `a . b` of equal-length slices (four accumulators, so it vectorises).
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    let mut sum = (acc[0] + acc[2]) + (acc[1] + acc[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        sum += x * y;
+    }
+    sum
+}
+
 /// Preallocated buffers of one flexible body: its factored mass matrix and a right-hand
-/// side, `6 + n` square.
+/// side of `6 + n` entries.
+///
+/// The modal block of `M(eta)` is the identity (unit modal mass, constant in the floating
+/// frame), so `M` is solved through its 6 x 6 Schur complement on the frame block,
+/// `S_r = M_rr - C C^T` with `C = [L_t; M_we]` (6 x n, the frame-mode coupling):
+/// `x_r = S_r^-1 (b_r - C b_e)`, `x_e = b_e - C^T x_r`. A solve is `O(n)` (12 n + 72
+/// flops) instead of the `O(n^2)` of a full factor, and `M` is positive definite exactly
+/// when `S_r` is.
 pub struct FlexWork {
-    /// The Cholesky factor of `M(eta)` at the last [`FlexWork::factor`] (column-major).
-    pub factor: Vec<f64>,
+    /// The Cholesky factor of `S_r` (6 x 6, column-major, ready for the solves).
+    pub factor: [f64; 36],
+    /// `C`, column a = the coupling of mode a with (v_B, w_B) (6 x n, column-major).
+    pub coupling: Vec<f64>,
     pub rhs: Vec<f64>,
     pub n: usize,
     pub ok: bool,
@@ -46,35 +120,109 @@ pub struct FlexWork {
     /// `S(eta)` and `J(eta)` at the last factorisation (shared with the forces).
     pub s: Vector3<f64>,
     pub j: Matrix3<f64>,
+    /// The second-order contractions at the current state (with second-order coupling).
+    pub terms: Option<SecondOrderTerms>,
 }
 
 impl FlexWork {
     pub fn new(fb: &FlexibleBody) -> Self {
         let n = 6 + fb.modes();
         Self {
-            factor: vec![0.0; n * n],
+            factor: [0.0; 36],
+            coupling: vec![0.0; 6 * fb.modes()],
             rhs: vec![0.0; n],
             n,
             ok: false,
             rotation: Matrix3::identity(),
             s: Vector3::zeros(),
             j: Matrix3::zeros(),
+            terms: fb
+                .second_order
+                .as_ref()
+                .map(|_| SecondOrderTerms::new(fb.modes())),
         }
     }
 
-    /// Forms and factors `M(eta)` (with `self.s`, `self.j` already at eta).
+    /// `S(eta)`, the second-order contractions (`eta_dot`'s too if given) and `J(eta)`
+    /// at the current state: what [`FlexWork::factor`] and the forces share.
+    pub fn prepare(&mut self, fb: &FlexibleBody, eta: &[f64], eta_dot: Option<&[f64]>) {
+        self.s = first_moment(fb, eta);
+        if let (Some(so), Some(t)) = (&fb.second_order, self.terms.as_mut()) {
+            t.update(so, eta, eta_dot);
+        }
+        self.j = inertia_first_order(fb, eta);
+        if let Some(t) = &self.terms {
+            let s2 = t.s_contracted(eta);
+            self.j += Matrix3::from_diagonal_element(s2.trace()) - s2;
+        }
+    }
+
+    /// Forms `C` and `S_r` of `M(eta)` (after [`FlexWork::prepare`] at eta) and
+    /// factors `S_r`.
     pub fn factor(&mut self, fb: &FlexibleBody, eta: &[f64]) -> bool {
-        mass_matrix(fb, eta, &self.s, &self.j, &mut self.factor);
-        self.ok = crate::dense::cholesky_in_place(&mut self.factor, self.n);
+        let m = fb.modes();
+        let st = skew(&self.s);
+        let f = &mut self.factor;
+        for c in 0..6 {
+            for r in 0..6 {
+                f[c * 6 + r] = 0.0;
+            }
+        }
+        for k in 0..3 {
+            f[k * 6 + k] = fb.mass;
+            for l in 0..3 {
+                // M_rr = [m I, -S~; S~, J] (S~^T = -S~).
+                f[(3 + l) * 6 + k] = -st[(k, l)];
+                f[k * 6 + 3 + l] = -st[(k, l)];
+                f[(3 + l) * 6 + 3 + k] = self.j[(k, l)];
+            }
+        }
+        for a in 0..m {
+            let cw = match &self.terms {
+                Some(t) => fb.lr[a] + t.u_col(a, m),
+                None => coupling_column(fb, eta, a),
+            };
+            let col = &mut self.coupling[6 * a..6 * a + 6];
+            for k in 0..3 {
+                col[k] = fb.lt[a][k];
+                col[3 + k] = cw[k];
+            }
+            // S_r -= c_a c_a^T (lower triangle; the factor reads only that).
+            for c in 0..6 {
+                for r in c..6 {
+                    f[c * 6 + r] -= col[r] * col[c];
+                }
+            }
+        }
+        self.ok = crate::dense::cholesky_in_place(f, 6);
         if self.ok {
-            crate::dense::prepare_solve(&mut self.factor, self.n);
+            crate::dense::prepare_solve(f, 6);
         }
         self.ok
     }
 
     /// `x <- M^-1 x` in the body's `(v_B, w_B, eta)` coordinates (in `self.rhs`).
     pub fn solve_rhs(&mut self) {
-        crate::dense::solve_in_place(&self.factor, self.n, &mut self.rhs);
+        let m = self.n - 6;
+        let (xr, xe) = self.rhs.split_at_mut(6);
+        // x_r = S_r^-1 (b_r - C b_e)
+        for a in 0..m {
+            let col = &self.coupling[6 * a..6 * a + 6];
+            let e = xe[a];
+            for k in 0..6 {
+                xr[k] -= col[k] * e;
+            }
+        }
+        crate::dense::solve_in_place(&self.factor, 6, xr);
+        // x_e = b_e - C^T x_r
+        for a in 0..m {
+            let col = &self.coupling[6 * a..6 * a + 6];
+            let mut d = 0.0;
+            for k in 0..6 {
+                d += col[k] * xr[k];
+            }
+            xe[a] -= d;
+        }
     }
 }
 
@@ -96,13 +244,19 @@ fn lt_times(fb: &FlexibleBody, x: &[f64]) -> Vector3<f64> {
     s
 }
 
-/// `J(eta)` about the B origin.
-pub fn inertia(fb: &FlexibleBody, eta: &[f64]) -> Matrix3<f64> {
+/// `J0 + sum_a eta_a (2 tr P_a I - P_a - P_a^T)`: J without its second-order part.
+fn inertia_first_order(fb: &FlexibleBody, eta: &[f64]) -> Matrix3<f64> {
     let mut j = fb.j0;
     for (a, e) in eta.iter().enumerate() {
         let pa = &fb.p[a];
         j += *e * (Matrix3::from_diagonal_element(2.0 * fb.p_trace[a]) - pa - pa.transpose());
     }
+    j
+}
+
+/// `J(eta)` about the B origin, term by term (the reference for [`FlexWork::prepare`]).
+pub fn inertia(fb: &FlexibleBody, eta: &[f64]) -> Matrix3<f64> {
+    let mut j = inertia_first_order(fb, eta);
     if let Some(so) = &fb.second_order {
         let n = eta.len();
         for a in 0..n {
@@ -174,10 +328,14 @@ pub fn add_quadratic_velocity_forces(
     w: &Vector3<f64>,
     s: &Vector3<f64>,
     j: &Matrix3<f64>,
+    terms: Option<&SecondOrderTerms>,
     q_r_b: &mut Vector3<f64>,
     q_w: &mut Vector3<f64>,
     q_eta: &mut [f64],
 ) {
+    if let (Some(t), Some(_)) = (terms, &fb.second_order) {
+        return add_quadratic_velocity_forces_prepared(fb, eta_dot, w, s, j, t, q_r_b, q_w, q_eta);
+    }
     let n = eta.len();
     let sd = lt_times(fb, eta_dot);
     *q_r_b -= w.cross(&w.cross(s)) + 2.0 * w.cross(&sd);
@@ -216,6 +374,47 @@ pub fn add_quadratic_velocity_forces(
                 cor += eta_dot[b] * w.dot(&so.cross[b * n + a]);
             }
         }
+        q_eta[a] -= whw - ww * tr + 2.0 * cor;
+    }
+}
+
+/// [`add_quadratic_velocity_forces`] with the second-order sums taken from `terms`
+/// (at this eta and eta_dot): `O(n)` after the contractions.
+#[allow(clippy::too_many_arguments)]
+fn add_quadratic_velocity_forces_prepared(
+    fb: &FlexibleBody,
+    eta_dot: &[f64],
+    w: &Vector3<f64>,
+    s: &Vector3<f64>,
+    j: &Matrix3<f64>,
+    terms: &SecondOrderTerms,
+    q_r_b: &mut Vector3<f64>,
+    q_w: &mut Vector3<f64>,
+    q_eta: &mut [f64],
+) {
+    let n = eta_dot.len();
+    let sd = lt_times(fb, eta_dot);
+    *q_r_b -= w.cross(&w.cross(s)) + 2.0 * w.cross(&sd);
+    let mut g = terms.s_contracted(eta_dot);
+    let mut l_rot = Vector3::zeros();
+    for a in 0..n {
+        g += eta_dot[a] * fb.p[a].transpose();
+        l_rot += fb.lr_rotary[a] * eta_dot[a];
+    }
+    *q_w -= w.cross(&(j * w)) + 2.0 * (g.trace() * w - g * w) + w.cross(&l_rot);
+    let ww = w.norm_squared();
+    let t = &terms.t;
+    let v = &terms.v;
+    for a in 0..n {
+        let pa = &fb.p[a];
+        let mut whw = w.dot(&(pa.transpose() * w));
+        for k in 0..3 {
+            for l in 0..3 {
+                whw += w[k] * w[l] * t[(3 * k + l) * n + a];
+            }
+        }
+        let tr = fb.p_trace[a] + t[a] + t[4 * n + a] + t[8 * n + a];
+        let cor = w[0] * v[a] + w[1] * v[n + a] + w[2] * v[2 * n + a];
         q_eta[a] -= whw - ww * tr + 2.0 * cor;
     }
 }

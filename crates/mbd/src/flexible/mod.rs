@@ -36,6 +36,47 @@ pub struct SecondOrder {
     pub trace: Vec<f64>,
     /// `cross[a * n + b] = integral rho Phi_a x Phi_b`.
     pub cross: Vec<Vector3<f64>>,
+    /// The same invariants as 9 + 3 contiguous n x n matrices (row-major), so the
+    /// per-evaluation contractions are mat-vecs on contiguous rows:
+    /// `s_kl[((3 k + l) n + a) n + b] = s[a n + b][(k, l)]`,
+    /// `cross_k[(k n + a) n + b] = cross[b n + a][k]`.
+    pub s_kl: Vec<f64>,
+    pub cross_k: Vec<f64>,
+}
+
+impl SecondOrder {
+    pub fn new(s: Vec<Matrix3<f64>>, n: usize) -> Self {
+        let trace: Vec<f64> = s.iter().map(|m| m.trace()).collect();
+        let cross: Vec<Vector3<f64>> = s
+            .iter()
+            .map(|m| {
+                Vector3::new(
+                    m[(1, 2)] - m[(2, 1)],
+                    m[(2, 0)] - m[(0, 2)],
+                    m[(0, 1)] - m[(1, 0)],
+                )
+            })
+            .collect();
+        let mut s_kl = vec![0.0; 9 * n * n];
+        let mut cross_k = vec![0.0; 3 * n * n];
+        for a in 0..n {
+            for b in 0..n {
+                for k in 0..3 {
+                    for l in 0..3 {
+                        s_kl[((3 * k + l) * n + a) * n + b] = s[a * n + b][(k, l)];
+                    }
+                    cross_k[(k * n + a) * n + b] = cross[b * n + a][k];
+                }
+            }
+        }
+        Self {
+            s,
+            trace,
+            cross,
+            s_kl,
+            cross_k,
+        }
+    }
 }
 
 /// What `--vtk` needs to draw the deformed mesh: nodes, quads and the active mode shapes.
@@ -155,18 +196,7 @@ impl FlexibleBody {
                     s.push(Matrix3::from_fn(|k, l| inv.mode_mode(k, l, a, b)));
                 }
             }
-            let trace = s.iter().map(|m| m.trace()).collect();
-            let cross = s
-                .iter()
-                .map(|m| {
-                    Vector3::new(
-                        m[(1, 2)] - m[(2, 1)],
-                        m[(2, 0)] - m[(0, 2)],
-                        m[(0, 1)] - m[(1, 0)],
-                    )
-                })
-                .collect();
-            SecondOrder { s, trace, cross }
+            SecondOrder::new(s, n)
         });
         let ratios: Vec<f64> = match &sel.damping_ratio {
             None => idx.iter().map(|&a| file.modes[a].damping_ratio).collect(),

@@ -4,9 +4,10 @@
 //!   `atol + rtol |y|`), FSAL, 4th-order dense output (Hairer, Norsett & Wanner,
 //!   *Solving ODEs I*, II.5 and II.6).
 //! - [`sdirk`]: a 2-stage L-stable SDIRK of order 2 (Alexander 1977), fixed step
-//!   `h = max_step`, Newton with a finite-difference Jacobian factored once per step: for
-//!   stiff scenes (stiff latches, high-frequency modes) where the explicit method's
-//!   stability limit, not accuracy, would set the step. Dense output: cubic Hermite.
+//!   `h = max_step` or error-controlled, simplified Newton with a kept finite-difference
+//!   Jacobian, reduced to the velocity unknowns: for stiff scenes (stiff latches,
+//!   high-frequency static modes) where the explicit method's stability limit, not
+//!   accuracy, would set the step. Dense output: cubic Hermite.
 
 pub mod dopri5;
 pub mod sdirk;
@@ -15,6 +16,13 @@ pub mod sdirk;
 pub trait System {
     fn dim(&self) -> usize;
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> bool;
+    /// A second-order structure `y = (q, v, x)`, returned as `(nq, nv)`: `q' = G(q) v`
+    /// with G varying slowly (kinematic rates), `v' = a(q, v)`, and trailing quadratures
+    /// x (`x' = c(q, v)`, nothing depends on x). The implicit integrator then solves its
+    /// Newton systems on the nv velocity unknowns. `None`: a general first-order system.
+    fn second_order(&self) -> Option<(usize, usize)> {
+        None
+    }
 }
 
 /// A completed step with its dense output.

@@ -57,6 +57,10 @@ pub struct SimulationSpec {
     /// Project positions and velocities onto the constraints after every step.
     #[serde(default)]
     pub projection: bool,
+    /// sdirk2 only: control the step by its embedded error estimate (rtol, atol), up to
+    /// `max_step`, instead of the fixed step `max_step`.
+    #[serde(default)]
+    pub adaptive: bool,
 }
 
 fn default_integrator() -> String {
@@ -278,6 +282,15 @@ impl Scene {
                 &c("simulation.integrator"),
                 format!(
                     "unknown integrator \"{}\"; available: dopri5, sdirk2",
+                    sim.integrator
+                ),
+            ));
+        }
+        if sim.adaptive && sim.integrator != "sdirk2" {
+            return Err(bad(
+                &c("simulation.adaptive"),
+                format!(
+                    "applies to integrator = \"sdirk2\" only (\"{}\" always controls its step)",
                     sim.integrator
                 ),
             ));
