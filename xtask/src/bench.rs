@@ -10,14 +10,18 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+/// Target free-DOF counts of `bench eigen` and `bench modes`.
+const DEFAULT_SIZES: [usize; 3] = [25_000, 100_000, 400_000];
+
 #[derive(Args, Debug)]
 pub struct BenchArgs {
-    /// Which benchmark: `eigen`, `modes`, `mbd` or `flex`.
+    /// Which benchmark: `eigen`, `modes`, `mbd`, `flex`, `deploy` or `kernels`.
     #[arg(default_value = "eigen")]
     pub name: String,
-    /// Target free-DOF counts (comma separated).
-    #[arg(long, value_delimiter = ',', default_values_t = [25_000usize, 100_000, 400_000])]
-    pub sizes: Vec<usize>,
+    /// Target free-DOF counts (comma separated); default 25000,100000,400000 (eigen,
+    /// modes) or 10000,40000,160000 (kernels).
+    #[arg(long, value_delimiter = ',')]
+    pub sizes: Option<Vec<usize>>,
     /// Modes per solve.
     #[arg(long, default_value_t = 30)]
     pub modes: usize,
@@ -51,7 +55,7 @@ dofs = [1, 2, 3, 4, 5, 6]
 }
 
 /// Mesh divisions for about `dofs` free DOFs: 6 nx (ny + 1), nx / ny = 2.2 / 1.2.
-fn divisions(dofs: usize) -> (usize, usize) {
+pub(crate) fn divisions(dofs: usize) -> (usize, usize) {
     let r = 2.2 / 1.2;
     let ny = (((dofs as f64) / (6.0 * r)).sqrt()).round().max(1.0) as usize;
     let nx = ((dofs as f64) / (6.0 * (ny as f64 + 1.0))).round().max(1.0) as usize;
@@ -64,6 +68,10 @@ pub fn run(a: BenchArgs) -> AnyResult<()> {
         "modes" => return bench_modes(&a),
         "mbd" => return bench_mbd(&a),
         "flex" => return crate::bench_flex::bench_flex(&a.out),
+        "kernels" => {
+            let sizes = a.sizes.clone().unwrap_or(vec![10_000, 40_000, 160_000]);
+            return crate::bench_kernels::bench_kernels(&a.out, &sizes, a.modes);
+        }
         "deploy" => {
             let t = crate::bench_flex::bench_deploy(&a.out)?;
             println!("{t}");
@@ -71,7 +79,7 @@ pub fn run(a: BenchArgs) -> AnyResult<()> {
         }
         other => {
             return Err(format!(
-                "unknown benchmark \"{other}\"; available: eigen, modes, mbd, flex, deploy"
+                "unknown benchmark \"{other}\"; available: eigen, modes, mbd, flex, deploy, kernels"
             )
             .into())
         }
@@ -88,7 +96,7 @@ pub fn run(a: BenchArgs) -> AnyResult<()> {
     let exe = std::env::current_exe()?;
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("bench/eigsh.py");
     let mut rows = Vec::new();
-    for &target in &a.sizes {
+    for &target in &a.sizes.clone().unwrap_or(DEFAULT_SIZES.to_vec()) {
         let (nx, ny) = divisions(target);
         let dir = a.out.join(format!("panel-{target}"));
         std::fs::create_dir_all(&dir)?;
@@ -233,7 +241,8 @@ fn fmt_opt(v: Option<f64>, p: usize) -> String {
 }
 
 /// Least-squares slope of log(y) against log(x).
-fn growth(x: &[f64], y: &[f64]) -> f64 {
+/// Least-squares slope of log y against log x: the p of y ~ x^p.
+pub(crate) fn growth(x: &[f64], y: &[f64]) -> f64 {
     let n = x.len() as f64;
     let lx: Vec<f64> = x.iter().map(|v| v.ln()).collect();
     let ly: Vec<f64> = y.iter().map(|v| v.ln()).collect();
@@ -330,12 +339,41 @@ fn find_scipy(out: &Path) -> Result<PathBuf, String> {
 }
 
 /// The modes benchmark panel: the same sandwich, free except at two hinge nodes on x = 0.
-fn hinged_panel_model(nx: usize, ny: usize) -> String {
+pub(crate) fn hinged_panel_model(nx: usize, ny: usize) -> String {
     let m = panel_model(nx, ny);
     let cut = m.find("[[fix]]").expect("panel has a fix");
     format!(
         "{}[[node_set]]\nname = \"hinge3\"\nnear = [0.0, 0.24, 0.0]\n[[node_set]]\nname = \"hinge4\"\nnear = [0.0, 0.96, 0.0]\n",
         &m[..cut]
+    )
+}
+
+/// The body file of `bench modes`: `model` (a [`hinged_panel_model`]) with interfaces
+/// R3, R4 at its hinge nodes, `modes` normal modes and 8 attachment modes (a unit in each
+/// of X, Y, Z, RX at each interface, RZ free).
+pub(crate) fn modes_body_with_static(model: &str, modes: usize) -> String {
+    let mut cases = String::new();
+    for itf in ["R3", "R4"] {
+        for q in 0..4 {
+            let row: Vec<&str> = (0..6)
+                .map(|k| {
+                    if k == q {
+                        "\"unit\""
+                    } else if k == 5 {
+                        "\"free\""
+                    } else {
+                        "\"fixed\""
+                    }
+                })
+                .collect();
+            cases.push_str(&format!(
+                "[[static_mode]]\nkind = \"attachment\"\n{itf} = [{}]\n",
+                row.join(", ")
+            ));
+        }
+    }
+    format!(
+        "model = \"{model}\"\n[[interface]]\nname = \"R3\"\nnodes = \"hinge3\"\n[[interface]]\nname = \"R4\"\nnodes = \"hinge4\"\n[normal_modes]\ncount = {modes}\n{cases}"
     )
 }
 
@@ -346,7 +384,7 @@ fn bench_modes(a: &BenchArgs) -> AnyResult<()> {
     std::fs::create_dir_all(&a.out)?;
     let exe = std::env::current_exe()?;
     let mut table = String::from("| DOF | eigen alone s | modes (30 normal + 8 static, orthonormalised, written) s | ratio | factor s | normal s | static s | orthonormalisation s | invariants s | write s | peak MiB |\n|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
-    for &target in &a.sizes {
+    for &target in &a.sizes.clone().unwrap_or(DEFAULT_SIZES.to_vec()) {
         let (nx, ny) = divisions(target);
         let dir = a.out.join(format!("modes-{target}"));
         std::fs::create_dir_all(&dir)?;
@@ -357,30 +395,7 @@ fn bench_modes(a: &BenchArgs) -> AnyResult<()> {
             hinged_panel_model(nx, ny)
         );
         write_text(&dir.join("panel-fixed.toml"), &fixed)?;
-        let mut cases = String::new();
-        for itf in ["R3", "R4"] {
-            for q in 0..4 {
-                let row: Vec<&str> = (0..6)
-                    .map(|k| {
-                        if k == q {
-                            "\"unit\""
-                        } else if k == 5 {
-                            "\"free\""
-                        } else {
-                            "\"fixed\""
-                        }
-                    })
-                    .collect();
-                cases.push_str(&format!(
-                    "[[static_mode]]\nkind = \"attachment\"\n{itf} = [{}]\n",
-                    row.join(", ")
-                ));
-            }
-        }
-        let body = format!(
-            "model = \"panel.toml\"\n[[interface]]\nname = \"R3\"\nnodes = \"hinge3\"\n[[interface]]\nname = \"R4\"\nnodes = \"hinge4\"\n[normal_modes]\ncount = {}\n{cases}",
-            a.modes
-        );
+        let body = modes_body_with_static("panel.toml", a.modes);
         write_text(&dir.join("body.toml"), &body)?;
         eprintln!("== {target} DOF target: mesh {nx} x {ny}");
         let run = |args: &[&str]| -> AnyResult<Value> {

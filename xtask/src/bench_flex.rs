@@ -29,11 +29,25 @@ density = 2700.0
 thickness = 0.005
 "#;
 
-const PANEL_BODY: &str = "model = \"panel.toml\"\n[[interface]]\nname = \"root\"\nnodes = \"x0\"\nspider = \"rigid\"\n[normal_modes]\ncount = 8\n[damping]\nratio = 0.0\n";
+/// The pendulum panel's body file with `n` fixed-interface modes at its root edge.
+fn panel_body(n: usize) -> String {
+    format!("model = \"panel.toml\"\n[[interface]]\nname = \"root\"\nnodes = \"x0\"\nspider = \"rigid\"\n[normal_modes]\ncount = {n}\n[damping]\nratio = 0.0\n")
+}
+
+/// The pendulum panel with `n` modes: `dir/panel.toml`, `panel.body.toml`, `panel.modal`.
+pub(crate) fn prepare_panel(dir: &Path, n: usize) -> AnyResult<modes::modal_file::ModalBody> {
+    std::fs::create_dir_all(dir)?;
+    write_text(&dir.join("panel.toml"), PANEL)?;
+    write_text(&dir.join("panel.body.toml"), &panel_body(n))?;
+    let spec = modes::BodySpec::from_file(dir.join("panel.body.toml"))?;
+    let body = modes::reduce(&spec)?.body;
+    modes::modal_file::codec::write(&dir.join("panel.modal"), &body)?;
+    Ok(body)
+}
 
 const T_END: f64 = 1.0;
 
-fn pendulum_scene(rtol: f64) -> String {
+pub(crate) fn pendulum_scene(rtol: f64) -> String {
     format!(
         "[simulation]\nend_time = {T_END}\noutput_step = {T_END}\nmax_step = 0.05\nrtol = {rtol:e}\natol = {:e}\n[effects]\ngravity = [0.0, 0.0, -9.81]\n[[body]]\nname = \"panel\"\nkind = \"flexible\"\nmodal = \"panel.modal\"\nposition = [0.0, 0.0, 0.0]\n[[joint]]\nname = \"hinge\"\nkind = \"revolute\"\nbody1 = \"ground\"\nbody2 = \"panel\"\ninterface2 = \"root\"\naxis = [0.0, 1.0, 0.0]\n",
         rtol * 1e-2
@@ -44,12 +58,7 @@ fn pendulum_scene(rtol: f64) -> String {
 /// nodes, the translational block of the FE mass (triplets), the modes' translations,
 /// their eigenvalues, the root and tip nodes and the scenario.
 fn prepare(dir: &Path) -> AnyResult<modes::modal_file::ModalBody> {
-    std::fs::create_dir_all(dir)?;
-    write_text(&dir.join("panel.toml"), PANEL)?;
-    write_text(&dir.join("panel.body.toml"), PANEL_BODY)?;
-    let spec = modes::BodySpec::from_file(dir.join("panel.body.toml"))?;
-    let body = modes::reduce(&spec)?.body;
-    modes::modal_file::codec::write(&dir.join("panel.modal"), &body)?;
+    let body = prepare_panel(dir, 8)?;
     let model = fem::Model::from_file(dir.join("panel.toml"))?;
     let sys = fem::assembly::assemble(&model);
     // Global DOF of each equation (no fixes: every DOF is an equation).
@@ -420,9 +429,16 @@ const DEPLOY_BODY: &str = "model = \"deploy_panel.toml\"\n[[interface]]\nname = 
 /// stowed pose. `wings = 1` keeps only the +y wing (the main body then turns).
 pub(crate) fn deployment_scene(integrator: &str, end_time: f64, wings: usize) -> String {
     use nalgebra::{Rotation3, Vector3};
+    // "sdirk2": fixed 1 ms steps; "sdirk2-adaptive": error-controlled up to 10 ms, at
+    // rtol 1e-4 (a second-order method: its steps shrink as sqrt(tol)).
+    let (name, extra, h, rtol) = match integrator {
+        "sdirk2" => ("sdirk2", "", 1e-3, 1e-6),
+        "sdirk2-adaptive" => ("sdirk2", "adaptive = true\n", 0.01, 1e-4),
+        other => (other, "", 0.01, 1e-6),
+    };
     let mut s = format!(
-        "units = \"SI\"\n[simulation]\nend_time = {end_time}\noutput_step = 0.01\nintegrator = \"{integrator}\"\nrtol = 1e-6\natol = 1e-8\nmax_step = {}\n[[body]]\nname = \"main\"\nmass = 200.0\ninertia = [60.0, 50.0, 40.0]\nposition = [0.0, 0.0, 0.0]\n",
-        if integrator == "sdirk2" { 1e-3 } else { 0.01 }
+        "units = \"SI\"\n[simulation]\nend_time = {end_time}\noutput_step = 0.01\nintegrator = \"{name}\"\n{extra}rtol = {rtol:e}\natol = {:e}\nmax_step = {h}\n[[body]]\nname = \"main\"\nmass = 200.0\ninertia = [60.0, 50.0, 40.0]\nposition = [0.0, 0.0, 0.0]\n",
+        rtol * 1e-2
     );
     let fold = [-90.0f64, 170.0, -170.0]; // yoke, panel1, panel2 (deg, about +x)
     let x_axis = Vector3::x();
@@ -562,7 +578,11 @@ pub fn bench_deploy(out: &Path) -> AnyResult<String> {
     let dir = out.join("deploy");
     prepare_deploy_panel(&dir)?;
     let mut table = String::from("Deployment-like scene: free-floating main body, 2 rigid yokes, 4 flexible panels (1.0 x 0.8 x 0.005 m aluminium, 6 fixed-interface modes each), 6 folds of coaxial hinge pairs (12 revolutes) with 12 RSDAs and 6 spring latches, 10 s.\n\n| integrator | setting | steps | rejected | evaluations | wall s | latch events | redundant equations | max violation | energy balance error |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
-    for (integ, setting) in [("dopri5", "rtol 1e-6"), ("sdirk2", "h 1e-3")] {
+    for (integ, setting) in [
+        ("dopri5", "rtol 1e-6"),
+        ("sdirk2", "h 1e-3"),
+        ("sdirk2-adaptive", "rtol 1e-4"),
+    ] {
         let scene = dir.join(format!("deploy-{integ}.toml"));
         write_text(&scene, &deployment_scene(integ, 10.0, 2))?;
         let (v, header, last) = simulate(&exe, &scene, &dir.join(format!("run-{integ}")))?;

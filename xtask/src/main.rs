@@ -3,6 +3,7 @@
 
 mod bench;
 mod bench_flex;
+mod bench_kernels;
 mod eigen_cmd;
 mod modes_cmd;
 mod pipeline;

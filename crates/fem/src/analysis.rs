@@ -60,8 +60,14 @@ pub struct EigenReport {
     pub units: String,
     pub shift: f64,
     pub factor_nnz: usize,
+    /// Floating-point operations of the numeric factorisation.
+    #[serde(default)]
+    pub factor_flops: f64,
     pub restarts: usize,
     pub block_applications: usize,
+    /// Vectors per block application.
+    #[serde(default)]
+    pub block_size: usize,
 }
 
 /// Sturm check as reported.
@@ -115,8 +121,10 @@ impl EigenReport {
             units: units.to_string(),
             shift: sol.shift,
             factor_nnz: sol.factor_len,
+            factor_flops: sol.factor_flops,
             restarts: sol.restarts,
             block_applications: sol.operator_applications,
+            block_size: sol.block,
         }
     }
 

@@ -18,6 +18,7 @@ pub mod eigen;
 pub mod element;
 mod error;
 pub mod io;
+pub mod machine;
 pub mod mesh;
 pub mod model;
 pub mod section;

@@ -41,6 +41,21 @@ impl SymbolicFactor {
         self.symbolic.len_val()
     }
 
+    /// Floating-point operations of one numeric factorisation (a multiply and an add
+    /// count as two): per supernode of `w` columns with `r` rows below its diagonal
+    /// block, `w^3 / 3` (dense Cholesky of the block) + `r w^2` (triangular solve of the
+    /// rows below) + `r^2 w` (their update of the trailing matrix).
+    pub fn factor_flops(&self) -> f64 {
+        let s = self.supernodal();
+        (0..s.n_supernodes())
+            .map(|k| {
+                let w = (s.supernode_end()[k] - s.supernode_begin()[k]) as f64;
+                let r = s.supernode(k).pattern().len() as f64;
+                w * w * w / 3.0 + r * w * w + r * r * w
+            })
+            .sum()
+    }
+
     fn supernodal(&self) -> &SymbolicSupernodalCholesky<usize> {
         match self.symbolic.raw() {
             SymbolicCholeskyRaw::Supernodal(s) => s,

@@ -82,6 +82,11 @@ pub struct EigenSolution {
     pub timing: EigenTiming,
     /// Stored values of the Cholesky factor.
     pub factor_len: usize,
+    /// Floating-point operations of its numeric factorisation (see
+    /// [`SymbolicFactor::factor_flops`]).
+    pub factor_flops: f64,
+    /// Lanczos block size (vectors per operator application).
+    pub block: usize,
     pub restarts: usize,
     pub operator_applications: usize,
     pub shift: f64,
@@ -319,6 +324,8 @@ pub fn solve_with_factor(
         sturm,
         timing,
         factor_len: symbolic.factor_len(),
+        factor_flops: symbolic.factor_flops(),
+        block: b,
         restarts,
         operator_applications: applications,
         shift: sigma,
