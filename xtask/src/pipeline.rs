@@ -13,7 +13,7 @@
 //! 8. `report.md` with tables and PNG plots, and a VTK series of the deployment.
 
 use crate::plot::{lines, loglog, Series};
-use crate::satellite::{self, Config, Kind, LoadCase, PanelUse};
+use crate::satellite::{self, Config, Kind, LoadCase, PanelUse, COMPONENTS};
 use crate::util::{write_text, AnyResult};
 use clap::Args;
 use fem::analysis::{modal_analysis, EigenReport};
@@ -442,8 +442,6 @@ fn to_axes(a: &nalgebra::Matrix3<f64>, x: [f64; 3]) -> [f64; 3] {
     out
 }
 
-const COMPONENTS: [&str; 6] = ["X", "Y", "Z", "RX", "RY", "RZ"];
-
 /// The scene's `modes` value for a body: every mode at or below `cutoff` Hz, and how many
 /// were left out.
 pub(crate) fn modes_below(body: &modes::modal_file::ModalBody, cutoff: f64) -> (String, usize) {
@@ -739,24 +737,8 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
         }
     }
     // Table-1 cases: per chosen component, a unit displacement at each hinge node of each
-    // edge, every other hinge DOF held. (The paper frees the hinge-axis rotation; in a
-    // floating frame that makes combinations of the cases nearly rigid, 2-4 Hz "static"
-    // modes that leave the mass matrix ill-conditioned, so it is held here. Exactly rigid
-    // combinations, e.g. a unit at all four nodes, are removed by the orthonormalisation.)
-    let mut cases = Vec::new();
-    for (edge, pair) in [("root", ["R1", "R2"]), ("tip", ["R3", "R4"])] {
-        for &c in &chosen {
-            for (h, node) in pair.iter().enumerate() {
-                let mut unit = ["fixed"; 6];
-                unit[c] = "unit";
-                let held = ["fixed"; 6];
-                cases.push(LoadCase {
-                    label: format!("{edge} {node} {} unit", COMPONENTS[c]),
-                    rows: vec![(node.to_string(), unit), (pair[1 - h].to_string(), held)],
-                });
-            }
-        }
-    }
+    // edge, every other hinge DOF held (see `table1_cases` for why RY is held too).
+    let cases = satellite::table1_cases(&chosen);
     // The modal file with the chosen static modes beside the normal ones.
     let static_body = reduce("panel_static", normal, &cases, names[4], &mut cache)?;
     let static_kept = static_body.modes.len().saturating_sub(normal);

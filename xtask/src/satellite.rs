@@ -98,16 +98,19 @@ pub struct PipelineSettings {
     pub convergence_tolerance: f64,
     pub frequency_cutoff: f64,
     /// The runs with static modes (stages 6 and 7): sdirk2 with error control.
-    #[serde(default = "default_static_tol")]
+    #[serde(default = "default_static_rtol")]
     pub static_rtol: f64,
-    #[serde(default = "default_static_tol")]
+    #[serde(default = "default_static_atol")]
     pub static_atol: f64,
     #[serde(default = "default_static_max_step")]
     pub static_max_step: f64,
 }
 
-fn default_static_tol() -> f64 {
+fn default_static_rtol() -> f64 {
     1e-4
+}
+fn default_static_atol() -> f64 {
+    1e-5
 }
 fn default_static_max_step() -> f64 {
     0.01
@@ -428,6 +431,34 @@ impl Config {
 pub struct LoadCase {
     pub label: String,
     pub rows: Vec<(String, [&'static str; 6])>,
+}
+
+/// Hinge reaction components in the panel's axes, in [`table1_cases`]' numbering.
+pub const COMPONENTS: [&str; 6] = ["X", "Y", "Z", "RX", "RY", "RZ"];
+
+/// The paper's Table-1 load cases for the reaction components `chosen` (indices into
+/// [`COMPONENTS`]): per component a unit displacement at each hinge node of each edge
+/// (root R1, R2; tip R3, R4), the edge's other hinge node held, every other hinge DOF
+/// fixed. (The paper frees the hinge-axis rotation; in a floating frame that makes
+/// combinations of the cases nearly rigid, 2-4 Hz "static" modes that leave the mass
+/// matrix ill-conditioned, so it is held here. Exactly rigid combinations, e.g. a unit
+/// at all four nodes, are removed by the orthonormalisation.)
+pub fn table1_cases(chosen: &[usize]) -> Vec<LoadCase> {
+    let mut cases = Vec::new();
+    for (edge, pair) in [("root", ["R1", "R2"]), ("tip", ["R3", "R4"])] {
+        for &c in chosen {
+            for (h, node) in pair.iter().enumerate() {
+                let mut unit = ["fixed"; 6];
+                unit[c] = "unit";
+                let held = ["fixed"; 6];
+                cases.push(LoadCase {
+                    label: format!("{edge} {node} {} unit", COMPONENTS[c]),
+                    rows: vec![(node.to_string(), unit), (pair[1 - h].to_string(), held)],
+                });
+            }
+        }
+    }
+    cases
 }
 
 /// The panel's body file (BODY.toml) for `normal` fixed-interface modes and `cases`.

@@ -484,47 +484,87 @@ fn coupling(dir: &Path, quick: bool) -> AnyResult<String> {
     Ok(table)
 }
 
-/// The paper's convergence test as a curve: the satellite orbit deployment with 1 to N
-/// fixed-interface normal modes per panel (modes up to the configuration's frequency
-/// cutoff simulated): error of the first hinge pair's total reaction (X, Z, RX, RZ on its
-/// panel) and of the main-body yaw against the largest set, and the run time.
+/// The paper's convergence test as a curve, and the choice of static modes: the
+/// satellite orbit deployment with 1 to N fixed-interface normal modes per panel, alone
+/// (dopri5, modes up to the configuration's frequency cutoff, as the pipeline's stage 4)
+/// and with static modes (the pipeline's choice X, Z, RX, RZ, or X, Z only; sdirk2 with
+/// error control at the pipeline's tolerances, every mode). Error of the first hinge
+/// pair's total reaction (X, Z, RX, RZ on its panel) and of the main-body yaw against the
+/// largest set with the full static set, and the run time.
 fn modes_study(dir: &Path, quick: bool) -> AnyResult<String> {
     use crate::pipeline::{modes_below, pair_on_panel, rel_diff, run_scene, yaw, Cache};
-    use crate::satellite::{self, Config, Kind, PanelUse};
+    use crate::satellite::{self, Config, Implicit, Kind, PanelUse};
     let cfg = Config::load(
         &Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/satellite/satellite.toml"),
     )?;
-    let (counts, end_time): (Vec<usize>, f64) = if quick {
-        (vec![1, 2, 5], 8.0)
+    // (normal modes, static components): [] = normal modes only.
+    let full: Vec<usize> = vec![0, 2, 3, 5];
+    let xz: Vec<usize> = vec![0, 2];
+    let (sets, end_time): (Vec<(usize, Vec<usize>)>, f64) = if quick {
+        (
+            vec![
+                (1, vec![]),
+                (2, vec![]),
+                (5, vec![]),
+                (1, full.clone()),
+                (5, xz.clone()),
+                (5, full.clone()),
+            ],
+            8.0,
+        )
     } else {
-        (vec![1, 2, 3, 5, 10, 20, 30], cfg.simulation.end_time)
+        let mut v: Vec<(usize, Vec<usize>)> = [1, 2, 3, 5, 10, 20, 30]
+            .iter()
+            .map(|&n| (n, vec![]))
+            .collect();
+        v.extend([1, 2, 5, 10].iter().map(|&n| (n, xz.clone())));
+        v.extend([1, 2, 5, 10, 30].iter().map(|&n| (n, full.clone())));
+        (v, cfg.simulation.end_time)
     };
     let work = std::env::temp_dir().join(format!("flexmb-study-modes-{}", std::process::id()));
     std::fs::create_dir_all(&work)?;
     let model = std::path::absolute(cfg.dir.join(&cfg.panel.model))?;
+    let implicit = Implicit {
+        rtol: cfg.pipeline.static_rtol,
+        atol: cfg.pipeline.static_atol,
+        max_step: cfg.pipeline.static_max_step,
+    };
+    let label = |c: &[usize]| -> String {
+        if c.is_empty() {
+            "none".into()
+        } else {
+            c.iter()
+                .map(|&k| satellite::COMPONENTS[k])
+                .collect::<Vec<_>>()
+                .join(" ")
+        }
+    };
     let mut cache = Cache::default();
     let mut runs = Vec::new();
-    for &n in &counts {
-        let body_path = work.join(format!("panel_n{n}.body.toml"));
+    for (n, comps) in &sets {
+        let tag = format!("n{n}_{}", label(comps).replace(' ', ""));
+        let body_path = work.join(format!("panel_{tag}.body.toml"));
+        let cases = satellite::table1_cases(comps);
         write_text(
             &body_path,
-            &satellite::body_file(&model.display().to_string(), n, &[]),
+            &satellite::body_file(&model.display().to_string(), *n, &cases),
         )?;
         let body = modes::reduce(&modes::BodySpec::from_file(&body_path)?)?.body;
-        let modal = work.join(format!("panel_n{n}.modal"));
+        let modal = work.join(format!("panel_{tag}.modal"));
         modes::modal_file::codec::write(&modal, &body)?;
-        let (sel, _) = modes_below(&body, cfg.pipeline.frequency_cutoff);
-        let kept = body
-            .modes
-            .iter()
-            .filter(|m| m.frequency_hz <= cfg.pipeline.frequency_cutoff)
-            .count();
+        // Normal modes alone: dopri5 under the cutoff; with static modes: every mode.
+        let (sel, kept, implicit) = if comps.is_empty() {
+            let (sel, cut) = modes_below(&body, cfg.pipeline.frequency_cutoff);
+            (sel, body.modes.len() - cut, None)
+        } else {
+            ("\"all\"".to_string(), body.modes.len(), Some(implicit))
+        };
         let root = |name: &str| body.interface(name).map(|i| i.position[0]).unwrap_or(0.0);
         let use_ = PanelUse {
-            modal: format!("panel_n{n}.modal"),
+            modal: format!("panel_{tag}.modal"),
             modes: sel,
             flexible: true,
-            implicit: None,
+            implicit,
             mass: body.invariants.mass,
             root_x: root("R1"),
             tip_x: root("R3"),
@@ -532,21 +572,24 @@ fn modes_study(dir: &Path, quick: bool) -> AnyResult<String> {
         let t = Instant::now();
         let run = run_scene(
             &work,
-            &format!("orbit_n{n}"),
+            &format!("orbit_{tag}"),
             &satellite::scene(&cfg, Kind::Orbit, &use_, end_time),
             None,
             "study modes",
             &[modal],
             &mut cache,
         )?;
-        runs.push((n, kept, run, t.elapsed().as_secs_f64()));
+        runs.push((*n, label(comps), kept, run, t.elapsed().as_secs_f64()));
     }
-    let reference = &runs.last().unwrap().2;
+    let reference = &runs.last().unwrap().3;
     let (ref_yaw, ref_pair) = (yaw(reference), pair_on_panel(reference, "a", 1));
-    let mut table = format!("Satellite orbit deployment (fixtures/satellite, {end_time} s), normal modes per panel against the largest set ({} modes; modes above {} Hz left out, as in the pipeline). Reaction error: largest over X, Z, RX, RZ of the first hinge pair's total reaction on panel1_a, max difference over the run relative to the reference's peak; yaw error likewise for the main body's yaw.\n\n| normal modes | simulated | reaction error | yaw error | steps | wall s |\n|---:|---:|---:|---:|---:|---:|\n", counts.last().unwrap(), cfg.pipeline.frequency_cutoff);
+    let mut table = format!("Satellite orbit deployment (fixtures/satellite, {end_time} s). Reference: {} normal modes with static modes on {} (the largest set). Normal modes alone: dopri5, modes above {} Hz left out (the pipeline's stage 4); with static modes: sdirk2 with error control (rtol {:e}), every mode. Reaction error: largest over X, Z, RX, RZ of the first hinge pair's total reaction on panel1_a, max difference over the run relative to the reference's peak; yaw error likewise for the main body's yaw.\n\n| normal modes | static modes on | simulated | reaction error | yaw error | steps | wall s |\n|---:|---|---:|---:|---:|---:|---:|\n", runs.last().unwrap().0, runs.last().unwrap().1, cfg.pipeline.frequency_cutoff, implicit.rtol);
     let mut rows = Vec::new();
-    let (mut s_r, mut s_y) = (Vec::new(), Vec::new());
-    for (n, kept, run, wall) in &runs {
+    // Per family: (label, (wall, reaction error) points, (wall, yaw error) points).
+    type Family = (String, Vec<(f64, f64)>, Vec<(f64, f64)>);
+    let mut series: Vec<Family> = Vec::new();
+    let last = runs.len() - 1;
+    for (k, (n, comps, kept, run, wall)) in runs.iter().enumerate() {
         let p = pair_on_panel(run, "a", 1);
         let er = [0usize, 2, 3, 5]
             .iter()
@@ -559,32 +602,43 @@ fn modes_study(dir: &Path, quick: bool) -> AnyResult<String> {
             .fold(0.0, f64::max);
         let ey = rel_diff(&yaw(run), &ref_yaw);
         table.push_str(&format!(
-            "| {n} | {kept} | {er:.3e} | {ey:.3e} | {} | {wall:.2} |\n",
+            "| {n} | {comps} | {kept} | {er:.3e} | {ey:.3e} | {} | {wall:.2} |\n",
             run.summary.steps
         ));
-        rows.push(json!({"normal_modes": n, "simulated": kept, "reaction_error": er, "yaw_error": ey, "steps": run.summary.steps, "wall_s": wall}));
-        if *n != *counts.last().unwrap() {
-            s_r.push((*wall, er.max(1e-16)));
-            s_y.push((*wall, ey.max(1e-16)));
+        rows.push(json!({"normal_modes": n, "static_modes_on": comps, "simulated": kept, "reaction_error": er, "yaw_error": ey, "steps": run.summary.steps, "wall_s": wall}));
+        if k != last {
+            let name = if comps == "none" {
+                "normal modes only".to_string()
+            } else {
+                format!("+ static on {comps}")
+            };
+            if !series.iter().any(|s| s.0 == name) {
+                series.push((name.clone(), Vec::new(), Vec::new()));
+            }
+            let s = series.iter_mut().find(|s| s.0 == name).unwrap();
+            s.1.push((*wall, er.max(1e-16)));
+            s.2.push((*wall, ey.max(1e-16)));
         }
     }
     save(dir, &rows)?;
     std::fs::remove_dir_all(&work).ok();
+    let mut plot = Vec::new();
+    for (name, r, y) in series {
+        plot.push(Series {
+            label: format!("reaction, {name}"),
+            points: r,
+        });
+        plot.push(Series {
+            label: format!("yaw, {name}"),
+            points: y,
+        });
+    }
     loglog(
         &dir.join("plot.png"),
-        "Normal modes per panel: error vs time (satellite orbit)",
+        "Normal and static modes per panel: error vs time (satellite orbit)",
         "wall time [s]",
         "error vs the largest set",
-        &[
-            Series {
-                label: "hinge reaction".into(),
-                points: s_r,
-            },
-            Series {
-                label: "main-body yaw".into(),
-                points: s_y,
-            },
-        ],
+        &plot,
         true,
     )?;
     Ok(table)

@@ -730,17 +730,31 @@ fn studies_run_quick_with_well_formed_tables_and_falling_errors() {
         .map(|r| r["flexible_terms_s"].as_f64().unwrap())
         .collect();
     assert!(ft[3] == 0.0 && ft[0] > 0.0, "{ft:?}");
-    // Modes: more normal modes, closer to the largest set (the last row is the reference).
-    // Mode 2 is the panel's torsion, which the deployment does not excite: 1 and 2 modes
-    // agree to the integration tolerance (rtol 1e-6), hence the 1e-6 slack.
+    // Modes: the last row (5 normal + static modes on X Z RX RZ) is the reference. With
+    // normal modes only, more modes come closer to it (mode 2 is the panel's torsion,
+    // which the deployment does not excite: 1 and 2 modes agree to the integration
+    // tolerance, rtol 1e-6, hence the 1e-6 slack), but the hinge reactions stay far from
+    // it; static modes on X Z alone recover most of the difference.
     let m = data("modes");
-    let er: Vec<f64> = m
-        .iter()
-        .map(|r| r["reaction_error"].as_f64().unwrap())
-        .collect();
+    let err = |n: u64, on: &str| -> f64 {
+        m.iter()
+            .find(|r| r["normal_modes"] == n && r["static_modes_on"] == on)
+            .unwrap_or_else(|| panic!("no row {n} {on}"))["reaction_error"]
+            .as_f64()
+            .unwrap()
+    };
+    let normal_only: Vec<f64> = [1, 2, 5].iter().map(|&n| err(n, "none")).collect();
     assert!(
-        er.windows(2).all(|w| w[1] <= w[0] * (1.0 + 1e-6)) && *er.last().unwrap() == 0.0,
-        "{er:?}"
+        normal_only.windows(2).all(|w| w[1] <= w[0] * (1.0 + 1e-6)),
+        "{normal_only:?}"
+    );
+    assert_eq!(err(5, "X Z RX RZ"), 0.0);
+    assert!(err(1, "X Z RX RZ") > 0.0);
+    assert!(
+        err(5, "X Z") < 0.1 * err(5, "none"),
+        "static modes on X Z: {} vs normal only {}",
+        err(5, "X Z"),
+        err(5, "none")
     );
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -80,6 +80,11 @@ pub struct Sdirk2 {
     refresh_next: bool,
     /// The last converged iteration's `eta`, the first guess of the next.
     eta: f64,
+    /// y0 and f0 of the previous step (its y1, f1 are `y1`, `f1` until the next step
+    /// ends): the Hermite polynomial over it, extrapolated, predicts the stage values.
+    py0: Vec<f64>,
+    pf0: Vec<f64>,
+    have_prev: bool,
     t0: f64,
     t1: f64,
     pub stats: Stats,
@@ -130,6 +135,9 @@ impl Sdirk2 {
             lu_h: 0.0,
             refresh_next: false,
             eta: 1.0,
+            py0: v(),
+            pf0: v(),
+            have_prev: false,
             t0: 0.0,
             t1: 0.0,
             stats: Stats::default(),
@@ -139,6 +147,8 @@ impl Sdirk2 {
     /// After an event: the next step starts from a small size again (adaptive), as the
     /// solution may have a kink there. The Jacobian is refreshed by the first slow step.
     pub fn reset(&mut self) {
+        // The solution may have a kink here: no extrapolation across it.
+        self.have_prev = false;
         if self.adaptive {
             self.h = (self.h * 1e-2).max(self.h_max * 1e-6);
         }
@@ -154,6 +164,12 @@ impl Sdirk2 {
         t_end: f64,
     ) -> Result<(), StepError> {
         let n = y.len();
+        // Keep the previous step's start for the predictor (its end is y1, f1).
+        self.have_prev &= self.t1 == t;
+        if self.have_prev {
+            std::mem::swap(&mut self.py0, &mut self.y0);
+            std::mem::swap(&mut self.pf0, &mut self.f0);
+        }
         self.y0.copy_from_slice(y);
         for i in 0..n {
             self.weight[i] = 1.0 / (self.atol + self.rtol * y[i].abs());
@@ -219,6 +235,7 @@ impl Sdirk2 {
             self.f1.copy_from_slice(&self.k2);
             self.t0 = t;
             self.t1 = t + h;
+            self.have_prev = true;
             self.stats.steps += 1;
             return Ok(());
         }
@@ -259,11 +276,40 @@ impl Sdirk2 {
     /// Both stages from the predictor `k1 = f0`, `k2 = k1`; the slowest contraction.
     fn stages(&mut self, sys: &mut dyn System, t: f64, h: f64) -> Result<f64, StepError> {
         let lu = self.lu.take().expect("iteration matrix");
-        self.k1.copy_from_slice(&self.f0);
+        // Predictor: the previous step's Hermite polynomial, differentiated and
+        // extrapolated to the stage times (the derivative at t + gamma h for k1; for k2,
+        // the converged k1 plus the predicted change to t + h). Without a previous step,
+        // f0.
+        let (hp, t0p) = (self.t1 - self.t0, self.t0);
+        let slope = |s: f64| {
+            (
+                (6.0 * s * s - 6.0 * s) / hp,
+                3.0 * s * s - 4.0 * s + 1.0,
+                3.0 * s * s - 2.0 * s,
+            )
+        };
+        let (s1, s2) = ((t + self.gamma * h - t0p) / hp, (t + h - t0p) / hp);
+        let (a1, b1, c1) = slope(s1);
+        let (a2, b2, c2) = slope(s2);
+        if self.have_prev {
+            for i in 0..self.k1.len() {
+                let dy = self.py0[i] - self.y1[i];
+                self.k1[i] = a1 * dy + b1 * self.pf0[i] + c1 * self.f1[i];
+            }
+        } else {
+            self.k1.copy_from_slice(&self.f0);
+        }
         let r1 = self.newton(sys, &lu, t + h * self.gamma, h, true);
         let r = match r1 {
             Ok(th1) => {
                 self.k2.copy_from_slice(&self.k1);
+                if self.have_prev {
+                    for i in 0..self.k2.len() {
+                        let dy = self.py0[i] - self.y1[i];
+                        self.k2[i] +=
+                            (a2 - a1) * dy + (b2 - b1) * self.pf0[i] + (c2 - c1) * self.f1[i];
+                    }
+                }
                 self.newton(sys, &lu, t + h, h, false)
                     .map(|th2| th1.max(th2))
             }
