@@ -338,7 +338,8 @@ fn integrator(dir: &Path, quick: bool) -> AnyResult<String> {
         ));
         rows.push(json!({"scene": "stiff", "integrator": "sdirk2", "h": h, "steps": s.steps, "wall_s": s.wall_s}));
     }
-    for rtol in [1e-4, 1e-6] {
+    let stiff_rtols: &[f64] = if quick { &[1e-4] } else { &[1e-4, 1e-6] };
+    for &rtol in stiff_rtols {
         let (s, _, _) = simulate_scene(&stiff(
             "sdirk2",
             &format!(
