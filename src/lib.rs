@@ -1,3 +1,4 @@
 pub use fem;
 pub use mbd;
 pub use modes;
+pub mod fuzz;

@@ -113,41 +113,27 @@ fn root() -> PathBuf {
 fn gmsh_reader_never_panics() {
     for (seed, f) in [(1u64, "plate-v22.msh"), (2, "plate-v41.msh")] {
         let bytes = std::fs::read(root().join("fixtures/plate").join(f)).unwrap();
-        fuzz(f, seed, &bytes, |b| {
-            let _ = fem::mesh::gmsh::parse(&String::from_utf8_lossy(b), Path::new("fuzz.msh"));
-        });
+        fuzz(f, seed, &bytes, flexmb::fuzz::gmsh);
     }
 }
 
 #[test]
 fn matrix_market_reader_never_panics() {
     let text = std::fs::read_to_string(root().join("fixtures/rotor/M.mtx")).unwrap();
-    fuzz("M.mtx", 3, text.as_bytes(), |b| {
-        let _ = fem::io::mtx::parse(&String::from_utf8_lossy(b), Path::new("fuzz.mtx"));
-    });
+    fuzz("M.mtx", 3, text.as_bytes(), flexmb::fuzz::mtx);
 }
 
 const MODEL: &str = "units = \"SI\"\n[mesh]\nrect = { lx = 1.0, ly = 0.5, nx = 4, ny = 2 }\n[[node_set]]\nname = \"tip\"\nnear = [1.0, 0.25, 0.0]\n[[section]]\nelements = \"all\"\nkind = \"sandwich\"\nangle = 10.0\n[section.skin]\nE1 = 7e10\nE2 = 5e10\nnu12 = 0.3\nG12 = 2e10\ndensity = 2700.0\nthickness = 0.0005\n[section.core]\nG13 = 1e8\nG23 = 5e7\ndensity = 40.0\nthickness = 0.02\n[[fix]]\nnodes = \"x0\"\ndofs = [1, 2, 3, 4, 5, 6]\n[[load]]\nnodes = \"tip\"\nforce = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]\n";
 
 #[test]
 fn model_file_reader_never_panics() {
-    fuzz("model.toml", 4, MODEL.as_bytes(), |b| {
-        if let Ok(m) = fem::Model::from_toml(&String::from_utf8_lossy(b), Path::new("fuzz.toml")) {
-            // A model that reads must also assemble and solve or refuse cleanly.
-            if m.mesh.elements.len() <= 64 {
-                let _ = fem::static_solve::solve_static(&m);
-            }
-        }
-    });
+    fuzz("model.toml", 4, MODEL.as_bytes(), flexmb::fuzz::model);
 }
 
 #[test]
 fn body_file_reader_never_panics() {
     let body = "model = \"plate.toml\"\ncraig_bampton = true\n[[interface]]\nname = \"R3\"\nnodes = \"tip\"\n[normal_modes]\ncount = 3\ninterfaces = \"fixed\"\n[[static_mode]]\nkind = \"attachment\"\nR3 = [\"unit\", \"fixed\", \"free\", \"fixed\", \"fixed\", \"free\"]\n[orthonormalize]\nenabled = true\n[damping]\nratio = 0.02\n";
-    fuzz("body.toml", 5, body.as_bytes(), |b| {
-        let _ =
-            modes::BodySpec::from_toml(&String::from_utf8_lossy(b), Path::new("fuzz/body.toml"));
-    });
+    fuzz("body.toml", 5, body.as_bytes(), flexmb::fuzz::body);
 }
 
 #[test]
@@ -155,11 +141,7 @@ fn scene_reader_never_panics() {
     let scene = std::fs::read_to_string(root().join("fixtures/scenes/pendulum.toml")).unwrap();
     let scene = scene.replace("end_time = 2.0", "end_time = 0.05");
     fuzz("scene.toml", 6, scene.as_bytes(), |b| {
-        if let Ok(s) =
-            mbd::scene::Scene::from_toml(&String::from_utf8_lossy(b), Path::new("fuzz.toml"))
-        {
-            let _ = s.build("fuzz.toml");
-        }
+        flexmb::fuzz::scene(b, Path::new("fuzz.toml"))
     });
 }
 
@@ -174,9 +156,7 @@ fn modal_file_reader_never_panics() {
     let spec = modes::BodySpec::from_file(dir.join("body.toml")).unwrap();
     let body = modes::reduce(&spec).unwrap().body;
     let bytes = modes::modal_file::codec::encode(&body).unwrap();
-    fuzz("plate.modal", 7, &bytes, |b| {
-        let _ = modes::modal_file::codec::decode(b, Path::new("fuzz.modal"));
-    });
+    fuzz("plate.modal", 7, &bytes, flexmb::fuzz::modal);
     let mut rng = Rng(8);
     for k in 0..iterations() {
         let mut m = bytes.clone();
@@ -219,9 +199,7 @@ fn flexible_scene_builder_never_panics() {
     let scene = "[simulation]\nend_time = 0.05\noutput_step = 0.01\n[effects]\ngravity = [0.0, 0.0, -9.81]\nsecond_order_coupling = true\n[[body]]\nname = \"panel\"\nkind = \"flexible\"\nmodal = \"p.modal\"\nposition = [0.0, 0.0, 0.0]\nmodes = [1, 3]\ndamping_ratio = [0.01, 0.02]\nmodal_coordinates = [0.001, 0.0]\n[[joint]]\nname = \"hinge\"\nkind = \"revolute\"\nbody1 = \"ground\"\nbody2 = \"panel\"\ninterface2 = \"root\"\naxis = [0.0, 1.0, 0.0]\n[[force]]\nkind = \"tsda\"\nbody1 = \"ground\"\npoint1 = [1.0, 0.25, -1.0]\nbody2 = \"panel\"\ninterface2 = \"tip\"\nstiffness = 10.0\n[[force]]\nkind = \"cable\"\nbody = \"panel\"\ninterface = \"tip\"\nanchor = [1.0, 0.25, 2.0]\nea = 100.0\n";
     let path = dir.join("scene.toml");
     fuzz("flexible scene", 9, scene.as_bytes(), |b| {
-        if let Ok(s) = mbd::scene::Scene::from_toml(&String::from_utf8_lossy(b), &path) {
-            let _ = s.build("fuzz.toml");
-        }
+        flexmb::fuzz::scene(b, &path)
     });
     let good = mbd::scene::Scene::from_toml(scene, &path).unwrap();
     assert!(good.build("scene.toml").is_ok());
@@ -251,4 +229,34 @@ fn flexible_scene_builder_never_panics() {
         }
     }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn fuzzer_findings_are_refused_cleanly() {
+    // Every input a fuzzer once crashed a reader with (fixtures/fuzz/README.md) must now
+    // get an error, not a panic or an abort.
+    let dir = root().join("fixtures/fuzz");
+    let mut seen = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        if !name.ends_with(".bin") {
+            continue;
+        }
+        let bytes = std::fs::read(&path).unwrap();
+        if name.starts_with("modal-") {
+            flexmb::fuzz::modal(&bytes);
+            flexmb::fuzz::modal_rechecksummed(&bytes);
+            let mut m = bytes.clone();
+            let n = m.len();
+            let sum = modes::modal_file::fnv1a64(&[&m[20..n - 8]]);
+            m[n - 8..].copy_from_slice(&sum.to_le_bytes());
+            assert!(
+                modes::modal_file::codec::decode(&m, Path::new(&name)).is_err(),
+                "{name} decodes"
+            );
+            seen += 1;
+        }
+    }
+    assert!(seen >= 4, "{seen} findings");
 }

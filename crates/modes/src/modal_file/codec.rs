@@ -69,13 +69,42 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<ModalBody> {
     if fnv1a64(&[payload]) != stored {
         return Err(err("corrupted: checksum mismatch".into()));
     }
-    let (body, used): (ModalBody, usize) =
-        bincode::serde::decode_from_slice(payload, bincode::config::standard())
-            .map_err(|e| err(format!("undecodable payload: {e}")))?;
+    let (body, used) =
+        decode_payload(payload).map_err(|e| err(format!("undecodable payload: {e}")))?;
     if used != len {
         return Err(err(format!("payload has {} undecoded bytes", len - used)));
     }
     Ok(body)
+}
+
+/// The payload through bincode with a limit on what it may allocate: bincode checks
+/// every length it reads against the limit before allocating, and without one a damaged
+/// length allocates whatever it says (a string "of" 7e16 bytes; found by the AFL target
+/// `fuzz/afl` modal). The decoded body needs at most about 8x its encoding (varint
+/// integers widen to 8 bytes), so the limit is the smallest power of two at or above 16x
+/// the payload, from 1 MiB: allocation stays proportional to the file. The limit does
+/// not change the encoding.
+fn decode_payload(
+    payload: &[u8],
+) -> std::result::Result<(ModalBody, usize), bincode::error::DecodeError> {
+    let need = payload.len().saturating_mul(16);
+    macro_rules! limited {
+        ($($bits:literal),*) => {
+            $(
+                if need <= 1usize << $bits {
+                    return bincode::serde::decode_from_slice(
+                        payload,
+                        bincode::config::standard().with_limit::<{ 1usize << $bits }>(),
+                    );
+                }
+            )*
+        };
+    }
+    limited!(20, 22, 24, 26, 28, 30, 32, 34, 36, 38);
+    bincode::serde::decode_from_slice(
+        payload,
+        bincode::config::standard().with_limit::<{ 1usize << 40 }>(),
+    )
 }
 
 /// Writes atomically (temp file + rename).
