@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Coverage-guided fuzzing of every input reader with AFL++ (cargo-afl, stable toolchain).
-#   fuzz/afl/run.sh [SECONDS_PER_TARGET] [TARGET ...]
+#   fuzz/afl/run.sh [SECONDS_PER_TARGET] [TARGET[=SECONDS] ...]
 # Installs cargo-afl if missing (cargo install; it builds AFL++ itself), builds the
 # instrumented targets, seeds each from the fixtures, runs afl-fuzz for the given time
 # (default 60 s) and prints a table of executions, corpus, crashes and hangs per target
@@ -38,15 +38,18 @@ export AFL_SKIP_CPUFREQ=1 AFL_I_DONT_CARE_ABOUT_MISSING_CRASHES=1 AFL_NO_UI=1
 export AFL_NO_AFFINITY=1
 printf '| target | seconds | executions | exec/s | corpus | crashes | hangs |\n|---|---:|---:|---:|---:|---:|---:|\n' > "$work/summary.md"
 fail=0
-for t in "${targets[@]}"; do
+for spec in "${targets[@]}"; do
+    t=${spec%%=*}
+    tsecs=$secs
+    [ "$t" = "$spec" ] || tsecs=${spec#*=}
     out="$work/out/$t"
     rm -rf "$out"
     mkdir -p "$work/out"
-    cargo afl fuzz -i "$work/seeds/$t" -o "$out" -V "$secs" -t 2000 "target/release/$t" > "$work/$t.log" 2>&1 || true
+    cargo afl fuzz -i "$work/seeds/$t" -o "$out" -V "$tsecs" -t 2000 "target/release/$t" > "$work/$t.log" 2>&1 || true
     stats="$out/default/fuzzer_stats"
     get() { awk -v k="$1" '$1 == k { print $3 }' "$stats"; }
     if [ ! -f "$stats" ]; then
-        echo "| $t | $secs | did not start (see $work/$t.log) | | | | |" >> "$work/summary.md"
+        echo "| $t | $tsecs | did not start (see $work/$t.log) | | | | |" >> "$work/summary.md"
         fail=1
         continue
     fi
