@@ -5,6 +5,7 @@ generalized-alpha solver with fixed step h). Prints one JSON object.
 usage: python exudyn_chain.py N T_END H
 """
 import json
+import resource
 import sys
 import time
 
@@ -38,4 +39,4 @@ t0 = time.perf_counter()
 mbs.SolveDynamic(s)
 wall = time.perf_counter() - t0
 pos = mbs.GetObjectOutputBody(bodies[-1], exu.OutputVariableType.Position, localPosition=[0, 0, 0])
-print(json.dumps({"wall_s": wall, "last_body_position": [float(v) for v in pos], "steps": s.timeIntegration.numberOfSteps, "exudyn": exu.GetVersionString()}))
+print(json.dumps({"wall_s": wall, "last_body_position": [float(v) for v in pos], "steps": s.timeIntegration.numberOfSteps, "exudyn": exu.GetVersionString(), "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}))

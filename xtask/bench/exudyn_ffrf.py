@@ -78,6 +78,7 @@ tightened so that step size, not Newton, limits accuracy.
 import sys
 import os
 import json
+import resource
 import time
 import contextlib
 
@@ -256,6 +257,7 @@ def run(input_path, H):
     out = {
         "wall_s": wall,
         "steps": nSteps,
+        "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
         "H": H,
         "success": bool(ok),
         "tip_position": tipPos.tolist(),

@@ -472,7 +472,7 @@ fn bench_mbd(a: &BenchArgs) -> AnyResult<()> {
     std::fs::create_dir_all(&a.out)?;
     let exe = std::env::current_exe()?;
     let (n, t_end) = (10usize, 3.0f64);
-    let run_ours = |rtol: f64| -> AnyResult<(f64, usize, [f64; 3])> {
+    let run_ours = |rtol: f64| -> AnyResult<(f64, usize, [f64; 3], f64)> {
         let dir = a.out.join(format!("chain-{rtol:e}"));
         std::fs::create_dir_all(&dir)?;
         let scene = dir.join("chain.toml");
@@ -510,22 +510,23 @@ fn bench_mbd(a: &BenchArgs) -> AnyResult<()> {
             v["wall_s"].as_f64().unwrap_or(f64::NAN),
             v["steps"].as_u64().unwrap_or(0) as usize,
             p,
+            v["peak_rss_mib"].as_f64().unwrap_or(f64::NAN),
         ))
     };
     eprintln!("reference: flexmb dopri5 rtol 1e-12");
-    let (_, _, reference) = run_ours(1e-12)?;
+    let (_, _, reference, _) = run_ours(1e-12)?;
     let err = |p: [f64; 3]| {
         ((p[0] - reference[0]).powi(2)
             + (p[1] - reference[1]).powi(2)
             + (p[2] - reference[2]).powi(2))
         .sqrt()
     };
-    let mut table = format!("10-body chain, {t_end} s, error = |last body position - reference| (m), reference: flexmb dopri5 at rtol 1e-12.\n\n| solver | setting | steps | wall s | steps/s | error m |\n|---|---|---:|---:|---:|---:|\n");
+    let mut table = format!("10-body chain, {t_end} s, error = |last body position - reference| (m), reference: flexmb dopri5 at rtol 1e-12.\n\n| solver | setting | steps | wall s | steps/s | error m | peak MiB |\n|---|---|---:|---:|---:|---:|---:|\n");
     let mut ours = Vec::new();
     for rtol in [1e-4, 1e-6, 1e-8] {
-        let (wall, steps, p) = run_ours(rtol)?;
+        let (wall, steps, p, peak) = run_ours(rtol)?;
         table.push_str(&format!(
-            "| flexmb dopri5 | rtol {rtol:e} | {steps} | {wall:.4} | {:.0} | {:.2e} |\n",
+            "| flexmb dopri5 | rtol {rtol:e} | {steps} | {wall:.4} | {:.0} | {:.2e} | {peak:.0} |\n",
             steps as f64 / wall,
             err(p)
         ));
@@ -543,7 +544,7 @@ fn bench_mbd(a: &BenchArgs) -> AnyResult<()> {
                     .output()?;
                 if !out.status.success() {
                     table.push_str(&format!(
-                        "| Exudyn gen-alpha | h {h:e} | - | failed | - | - |\n"
+                        "| Exudyn gen-alpha | h {h:e} | - | failed | - | - | - |\n"
                     ));
                     continue;
                 }
@@ -557,15 +558,16 @@ fn bench_mbd(a: &BenchArgs) -> AnyResult<()> {
                 let wall = v["wall_s"].as_f64().unwrap();
                 let steps = v["steps"].as_f64().unwrap();
                 table.push_str(&format!(
-                    "| Exudyn {} gen-alpha | h {h:e} | {steps} | {wall:.4} | {:.0} | {:.2e} |\n",
+                    "| Exudyn {} gen-alpha | h {h:e} | {steps} | {wall:.4} | {:.0} | {:.2e} | {:.0} |\n",
                     v["exudyn"].as_str().unwrap_or(""),
                     steps / wall,
-                    err(p)
+                    err(p),
+                    v["peak_rss_mib"].as_f64().unwrap_or(f64::NAN)
                 ));
                 peer.push((err(p), wall));
             }
         }
-        None => table.push_str("| Exudyn | - | - | not installed (pip failed) | - | - |\n"),
+        None => table.push_str("| Exudyn | - | - | not installed (pip failed) | - | - | - |\n"),
     }
     // Ratio at comparable accuracy: for each Exudyn run, the cheapest flexmb run at least as accurate.
     for (e, w) in &peer {

@@ -217,7 +217,8 @@ pub(crate) fn exudyn_python(out: &Path) -> Option<PathBuf> {
 }
 
 /// One run's result: wall time, steps, tip world position, modal coordinates.
-type Outcome = (f64, usize, [f64; 3], Vec<f64>);
+/// (wall s, steps, tip position, modal coordinates, peak MiB of the process).
+type Outcome = (f64, usize, [f64; 3], Vec<f64>, f64);
 
 pub fn bench_flex(out: &Path) -> AnyResult<()> {
     let exe = std::env::current_exe()?;
@@ -243,6 +244,7 @@ pub fn bench_flex(out: &Path) -> AnyResult<()> {
             v["steps"].as_u64().unwrap_or(0) as usize,
             tip_position(&body, tip, &h, &last),
             q,
+            v["peak_rss_mib"].as_f64().unwrap_or(f64::NAN),
         ))
     };
     // The tip's elastic deflection (body axes): sum_a Phi_tip,a q_a.
@@ -268,7 +270,7 @@ pub fn bench_flex(out: &Path) -> AnyResult<()> {
     // Each code against its own converged run (the two models differ slightly: Exudyn's
     // FFRFreducedOrder takes the translational mass only, without the shell's rotary
     // inertia), so accuracy is what the integrator achieves on its own model.
-    let mut rows: Vec<(String, String, usize, f64, f64, f64)> = Vec::new();
+    let mut rows: Vec<(String, String, usize, f64, f64, f64, f64)> = Vec::new();
     let mut ours = Vec::new();
     for rtol in [1e-2, 1e-3, 1e-4, 1e-6, 1e-8, 1e-10] {
         // Best of three: one short run's wall time is noisy on a shared machine.
@@ -279,7 +281,7 @@ pub fn bench_flex(out: &Path) -> AnyResult<()> {
                 best = again;
             }
         }
-        let (wall, steps, p, q) = best;
+        let (wall, steps, p, q, peak) = best;
         let (ep, ed) = (
             dist(p, ours_ref.2),
             dist(deflection(&q), deflection(&ours_ref.3)),
@@ -291,6 +293,7 @@ pub fn bench_flex(out: &Path) -> AnyResult<()> {
             wall,
             ep,
             ed,
+            peak,
         ));
         ours.push((ep.max(ed), wall));
     }
@@ -329,6 +332,7 @@ pub fn bench_flex(out: &Path) -> AnyResult<()> {
                     v["steps"].as_u64().unwrap_or(0) as usize,
                     p,
                     q,
+                    v["peak_rss_mib"].as_f64().unwrap_or(f64::NAN),
                 );
                 Ok((v, outcome))
             };
@@ -344,7 +348,7 @@ pub fn bench_flex(out: &Path) -> AnyResult<()> {
                     ));
                     for h in [1e-2, 3e-3, 1e-3, 3e-4, 1e-4] {
                         match run_peer(h) {
-                            Ok((_, (wall, steps, p, q))) => {
+                            Ok((_, (wall, steps, p, q, peak))) => {
                                 let (ep, ed) = (
                                     dist(p, peer_ref.2),
                                     dist(deflection(&q), deflection(&peer_ref.3)),
@@ -356,6 +360,7 @@ pub fn bench_flex(out: &Path) -> AnyResult<()> {
                                     wall,
                                     ep,
                                     ed,
+                                    peak,
                                 ));
                                 peer.push((ep.max(ed), wall));
                             }
@@ -369,13 +374,13 @@ pub fn bench_flex(out: &Path) -> AnyResult<()> {
         None => notes.push_str("\nExudyn: not installed (pip failed); no peer column.\n"),
     }
     let mut table = format!(
-        "Flexible pendulum: aluminium panel 1.0 x 0.4 x 0.005 m (10 x 4 MITC4 shells, 55 nodes), hinged along its root edge, {} fixed-interface modes ({} Hz), no damping, released horizontal under gravity, {T_END} s. Same mesh, mass and modes in both codes. Errors at {T_END} s, each code against its own converged run (flexmb dopri5 rtol 1e-12; Exudyn gen-alpha h 1e-5): the tip node's world position, and the tip's elastic deflection (the modal part, the harder one: the rigid swing dominates the position).\n\n| solver | setting | steps | wall s | tip position error m | tip deflection error m |\n|---|---|---:|---:|---:|---:|\n",
+        "Flexible pendulum: aluminium panel 1.0 x 0.4 x 0.005 m (10 x 4 MITC4 shells, 55 nodes), hinged along its root edge, {} fixed-interface modes ({} Hz), no damping, released horizontal under gravity, {T_END} s. Same mesh, mass and modes in both codes. Errors at {T_END} s, each code against its own converged run (flexmb dopri5 rtol 1e-12; Exudyn gen-alpha h 1e-5): the tip node's world position, and the tip's elastic deflection (the modal part, the harder one: the rigid swing dominates the position).\n\n| solver | setting | steps | wall s | tip position error m | tip deflection error m | peak MiB |\n|---|---|---:|---:|---:|---:|---:|\n",
         nmodes,
         freqs.join(", ")
     );
-    for (solver, setting, steps, wall, ep, ed) in &rows {
+    for (solver, setting, steps, wall, ep, ed, peak) in &rows {
         table.push_str(&format!(
-            "| {solver} | {setting} | {steps} | {wall:.4} | {ep:.2e} | {ed:.2e} |\n"
+            "| {solver} | {setting} | {steps} | {wall:.4} | {ep:.2e} | {ed:.2e} | {peak:.0} |\n"
         ));
     }
     table.push_str(&notes);

@@ -103,7 +103,10 @@ pub fn run_simulate(a: SimulateArgs) -> AnyResult<()> {
         );
     }
     if a.json {
-        println!("{}", serde_json::to_string(&summary)?);
+        // The summary plus this process's peak resident memory (for benchmarks).
+        let mut v = serde_json::to_value(&summary)?;
+        v["peak_rss_mib"] = crate::util::peak_rss_mib().into();
+        println!("{v}");
     } else {
         eprintln!(
             "{} steps ({} rejected), {:.3} s wall; max constraint violation {:.2e}; {} events; wrote {}",
