@@ -48,15 +48,20 @@ pub fn modal(bytes: &[u8]) {
     let _ = crate::modes::modal_file::codec::decode(bytes, Path::new("fuzz.modal"));
 }
 
+/// `bytes` with the `.modal` payload checksum recomputed (the payload runs from byte 20
+/// to 8 before the end), so the decoder gets past it; too short inputs as they are.
+pub fn with_modal_checksum(bytes: &[u8]) -> Vec<u8> {
+    let mut m = bytes.to_vec();
+    let n = m.len();
+    if n >= 28 {
+        let sum = crate::modes::modal_file::fnv1a64(&[&m[20..n - 8]]);
+        m[n - 8..].copy_from_slice(&sum.to_le_bytes());
+    }
+    m
+}
+
 /// The `.modal` decoder past its checksum: the payload's checksum is recomputed first, so
 /// the bincode decoder and the consistency checks see the damage itself.
 pub fn modal_rechecksummed(bytes: &[u8]) {
-    if bytes.len() < 28 {
-        return modal(bytes);
-    }
-    let mut m = bytes.to_vec();
-    let n = m.len();
-    let sum = crate::modes::modal_file::fnv1a64(&[&m[20..n - 8]]);
-    m[n - 8..].copy_from_slice(&sum.to_le_bytes());
-    modal(&m);
+    modal(&with_modal_checksum(bytes));
 }

@@ -165,9 +165,7 @@ fn modal_file_reader_never_panics() {
             let i = payload.start + rng.below(payload.len());
             m[i] ^= 1 << rng.below(8);
         }
-        let sum = modes::modal_file::fnv1a64(&[&m[payload.clone()]]);
-        let n = m.len();
-        m[n - 8..].copy_from_slice(&sum.to_le_bytes());
+        let m = flexmb::fuzz::with_modal_checksum(&m);
         if catch_unwind(AssertUnwindSafe(|| {
             modes::modal_file::codec::decode(&m, Path::new("fuzz.modal"))
         }))
@@ -211,9 +209,7 @@ fn flexible_scene_builder_never_panics() {
             let i = payload.start + rng.below(payload.len());
             m[i] ^= 1 << rng.below(8);
         }
-        let sum = modes::modal_file::fnv1a64(&[&m[payload.clone()]]);
-        let n = m.len();
-        m[n - 8..].copy_from_slice(&sum.to_le_bytes());
+        let m = flexmb::fuzz::with_modal_checksum(&m);
         std::fs::write(dir.join("p.modal"), &m).unwrap();
         if catch_unwind(AssertUnwindSafe(|| {
             let _ = good.build("scene.toml");
@@ -247,10 +243,7 @@ fn fuzzer_findings_are_refused_cleanly() {
         if name.starts_with("modal-") {
             flexmb::fuzz::modal(&bytes);
             flexmb::fuzz::modal_rechecksummed(&bytes);
-            let mut m = bytes.clone();
-            let n = m.len();
-            let sum = modes::modal_file::fnv1a64(&[&m[20..n - 8]]);
-            m[n - 8..].copy_from_slice(&sum.to_le_bytes());
+            let m = flexmb::fuzz::with_modal_checksum(&bytes);
             assert!(
                 modes::modal_file::codec::decode(&m, Path::new(&name)).is_err(),
                 "{name} decodes"

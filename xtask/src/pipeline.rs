@@ -148,6 +148,59 @@ fn load_run(rd: &Path) -> AnyResult<Run> {
     })
 }
 
+/// A run's cache entry: its folder `dir/runs/NAME`, the key of its inputs (scene text,
+/// the VTK flag, the bytes of the modal files it reads) and the outputs the key file
+/// records the hashes of.
+struct RunEntry {
+    dir: PathBuf,
+    key: u64,
+    meta: PathBuf,
+    outputs: Vec<PathBuf>,
+}
+
+impl RunEntry {
+    fn new(
+        dir: &Path,
+        name: &str,
+        text: &str,
+        vtk_dir: Option<&Path>,
+        deps: &[PathBuf],
+    ) -> AnyResult<Self> {
+        let rd = dir.join("runs").join(name);
+        std::fs::create_dir_all(&rd)?;
+        let dep_bytes: Vec<Vec<u8>> = deps
+            .iter()
+            .map(|d| std::fs::read(d).unwrap_or_default())
+            .collect();
+        let flag: &[u8] = if vtk_dir.is_some() { b"vtk" } else { b"" };
+        let mut parts: Vec<&[u8]> = vec![text.as_bytes(), flag];
+        parts.extend(dep_bytes.iter().map(|b| b.as_slice()));
+        let mut outputs: Vec<PathBuf> = vec![rd.join("results.csv"), rd.join("summary.json")];
+        outputs.extend(vtk_dir.map(|d| d.join("deployment.pvd")));
+        Ok(Self {
+            key: hash(&parts),
+            meta: rd.join("cache.key"),
+            dir: rd,
+            outputs,
+        })
+    }
+
+    /// The cached run if its key and every output's hash still match and it reads back;
+    /// otherwise counts a miss and drops the stale key file.
+    fn cached(&self, cache: &mut Cache) -> Option<Run> {
+        let out_refs: Vec<&Path> = self.outputs.iter().map(PathBuf::as_path).collect();
+        if cache.valid(&self.meta, self.key, &out_refs) {
+            if let Ok(run) = load_run(&self.dir) {
+                cache.hits += 1;
+                return Some(run);
+            }
+        }
+        cache.misses += 1;
+        std::fs::remove_file(&self.meta).ok();
+        None
+    }
+}
+
 /// Runs a scene written into `dir/runs/name/scene.toml` (modal paths relative to `dir`),
 /// or reads it back from the cache when neither the scene nor its modal files changed.
 #[allow(clippy::too_many_arguments)]
@@ -160,28 +213,12 @@ pub(crate) fn run_scene(
     deps: &[PathBuf],
     cache: &mut Cache,
 ) -> AnyResult<Run> {
-    let rd = dir.join("runs").join(name);
-    std::fs::create_dir_all(&rd)?;
-    let dep_bytes: Vec<Vec<u8>> = deps
-        .iter()
-        .map(|d| std::fs::read(d).unwrap_or_default())
-        .collect();
-    let flag: &[u8] = if vtk_dir.is_some() { b"vtk" } else { b"" };
-    let mut parts: Vec<&[u8]> = vec![text.as_bytes(), flag];
-    parts.extend(dep_bytes.iter().map(|b| b.as_slice()));
-    let key = hash(&parts);
-    let meta = rd.join("cache.key");
-    let mut outputs: Vec<PathBuf> = vec![rd.join("results.csv"), rd.join("summary.json")];
-    outputs.extend(vtk_dir.map(|d| d.join("deployment.pvd")));
-    let out_refs: Vec<&Path> = outputs.iter().map(PathBuf::as_path).collect();
-    if cache.valid(&meta, key, &out_refs) {
-        if let Ok(run) = load_run(&rd) {
-            cache.hits += 1;
-            return Ok(run);
-        }
+    let entry = RunEntry::new(dir, name, text, vtk_dir, deps)?;
+    if let Some(run) = entry.cached(cache) {
+        return Ok(run);
     }
-    cache.misses += 1;
-    std::fs::remove_file(&meta).ok();
+    let (rd, meta, key) = (&entry.dir, &entry.meta, entry.key);
+    let out_refs: Vec<&Path> = entry.outputs.iter().map(PathBuf::as_path).collect();
     let path = dir.join(format!("{name}.scene.toml"));
     write_text(&path, text)?;
     write_text(&rd.join("scene.toml"), text)?;
@@ -236,7 +273,7 @@ pub(crate) fn run_scene(
         &rd.join("summary.json"),
         &serde_json::to_string_pretty(&summary)?,
     )?;
-    cache.record(&meta, key, &out_refs)?;
+    cache.record(meta, key, &out_refs)?;
     Ok(Run {
         cols,
         rows,
@@ -264,28 +301,12 @@ pub(crate) fn reuse_run(
     let Ok(run) = load_run(&src).and_then(|r| if same { Ok(r) } else { Err("".into()) }) else {
         return run_scene(dir, name, text, vtk_dir, stage, deps, cache);
     };
-    let rd = dir.join("runs").join(name);
-    std::fs::create_dir_all(&rd)?;
-    let dep_bytes: Vec<Vec<u8>> = deps
-        .iter()
-        .map(|d| std::fs::read(d).unwrap_or_default())
-        .collect();
-    let flag: &[u8] = if vtk_dir.is_some() { b"vtk" } else { b"" };
-    let mut parts: Vec<&[u8]> = vec![text.as_bytes(), flag];
-    parts.extend(dep_bytes.iter().map(|b| b.as_slice()));
-    let key = hash(&parts);
-    let meta = rd.join("cache.key");
-    let mut outputs: Vec<PathBuf> = vec![rd.join("results.csv"), rd.join("summary.json")];
-    outputs.extend(vtk_dir.map(|d| d.join("deployment.pvd")));
-    let out_refs: Vec<&Path> = outputs.iter().map(PathBuf::as_path).collect();
-    if cache.valid(&meta, key, &out_refs) {
-        if let Ok(run) = load_run(&rd) {
-            cache.hits += 1;
-            return Ok(run);
-        }
+    let entry = RunEntry::new(dir, name, text, vtk_dir, deps)?;
+    if let Some(run) = entry.cached(cache) {
+        return Ok(run);
     }
-    cache.misses += 1;
-    std::fs::remove_file(&meta).ok();
+    let (rd, meta, key) = (&entry.dir, &entry.meta, entry.key);
+    let out_refs: Vec<&Path> = entry.outputs.iter().map(PathBuf::as_path).collect();
     write_text(&rd.join("scene.toml"), text)?;
     for f in ["results.csv", "summary.json"] {
         let bytes = std::fs::read(src.join(f))?;
@@ -316,7 +337,7 @@ pub(crate) fn reuse_run(
             series.finish()?;
         }
     }
-    cache.record(&meta, key, &out_refs)?;
+    cache.record(meta, key, &out_refs)?;
     Ok(run)
 }
 
