@@ -10,6 +10,26 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
 }
 
+/// Every plot's size in pixels.
+const WIDTH: u32 = 900;
+const HEIGHT: u32 = 600;
+
+/// Writes an 8-bit RGB image of `WIDTH` x `HEIGHT` as PNG: to a temporary file first, then
+/// renamed, so an interrupted run never leaves a half-written plot.
+fn write_png(path: &Path, rgb: &[u8]) -> AnyResult<()> {
+    let mut bytes = Vec::new();
+    let mut encoder = png::Encoder::new(&mut bytes, WIDTH, HEIGHT);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header()?;
+    writer.write_image_data(rgb)?;
+    writer.finish()?;
+    let tmp = path.with_extension("tmp.png");
+    std::fs::write(&tmp, &bytes)?;
+    std::fs::rename(&tmp, path)?;
+    Ok(())
+}
+
 fn register_font() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
@@ -21,7 +41,7 @@ fn register_font() {
     });
 }
 
-/// A log-log (or lin-log) line plot with markers, written to `path` (PNG, 900 x 600).
+/// A log-log (or lin-log) line plot with markers, written to `path` (PNG, `WIDTH` x `HEIGHT`).
 pub fn loglog(
     path: &Path,
     title: &str,
@@ -58,9 +78,9 @@ pub fn loglog(
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir)?;
     }
-    let tmp = path.with_extension("tmp.png");
+    let mut rgb = vec![0u8; (WIDTH * HEIGHT * 3) as usize];
     {
-        let root = BitMapBackend::new(&tmp, (900, 600)).into_drawing_area();
+        let root = BitMapBackend::with_buffer(&mut rgb, (WIDTH, HEIGHT)).into_drawing_area();
         root.fill(&WHITE)?;
         let colors = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
         macro_rules! draw {
@@ -111,11 +131,10 @@ pub fn loglog(
         }
         root.present()?;
     }
-    std::fs::rename(&tmp, path)?;
-    Ok(())
+    write_png(path, &rgb)
 }
 
-/// A linear line plot of time series (no markers), written to `path` (PNG, 900 x 600);
+/// A linear line plot of time series (no markers), written to `path` (PNG, `WIDTH` x `HEIGHT`);
 /// `events` are marked by vertical dashes-free thin lines (latch times).
 pub fn lines(
     path: &Path,
@@ -146,9 +165,9 @@ pub fn lines(
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir)?;
     }
-    let tmp = path.with_extension("tmp.png");
+    let mut rgb = vec![0u8; (WIDTH * HEIGHT * 3) as usize];
     {
-        let root = BitMapBackend::new(&tmp, (900, 600)).into_drawing_area();
+        let root = BitMapBackend::with_buffer(&mut rgb, (WIDTH, HEIGHT)).into_drawing_area();
         root.fill(&WHITE)?;
         let colors = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
         let mut chart = ChartBuilder::on(&root)
@@ -186,6 +205,5 @@ pub fn lines(
             .draw()?;
         root.present()?;
     }
-    std::fs::rename(&tmp, path)?;
-    Ok(())
+    write_png(path, &rgb)
 }
