@@ -3,7 +3,11 @@
 //! energies, constraint violation) and the run summary.
 
 use crate::dae::{self, Workspace};
-use crate::integrate::{dopri5::Dopri5, sdirk::Sdirk2, Stats, Step, StepError, System};
+use crate::integrate::{
+    dopri5::Dopri5,
+    sdirk::{Sdirk, ESDIRK4, SDIRK2},
+    Stats, Step, StepError, System,
+};
 use crate::joint::joint_angle;
 use crate::model::{BodyRef, LatchKind, Model};
 use crate::scene::InitialState;
@@ -57,10 +61,13 @@ pub struct Summary {
     pub steps: usize,
     pub rejected_steps: usize,
     pub evaluations: usize,
-    /// Finite-difference Jacobians formed (sdirk2; each costs one evaluation per
+    /// Finite-difference Jacobians formed (sdirk2, esdirk4; each costs one evaluation per
     /// position and velocity).
     #[serde(default)]
     pub jacobians: usize,
+    /// LU factorisations of the implicit integrators' iteration matrix (0 for dopri5).
+    #[serde(default)]
+    pub factorizations: usize,
     pub wall_s: f64,
     pub redundant_constraints: Vec<String>,
     pub indeterminate_joints: Vec<String>,
@@ -108,7 +115,7 @@ impl System for Sys<'_> {
 #[allow(clippy::large_enum_variant)]
 enum Integrator {
     Dopri(Dopri5),
-    Sdirk(Sdirk2),
+    Sdirk(Sdirk),
 }
 
 impl Integrator {
@@ -502,7 +509,8 @@ pub fn run_until(
         }
     }
     let mut integ = match settings.integrator.as_str() {
-        "sdirk2" => Integrator::Sdirk(Sdirk2::new(
+        name @ ("sdirk2" | "esdirk4") => Integrator::Sdirk(Sdirk::new(
+            if name == "sdirk2" { &SDIRK2 } else { &ESDIRK4 },
             y.len(),
             settings.max_step,
             settings.rtol,
@@ -527,6 +535,7 @@ pub fn run_until(
         rejected_steps: 0,
         evaluations: 0,
         jacobians: 0,
+        factorizations: 0,
         wall_s: 0.0,
         redundant_constraints: redundant,
         indeterminate_joints: indeterminate
@@ -816,6 +825,7 @@ pub fn run_until(
     summary.rejected_steps = stats.rejected_steps;
     summary.evaluations = stats.evaluations;
     summary.jacobians = stats.jacobians;
+    summary.factorizations = stats.factorizations;
     summary.energy_final = out[energy_col] + out[energy_col + 1];
     summary.wall_s = wall.elapsed().as_secs_f64();
     if model.gravity.is_some() {

@@ -41,6 +41,9 @@ pub struct Stats {
     pub rejected_steps: usize,
     pub evaluations: usize,
     pub jacobians: usize,
+    /// LU factorisations of the implicit integrators' iteration matrix (a new Jacobian
+    /// or a new step size).
+    pub factorizations: usize,
 }
 
 /// Why a step failed.

@@ -1,8 +1,16 @@
-//! 2-stage L-stable SDIRK, order 2 (Alexander, *SIAM J. Numer. Anal.* 14, 1977):
-//! `gamma = 1 - 1/sqrt(2)`, `k1 = f(y + h gamma k1)`, `k2 = f(y + h (1 - gamma) k1 + h gamma k2)`,
-//! `y1 = y + h (1 - gamma) k1 + h gamma k2`. Dense output: cubic Hermite from y0, f0, y1, f1.
+//! Singly diagonally implicit Runge-Kutta methods, L-stable and stiffly accurate, from
+//! their Butcher tableaus (`Tableau`): stage i solves
+//! `k_i = f(t + c_i h, y0 + h sum_{j<i} a_ij k_j + h gamma k_i)`, and `y1` is the last
+//! stage value. Two tableaus:
+//! - [`SDIRK2`]: 2 stages, order 2 (Alexander, *SIAM J. Numer. Anal.* 14, 1977),
+//!   `gamma = 1 - 1/sqrt(2)`, embedded first-order solution `y0 + h k1`;
+//! - [`ESDIRK4`]: ARK4(3)6L[2]SA's implicit part (Kennedy & Carpenter, *Appl. Numer.
+//!   Math.* 44, 2003, Table 3 of its ESDIRK): 6 stages of which the first is explicit
+//!   (`k1 = f(t, y0)`), order 4 with an embedded order-3 solution, `gamma = 1/4`.
 //!
-//! Both stages are solved by simplified Newton on `I - h gamma J`, with the stopping rule
+//! Dense output: cubic Hermite from y0, f0, y1, f1.
+//!
+//! The stages are solved by simplified Newton on `I - h gamma J`, with the stopping rule
 //! and Jacobian reuse of Hairer & Wanner, *Solving ODEs II*, IV.8 (RADAU5): the iteration
 //! stops when `eta ||dY|| <= kappa`, with `eta = theta / (1 - theta)` from the observed
 //! contraction `theta` and the norm scaled by `atol + rtol |y|`; the finite-difference
@@ -20,29 +28,185 @@
 //! and a new h needs only `I - h gamma A_v - (h gamma)^2 A_q G` from the kept product.
 //!
 //! The step is fixed (`max_step`) or, with `adaptive`, controlled by the embedded
-//! first-order solution `y0 + h k1`: `err = (I - h gamma J)^-1 h gamma (k2 - k1)`. The
-//! filter by the iteration matrix (Hairer & Wanner IV.8, eq. 8.20) keeps the estimate
-//! bounded on stiff components, which an L-stable method damps correctly, so stiff
-//! static modes do not shrink the step. `h_new = h min(4, max(0.2, 0.9 err^-1/2))`,
-//! and h is kept while the proposal lies in [1, 1.2] h, so the LU is not redone for a
-//! small gain.
+//! solution: `err = (I - h gamma J)^-1 h sum_j (b_j - bhat_j) k_j`. The filter by the
+//! iteration matrix (Hairer & Wanner IV.8, eq. 8.20) keeps the estimate bounded on stiff
+//! components, which an L-stable method damps correctly, so stiff static modes do not
+//! shrink the step. `h_new = h min(4, max(0.2, 0.9 err^(-1/(q+1))))` for an embedded
+//! order q, and h is kept while the proposal lies in [1, 1.2] h, so the LU is not redone
+//! for a small gain.
 
 use super::{Stats, Step, StepError, System};
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::lu::partial_pivoting::{factor as lu_factor, solve as lu_solve};
 use faer::linalg::matmul::matmul;
-use faer::linalg::solvers::PartialPivLu;
-use faer::linalg::solvers::Solve;
+use faer::perm::PermRef;
 use faer::{Accum, Mat, Par};
 
 /// Newton stops when its estimated remaining error is below `KAPPA` of the tolerance
 /// (Hairer & Wanner recommend 0.01 to 0.1; the low end, as the step is not adaptive).
 const KAPPA: f64 = 1e-2;
 /// A step whose slowest contraction exceeds this gets a fresh Jacobian for the next one
-/// (RADAU5's `thet`, raised as they advise when the Jacobian is expensive).
-const THETA_REFRESH: f64 = 0.3;
+/// (RADAU5's `thet`, raised as they advise when the Jacobian is expensive: here it is
+/// one evaluation per position and velocity, and on the satellite's 43-mode orbit 0.6
+/// instead of 0.3 took 113 Jacobians instead of 182 and 18% fewer evaluations).
+const THETA_REFRESH: f64 = 0.6;
 /// Iterations per stage before giving up on the current matrix.
 const MAX_ITER: usize = 20;
 
-pub struct Sdirk2 {
+/// A stiffly accurate SDIRK tableau: `a[i]` holds row i's coefficients left of the
+/// diagonal `gamma`; `b` is the last row (with `gamma`); `e = b - bhat`.
+#[derive(Debug)]
+pub struct Tableau {
+    pub name: &'static str,
+    pub gamma: f64,
+    /// `a_11 = 0`: the first stage is `f(t, y0)`, no Newton iteration.
+    pub explicit_first: bool,
+    pub c: &'static [f64],
+    pub a: &'static [&'static [f64]],
+    pub e: &'static [f64],
+    /// The order of the method and of its embedded solution.
+    pub order: usize,
+    pub embedded_order: usize,
+}
+
+const G2: f64 = 1.0 - std::f64::consts::FRAC_1_SQRT_2;
+
+/// Alexander's 2-stage SDIRK (order 2, L-stable); embedded: `y0 + h k1` (order 1).
+pub const SDIRK2: Tableau = Tableau {
+    name: "sdirk2",
+    gamma: G2,
+    explicit_first: false,
+    c: &[G2, 1.0],
+    a: &[&[], &[1.0 - G2]],
+    e: &[-G2, G2],
+    order: 2,
+    embedded_order: 1,
+};
+
+/// Kennedy & Carpenter's ESDIRK4(3)6L[2]SA (the implicit part of ARK4(3)6L[2]SA):
+/// order 4, L-stable, stage order 2, embedded order 3. Coefficients as published (exact
+/// rationals); `the_tableaus_satisfy_their_order_conditions` checks them.
+pub const ESDIRK4: Tableau = Tableau {
+    name: "esdirk4",
+    gamma: 0.25,
+    explicit_first: true,
+    c: &[0.0, 0.5, 83.0 / 250.0, 31.0 / 50.0, 17.0 / 20.0, 1.0],
+    a: &[
+        &[],
+        &[0.25],
+        &[8611.0 / 62500.0, -1743.0 / 31250.0],
+        &[
+            5012029.0 / 34652500.0,
+            -654441.0 / 2922500.0,
+            174375.0 / 388108.0,
+        ],
+        &[
+            15267082809.0 / 155376265600.0,
+            -71443401.0 / 120774400.0,
+            730878875.0 / 902184768.0,
+            2285395.0 / 8070912.0,
+        ],
+        &[
+            82889.0 / 524892.0,
+            0.0,
+            15625.0 / 83664.0,
+            69875.0 / 102672.0,
+            -2260.0 / 8211.0,
+        ],
+    ],
+    e: &[
+        82889.0 / 524892.0 - 4586570599.0 / 29645900160.0,
+        0.0,
+        15625.0 / 83664.0 - 178811875.0 / 945068544.0,
+        69875.0 / 102672.0 - 814220225.0 / 1159782912.0,
+        -2260.0 / 8211.0 + 3700637.0 / 11593932.0,
+        0.25 - 61727.0 / 225920.0,
+    ],
+    order: 4,
+    embedded_order: 3,
+};
+
+impl Tableau {
+    pub fn stages(&self) -> usize {
+        self.c.len()
+    }
+    /// `b_j`: the last row (stiffly accurate).
+    pub fn b(&self, j: usize) -> f64 {
+        let last = self.stages() - 1;
+        if j == last {
+            self.gamma
+        } else {
+            self.a[last][j]
+        }
+    }
+    /// `a_ij` with the diagonal.
+    pub fn a_ij(&self, i: usize, j: usize) -> f64 {
+        match j.cmp(&i) {
+            std::cmp::Ordering::Less => self.a[i][j],
+            std::cmp::Ordering::Equal if i == 0 && self.explicit_first => 0.0,
+            std::cmp::Ordering::Equal => self.gamma,
+            std::cmp::Ordering::Greater => 0.0,
+        }
+    }
+}
+
+/// The LU factors of the (reduced) iteration matrix, factored in place with their row
+/// permutation and scratch preallocated: a refactorisation after a change of h
+/// allocates nothing. Sequential: the systems are small (tens to a few hundred rows),
+/// and runs are parallel one level up.
+struct IterationLu {
+    /// The iteration matrix, then its factors (unit lower L below the diagonal, U on and
+    /// above it).
+    factors: Mat<f64>,
+    perm: Vec<usize>,
+    perm_inv: Vec<usize>,
+    scratch: MemBuffer,
+}
+
+impl IterationLu {
+    fn new(n: usize) -> Self {
+        let req = StackReq::any_of(&[
+            lu_factor::lu_in_place_scratch::<usize, f64>(n, n, Par::Seq, Default::default()),
+            lu_solve::solve_in_place_scratch::<usize, f64>(n, 1, Par::Seq),
+        ]);
+        Self {
+            factors: Mat::zeros(n, n),
+            perm: vec![0; n],
+            perm_inv: vec![0; n],
+            scratch: MemBuffer::new(req),
+        }
+    }
+
+    /// Factors `factors` (filled by the caller with the iteration matrix) in place.
+    fn factor(&mut self) {
+        lu_factor::lu_in_place(
+            self.factors.as_mut(),
+            &mut self.perm,
+            &mut self.perm_inv,
+            Par::Seq,
+            MemStack::new(&mut self.scratch),
+            Default::default(),
+        );
+    }
+
+    /// `rhs <- A^-1 rhs`.
+    fn solve_in_place(&mut self, rhs: faer::MatMut<'_, f64>) {
+        let n = self.perm.len();
+        // SAFETY: `perm` and `perm_inv` are the inverse permutations `lu_in_place` wrote.
+        let perm = unsafe { PermRef::new_unchecked(&self.perm, &self.perm_inv, n) };
+        lu_solve::solve_in_place(
+            self.factors.as_ref(),
+            self.factors.as_ref(),
+            perm,
+            rhs,
+            Par::Seq,
+            MemStack::new(&mut self.scratch),
+        );
+    }
+}
+
+pub struct Sdirk {
+    tableau: &'static Tableau,
     /// The current step (the fixed step when not adaptive).
     pub h: f64,
     h_max: f64,
@@ -57,11 +221,14 @@ pub struct Sdirk2 {
     jac: Mat<f64>,
     /// `A_q G` of the kept Jacobian (nv x nv).
     aq_g: Mat<f64>,
-    /// The iteration matrix before its LU, and the velocity part of a Newton solve.
-    iter: Mat<f64>,
+    /// The velocity part of a Newton solve.
     rhs_v: Mat<f64>,
-    k1: Vec<f64>,
-    k2: Vec<f64>,
+    /// The stage derivatives `k_i`.
+    k: Vec<Vec<f64>>,
+    /// `y0 + h sum_{j<i} a_ij k_j` of the stage being solved, and the sum of its terms'
+    /// magnitudes (the size its roundoff scales with).
+    base: Vec<f64>,
+    base_size: Vec<f64>,
     f0: Vec<f64>,
     f1: Vec<f64>,
     y0: Vec<f64>,
@@ -71,7 +238,10 @@ pub struct Sdirk2 {
     tmp: Vec<f64>,
     tmp2: Vec<f64>,
     rhs: Mat<f64>,
-    lu: Option<PartialPivLu<f64>>,
+    /// Taken out while the stages borrow it beside `self`; always `Some` between calls.
+    lu: Option<IterationLu>,
+    /// A Jacobian has been computed (the first step computes one).
+    have_jacobian: bool,
     /// The Jacobian is from the current state's neighbourhood (not yet judged stale).
     jac_fresh: bool,
     /// The step size `lu` was factored for.
@@ -90,11 +260,12 @@ pub struct Sdirk2 {
     pub stats: Stats,
 }
 
-impl Sdirk2 {
-    /// Step `h` (the largest step if `adaptive`); `rtol`, `atol` scale the Newton
+impl Sdirk {
+    /// `tableau`'s method; step `h` (the largest step if `adaptive`); `rtol`, `atol` scale the Newton
     /// tolerance and, if `adaptive`, the local error, as they scale dopri5's.
     /// `second_order` is the system's [`System::second_order`].
     pub fn new(
+        tableau: &'static Tableau,
         n: usize,
         h: f64,
         rtol: f64,
@@ -106,10 +277,10 @@ impl Sdirk2 {
         let (nq, nv) = second_order.unwrap_or((0, n));
         assert!(nq + nv <= n, "second-order split larger than the system");
         Self {
+            tableau,
             nq,
             nv,
             aq_g: Mat::zeros(nv, nv),
-            iter: Mat::zeros(nv, nv),
             rhs_v: Mat::zeros(nv, 1),
             // An adaptive run starts small and grows by up to 4x a step.
             h: if adaptive { h * 1e-3 } else { h },
@@ -118,10 +289,11 @@ impl Sdirk2 {
             est: Mat::zeros(n, 1),
             rtol,
             atol,
-            gamma: 1.0 - std::f64::consts::FRAC_1_SQRT_2,
+            gamma: tableau.gamma,
             jac: Mat::zeros(n, n),
-            k1: v(),
-            k2: v(),
+            k: vec![v(); tableau.stages()],
+            base: v(),
+            base_size: v(),
             f0: v(),
             f1: v(),
             y0: v(),
@@ -130,7 +302,8 @@ impl Sdirk2 {
             tmp: v(),
             tmp2: v(),
             rhs: Mat::zeros(n, 1),
-            lu: None,
+            lu: Some(IterationLu::new(nv)),
+            have_jacobian: false,
             jac_fresh: false,
             lu_h: 0.0,
             refresh_next: false,
@@ -178,7 +351,7 @@ impl Sdirk2 {
             return Err(StepError::Evaluation(t));
         }
         self.stats.evaluations += 1;
-        if self.lu.is_none() || self.refresh_next {
+        if !self.have_jacobian || self.refresh_next {
             self.jacobian(sys, t, y)?;
         }
         loop {
@@ -208,17 +381,22 @@ impl Sdirk2 {
             };
             if self.adaptive {
                 let err = self.error_estimate(h);
-                let fac = (0.9 / err.max(1e-10).sqrt()).clamp(0.2, 4.0);
+                let q = self.tableau.embedded_order as f64;
+                let fac = (0.9 * err.max(1e-10).powf(-1.0 / (q + 1.0))).clamp(0.2, 4.0);
                 if err > 1.0 {
                     self.h = h * fac.min(0.9);
                     self.stats.rejected_steps += 1;
                     continue;
                 }
-                // Keep h (and its LU) unless the change is worth a refactorisation; a
-                // step cut short by t_end leaves the running size alone unless it must
-                // shrink.
+                // Keep h (and its LU) unless growing it is worth a refactorisation. An
+                // accepted step proposes at least 0.9 h; shrinking by under 10% would
+                // cost an LU (at 200 velocity unknowns, about four evaluations) on
+                // every other step of an accuracy-limited run, where an occasional
+                // rejection costs less (satellite orbit, 43-mode panels: 5666 LUs
+                // became 2427 for 644 more rejections, 12% less time). A step cut
+                // short by t_end leaves the running size alone.
                 let proposal = (h * fac).min(self.h_max);
-                if proposal < h || (h == self.h && proposal > 1.2 * h) {
+                if h == self.h && proposal > 1.2 * h {
                     self.h = proposal;
                 }
             }
@@ -226,13 +404,10 @@ impl Sdirk2 {
             // contraction asks for a new one at the next step.
             self.jac_fresh = false;
             self.refresh_next = theta > THETA_REFRESH;
-            for i in 0..n {
-                self.y1[i] =
-                    self.y0[i] + h * ((1.0 - self.gamma) * self.k1[i] + self.gamma * self.k2[i]);
-            }
+            Self::solution(self.tableau, &self.y0, &self.k, h, &mut self.y1);
             y.copy_from_slice(&self.y1);
-            // f1 = k2 (the stage ends at y1: stiffly accurate).
-            self.f1.copy_from_slice(&self.k2);
+            // f1 = k_s (the last stage ends at y1: stiffly accurate).
+            self.f1.copy_from_slice(&self.k[self.tableau.stages() - 1]);
             self.t0 = t;
             self.t1 = t + h;
             self.have_prev = true;
@@ -241,15 +416,37 @@ impl Sdirk2 {
         }
     }
 
-    /// The filtered local error estimate `(I - h gamma J)^-1 h gamma (k2 - k1)` in the
+    /// `y1 = y0 + h sum_j b_j k_j`.
+    fn solution(tab: &Tableau, y0: &[f64], k: &[Vec<f64>], h: f64, y1: &mut [f64]) {
+        y1.copy_from_slice(y0);
+        for (j, kj) in k.iter().enumerate() {
+            let hb = h * tab.b(j);
+            if hb != 0.0 {
+                for (y, &d) in y1.iter_mut().zip(kj) {
+                    *y += hb * d;
+                }
+            }
+        }
+    }
+
+    /// The filtered local error estimate `(I - h gamma J)^-1 h sum_j e_j k_j` in the
     /// RMS norm weighted by `atol + rtol max(|y0|, |y1|)`.
     fn error_estimate(&mut self, h: f64) -> f64 {
         let n = self.y0.len();
-        let hg = h * self.gamma;
+        let tab = self.tableau;
         for i in 0..n {
-            self.est[(i, 0)] = hg * (self.k2[i] - self.k1[i]);
+            self.est[(i, 0)] = 0.0;
         }
-        let lu = self.lu.as_ref().expect("iteration matrix");
+        for (j, kj) in self.k.iter().enumerate() {
+            let he = h * tab.e[j];
+            if he != 0.0 {
+                for i in 0..n {
+                    self.est[(i, 0)] += he * kj[i];
+                }
+            }
+        }
+        let hg = h * self.gamma;
+        let lu = self.lu.as_mut().expect("iteration matrix");
         Self::solve(
             lu,
             &self.jac,
@@ -258,10 +455,12 @@ impl Sdirk2 {
             &mut self.est,
             &mut self.rhs_v,
         );
+        // The candidate y1 (in scratch: `y1` still ends the previous step, which the
+        // predictor of a retried step needs).
+        Self::solution(tab, &self.y0, &self.k, h, &mut self.tmp);
         let mut sum = 0.0;
         for i in 0..n {
-            let y1 = self.y0[i] + h * ((1.0 - self.gamma) * self.k1[i] + self.gamma * self.k2[i]);
-            let sc = self.atol + self.rtol * self.y0[i].abs().max(y1.abs());
+            let sc = self.atol + self.rtol * self.y0[i].abs().max(self.tmp[i].abs());
             let e = self.est[(i, 0)] / sc;
             sum += e * e;
         }
@@ -273,13 +472,15 @@ impl Sdirk2 {
         }
     }
 
-    /// Both stages from the predictor `k1 = f0`, `k2 = k1`; the slowest contraction.
+    /// All stages; the slowest stage's contraction. Each stage's Newton iteration starts from a
+    /// predictor: the previous step's Hermite polynomial, differentiated and extrapolated
+    /// to the stage time (for the first stage; later ones add the predicted change since
+    /// the stage before to its converged value). Without a previous step, `f0` and the
+    /// stage before.
     fn stages(&mut self, sys: &mut dyn System, t: f64, h: f64) -> Result<f64, StepError> {
-        let lu = self.lu.take().expect("iteration matrix");
-        // Predictor: the previous step's Hermite polynomial, differentiated and
-        // extrapolated to the stage times (the derivative at t + gamma h for k1; for k2,
-        // the converged k1 plus the predicted change to t + h). Without a previous step,
-        // f0.
+        let mut lu = self.lu.take().expect("iteration matrix");
+        let tab = self.tableau;
+        let n = self.y0.len();
         let (hp, t0p) = (self.t1 - self.t0, self.t0);
         let slope = |s: f64| {
             (
@@ -288,35 +489,65 @@ impl Sdirk2 {
                 3.0 * s * s - 2.0 * s,
             )
         };
-        let (s1, s2) = ((t + self.gamma * h - t0p) / hp, (t + h - t0p) / hp);
-        let (a1, b1, c1) = slope(s1);
-        let (a2, b2, c2) = slope(s2);
-        if self.have_prev {
-            for i in 0..self.k1.len() {
-                let dy = self.py0[i] - self.y1[i];
-                self.k1[i] = a1 * dy + b1 * self.pf0[i] + c1 * self.f1[i];
+        let mut theta_max = 0.0f64;
+        let mut result = Ok(());
+        let mut prev_slope = (0.0, 0.0, 0.0);
+        for i in 0..tab.stages() {
+            let si = slope((t + tab.c[i] * h - t0p) / hp);
+            let (done, rest) = self.k.split_at_mut(i);
+            let ki = &mut rest[0];
+            if i == 0 && tab.explicit_first {
+                ki.copy_from_slice(&self.f0);
+                prev_slope = si;
+                continue;
             }
-        } else {
-            self.k1.copy_from_slice(&self.f0);
-        }
-        let r1 = self.newton(sys, &lu, t + h * self.gamma, h, true);
-        let r = match r1 {
-            Ok(th1) => {
-                self.k2.copy_from_slice(&self.k1);
+            if i == 0 {
                 if self.have_prev {
-                    for i in 0..self.k2.len() {
-                        let dy = self.py0[i] - self.y1[i];
-                        self.k2[i] +=
-                            (a2 - a1) * dy + (b2 - b1) * self.pf0[i] + (c2 - c1) * self.f1[i];
+                    for r in 0..n {
+                        let dy = self.py0[r] - self.y1[r];
+                        ki[r] = si.0 * dy + si.1 * self.pf0[r] + si.2 * self.f1[r];
+                    }
+                } else {
+                    ki.copy_from_slice(&self.f0);
+                }
+            } else {
+                ki.copy_from_slice(&done[i - 1]);
+                if self.have_prev {
+                    let (da, db, dc) = (
+                        si.0 - prev_slope.0,
+                        si.1 - prev_slope.1,
+                        si.2 - prev_slope.2,
+                    );
+                    for r in 0..n {
+                        let dy = self.py0[r] - self.y1[r];
+                        ki[r] += da * dy + db * self.pf0[r] + dc * self.f1[r];
                     }
                 }
-                self.newton(sys, &lu, t + h, h, false)
-                    .map(|th2| th1.max(th2))
             }
-            Err(e) => Err(e),
-        };
+            prev_slope = si;
+            self.base.copy_from_slice(&self.y0);
+            for (r, m) in self.base_size.iter_mut().enumerate() {
+                *m = self.y0[r].abs();
+            }
+            for (j, kj) in done.iter().enumerate() {
+                let ha = h * tab.a[i][j];
+                if ha != 0.0 {
+                    for r in 0..n {
+                        self.base[r] += ha * kj[r];
+                        self.base_size[r] += (ha * kj[r]).abs();
+                    }
+                }
+            }
+            match self.newton(sys, &mut lu, t + tab.c[i] * h, h, i) {
+                Ok(theta) => theta_max = theta_max.max(theta),
+                Err(e) => {
+                    result = Err(e);
+                    break;
+                }
+            }
+        }
         self.lu = Some(lu);
-        r
+        result.map(|()| theta_max)
     }
 
     /// The forward-difference Jacobian at (t, y), f0 being f(t, y).
@@ -344,6 +575,7 @@ impl Sdirk2 {
             matmul(self.aq_g.as_mut(), Accum::Replace, a_q, g, 1.0, Par::Seq);
         }
         self.jac_fresh = true;
+        self.have_jacobian = true;
         self.lu_h = 0.0;
         Ok(())
     }
@@ -353,20 +585,22 @@ impl Sdirk2 {
     fn factor(&mut self, h: f64) {
         let (nq, nv) = (self.nq, self.nv);
         let hg = h * self.gamma;
+        let lu = self.lu.as_mut().expect("iteration matrix");
         for c in 0..nv {
             for r in 0..nv {
                 let id = if r == c { 1.0 } else { 0.0 };
-                self.iter[(r, c)] =
+                lu.factors[(r, c)] =
                     id - hg * self.jac[(nq + r, nq + c)] - hg * hg * self.aq_g[(r, c)];
             }
         }
-        self.lu = Some(PartialPivLu::new(self.iter.as_ref()));
+        lu.factor();
+        self.stats.factorizations += 1;
         self.lu_h = h;
     }
 
     /// `rhs <- (I - h gamma J)^-1 rhs` (reduced to the velocities, see the module doc).
     fn solve(
-        lu: &PartialPivLu<f64>,
+        lu: &mut IterationLu,
         jac: &Mat<f64>,
         (nq, nv): (usize, usize),
         hg: f64,
@@ -410,88 +644,93 @@ impl Sdirk2 {
         }
     }
 
-    /// Simplified Newton for one stage; returns the largest observed contraction.
+    /// Simplified Newton for stage `i` (stage value `base + h gamma k_i`); returns its
+    /// contraction rate (RADAU5's: the geometric mean of the last two ratios).
     fn newton(
         &mut self,
         sys: &mut dyn System,
-        lu: &PartialPivLu<f64>,
+        lu: &mut IterationLu,
         ts: f64,
         h: f64,
-        first: bool,
+        i: usize,
     ) -> Result<f64, StepError> {
         let n = self.y0.len();
-        let g = self.gamma;
+        let hg = h * self.gamma;
         let mut eta = self.eta.max(f64::EPSILON).powf(0.8);
         let mut prev = f64::INFINITY;
-        let mut theta_max = 0.0f64;
+        let mut prev_ratio = f64::INFINITY;
+        let mut theta = 0.0f64;
         for it in 0..MAX_ITER {
             // Stage value and residual F(k) = k - f(ts, base + h gamma k).
-            for i in 0..n {
-                let base = if first {
-                    self.y0[i]
-                } else {
-                    self.y0[i] + h * (1.0 - g) * self.k1[i]
-                };
-                let k = if first { self.k1[i] } else { self.k2[i] };
-                self.tmp[i] = base + h * g * k;
+            for r in 0..n {
+                self.tmp[r] = self.base[r] + hg * self.k[i][r];
             }
             if !sys.rhs(ts, &self.tmp, &mut self.tmp2) {
                 return Err(StepError::Evaluation(ts));
             }
             self.stats.evaluations += 1;
-            for i in 0..n {
-                let k = if first { self.k1[i] } else { self.k2[i] };
-                self.rhs[(i, 0)] = self.tmp2[i] - k;
+            for r in 0..n {
+                self.rhs[(r, 0)] = self.tmp2[r] - self.k[i][r];
             }
             // (I - h gamma J) dk = f - k
             Self::solve(
                 lu,
                 &self.jac,
                 (self.nq, self.nv),
-                h * g,
+                hg,
                 &mut self.rhs,
                 &mut self.rhs_v,
             );
             // The size of the stage-state update h gamma dk in the error norm (RMS of
             // the weighted components, as dopri5 measures its error).
-            let mut sum = 0.0;
-            for i in 0..n {
-                let d = h * g * self.rhs[(i, 0)] * self.weight[i];
+            let (mut sum, mut size) = (0.0, 0.0);
+            for r in 0..n {
+                let d = hg * self.rhs[(r, 0)] * self.weight[r];
                 sum += d * d;
+                let m = (self.base_size[r] + (hg * self.k[i][r]).abs()) * self.weight[r];
+                size += m * m;
             }
             let norm = (sum / n as f64).sqrt();
             if !norm.is_finite() {
                 return Err(StepError::Newton(ts));
             }
-            for i in 0..n {
-                let dk = self.rhs[(i, 0)];
-                if first {
-                    self.k1[i] += dk;
-                } else {
-                    self.k2[i] += dk;
-                }
+            for r in 0..n {
+                self.k[i][r] += self.rhs[(r, 0)];
             }
-            // Below the roundoff floor of the weighted update (about eps / rtol), the
-            // contraction is noise: converged.
-            let floor = 10.0 * f64::EPSILON / self.rtol.max(f64::MIN_POSITIVE);
+            // Below the roundoff floor of the weighted update, the contraction is noise:
+            // converged. The floor is eps times the stage value's size, which is about
+            // |y| (at most 1 / rtol weighted) unless a stiff component's large
+            // derivatives cancel in the stage sum (an explicit first stage far from
+            // equilibrium), then h |a_ij k_j|.
+            let size = (size / n as f64).sqrt();
+            let floor = 10.0 * f64::EPSILON * (1.0 / self.rtol.max(f64::MIN_POSITIVE)).max(size);
             if norm <= floor {
-                return Ok(theta_max);
+                return Ok(theta);
             }
             if it > 0 {
-                let theta = norm / prev;
-                theta_max = theta_max.max(theta);
+                let ratio = norm / prev;
+                // The contraction this stage reports (RADAU5's): the last ratio, or the
+                // geometric mean of the last two. A kink crossed once inside the
+                // iteration (an RSDA table breakpoint, a latch) gives one large ratio
+                // and is forgotten; a stale Jacobian keeps every ratio large.
+                theta = if prev_ratio.is_finite() {
+                    (ratio * prev_ratio).sqrt()
+                } else {
+                    ratio
+                };
+                prev_ratio = ratio;
                 // Diverging: an adaptive step retries smaller. A fixed step cannot, and
                 // across a kink of the forces (a spring latch engaging) the iteration
                 // can grow once and then settle, so it goes on to MAX_ITER.
                 if theta >= 1.0 && self.adaptive {
                     return Err(StepError::Newton(ts));
                 }
-                let theta = theta.min(0.99);
-                eta = theta / (1.0 - theta);
+                let th = theta.min(0.99);
+                eta = th / (1.0 - th);
             }
             if eta * norm <= KAPPA {
                 self.eta = eta;
-                return Ok(theta_max);
+                return Ok(theta);
             }
             prev = norm;
         }
@@ -499,7 +738,7 @@ impl Sdirk2 {
     }
 }
 
-impl Step for Sdirk2 {
+impl Step for Sdirk {
     fn t0(&self) -> f64 {
         self.t0
     }
@@ -566,7 +805,7 @@ mod tests {
         }
     }
 
-    fn run(sys: &mut dyn System, s: &mut Sdirk2, y: &mut [f64], t_end: f64) {
+    fn run(sys: &mut dyn System, s: &mut Sdirk, y: &mut [f64], t_end: f64) {
         let mut t = 0.0;
         while t < t_end {
             s.step(sys, t, y, t_end).unwrap();
@@ -579,7 +818,7 @@ mod tests {
         // Reference: the exact solution sin t. The step is bounded by accuracy alone:
         // O(100) steps over 2 pi where an explicit method would need over 3e6.
         let (rtol, atol) = (1e-6, 1e-8);
-        let mut s = Sdirk2::new(1, 0.5, rtol, atol, true, None);
+        let mut s = Sdirk::new(&SDIRK2, 1, 0.5, rtol, atol, true, None);
         let mut y = [0.0];
         let t_end = 2.0 * std::f64::consts::PI;
         run(&mut ProtheroRobinson, &mut s, &mut y, t_end);
@@ -596,7 +835,7 @@ mod tests {
         let mut results = Vec::new();
         for split in [false, true] {
             let mut sys = TwoOscillators { split };
-            let mut s = Sdirk2::new(5, 0.05, 1e-7, 1e-9, true, sys.second_order());
+            let mut s = Sdirk::new(&SDIRK2, 5, 0.05, 1e-7, 1e-9, true, sys.second_order());
             let mut y = [1.0, 1.0, 0.0, 0.0, 0.0];
             run(&mut sys, &mut s, &mut y, 5.0);
             assert!(
@@ -619,13 +858,135 @@ mod tests {
         }
     }
 
+    /// `sum_j w_j prod` over the Butcher-tree elementary weights up to order 4, for
+    /// weights `w` (b or bhat) against their exact values 1/gamma(tree).
+    fn order_conditions(tab: &Tableau, w: &[f64], order: usize) -> Vec<(String, f64)> {
+        let s = tab.stages();
+        let c = tab.c;
+        let a = |i: usize, j: usize| tab.a_ij(i, j);
+        let ac = |i: usize| (0..s).map(|j| a(i, j) * c[j]).sum::<f64>();
+        let ac2 = |i: usize| (0..s).map(|j| a(i, j) * c[j] * c[j]).sum::<f64>();
+        let aac = |i: usize| (0..s).map(|j| a(i, j) * ac(j)).sum::<f64>();
+        let sum = |f: &dyn Fn(usize) -> f64| (0..s).map(|i| w[i] * f(i)).sum::<f64>();
+        let mut out = vec![("b".to_string(), sum(&|_| 1.0) - 1.0)];
+        if order >= 2 {
+            out.push(("bc".into(), sum(&|i| c[i]) - 0.5));
+        }
+        if order >= 3 {
+            out.push(("bc2".into(), sum(&|i| c[i] * c[i]) - 1.0 / 3.0));
+            out.push(("bAc".into(), sum(&|i| ac(i)) - 1.0 / 6.0));
+        }
+        if order >= 4 {
+            out.push(("bc3".into(), sum(&|i| c[i].powi(3)) - 0.25));
+            out.push(("bcAc".into(), sum(&|i| c[i] * ac(i)) - 0.125));
+            out.push(("bAc2".into(), sum(&|i| ac2(i)) - 1.0 / 12.0));
+            out.push(("bAAc".into(), sum(&|i| aac(i)) - 1.0 / 24.0));
+        }
+        out
+    }
+
+    #[test]
+    fn the_tableaus_satisfy_their_order_conditions() {
+        // Reference: the Runge-Kutta order conditions (Butcher trees up to order 4) for
+        // b at the method's order and bhat = b - e at the embedded order, and
+        // c_i = sum_j a_ij; to roundoff of the published rationals.
+        for tab in [&SDIRK2, &ESDIRK4] {
+            let s = tab.stages();
+            assert_eq!(tab.a.len(), s);
+            assert_eq!(tab.e.len(), s);
+            for i in 0..s {
+                let row: f64 = (0..s).map(|j| tab.a_ij(i, j)).sum();
+                assert!((row - tab.c[i]).abs() < 1e-14, "{} row {i}", tab.name);
+            }
+            let b: Vec<f64> = (0..s).map(|j| tab.b(j)).collect();
+            let bhat: Vec<f64> = (0..s).map(|j| b[j] - tab.e[j]).collect();
+            for (w, p, what) in [(&b, tab.order, "b"), (&bhat, tab.embedded_order, "bhat")] {
+                for (cond, r) in order_conditions(tab, w, p) {
+                    assert!(
+                        r.abs() < 1e-14,
+                        "{} {what} {cond}: residual {r:e}",
+                        tab.name
+                    );
+                }
+            }
+            // The embedding is of exactly its order: it fails the next condition.
+            let next = order_conditions(tab, &bhat, tab.embedded_order + 1);
+            assert!(next.iter().any(|(_, r)| r.abs() > 1e-6), "{}", tab.name);
+            // L-stability: R(inf) = 1 - b^T A^-1 1 = 0 for a stiffly accurate method
+            // whose first stage is implicit or explicit with the last row's b.
+            assert_eq!(tab.b(s - 1), tab.gamma);
+        }
+    }
+
+    #[test]
+    fn esdirk4_adaptive_steps_follow_the_accuracy_not_the_stiffness() {
+        // As for sdirk2, and in fewer steps at the same tolerance (order 4), with the
+        // step bounded by nothing but the error estimate.
+        let (rtol, atol) = (1e-8, 1e-10);
+        let t_end = 2.0 * std::f64::consts::PI;
+        let mut steps = Vec::new();
+        for tab in [&SDIRK2, &ESDIRK4] {
+            let mut s = Sdirk::new(tab, 1, t_end, rtol, atol, true, None);
+            let mut y = [0.0];
+            run(&mut ProtheroRobinson, &mut s, &mut y, t_end);
+            assert!(
+                (y[0] - t_end.sin()).abs() < 1e-7,
+                "{}: y = {}",
+                tab.name,
+                y[0]
+            );
+            steps.push(s.stats.steps);
+        }
+        assert!(steps[1] * 3 < steps[0], "steps sdirk2, esdirk4: {steps:?}");
+    }
+
+    #[test]
+    fn esdirk4_reduced_solve_matches_the_closed_form() {
+        // The second-order split with ESDIRK4: the slow oscillator and the quadrature
+        // to within the tolerance, the stiff part damped, and the same solution as the
+        // unsplit system to within the Newton tolerance.
+        let mut results = Vec::new();
+        for split in [false, true] {
+            let mut sys = TwoOscillators { split };
+            let mut s = Sdirk::new(&ESDIRK4, 5, 0.05, 1e-7, 1e-9, true, sys.second_order());
+            let mut y = [1.0, 1.0, 0.0, 0.0, 0.0];
+            run(&mut sys, &mut s, &mut y, 5.0);
+            assert!((y[0] - 5f64.cos()).abs() < 2e-5, "q0 {}", y[0]);
+            let x = 2.5 - (10f64).sin() / 4.0;
+            assert!((y[4] - x).abs() < 2e-5, "x {} vs {x}", y[4]);
+            assert!(y[1].abs() < 1e-9 && y[3].abs() < 1e-5, "stiff part {y:?}");
+            results.push(y);
+        }
+        for k in 0..5 {
+            assert!(
+                (results[0][k] - results[1][k]).abs() < 1e-7,
+                "component {k}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_fixed_step_esdirk4_is_fourth_order() {
+        // Halving h divides the slow oscillator's error at t = 2 by 16.
+        let err = |h: f64| {
+            let mut sys = TwoOscillators { split: true };
+            let mut s = Sdirk::new(&ESDIRK4, 5, h, 1e-10, 1e-12, false, sys.second_order());
+            let mut y = [1.0, 1.0, 0.0, 0.0, 0.0];
+            run(&mut sys, &mut s, &mut y, 2.0);
+            (y[0] - 2f64.cos()).abs()
+        };
+        let (e1, e2) = (err(0.1), err(0.05));
+        let ratio = e1 / e2;
+        assert!((14.0..18.0).contains(&ratio), "{e1:e} / {e2:e} = {ratio}");
+    }
+
     #[test]
     fn the_fixed_step_method_is_second_order() {
         // Halving h divides the error of the slow oscillator at t = 2 by 4 (order 2),
         // the stiff component riding along at omega h >> 1 (L-stability).
         let err = |h: f64| {
             let mut sys = TwoOscillators { split: true };
-            let mut s = Sdirk2::new(5, h, 1e-10, 1e-12, false, sys.second_order());
+            let mut s = Sdirk::new(&SDIRK2, 5, h, 1e-10, 1e-12, false, sys.second_order());
             let mut y = [1.0, 1.0, 0.0, 0.0, 0.0];
             run(&mut sys, &mut s, &mut y, 2.0);
             (y[0] - 2f64.cos()).abs()

@@ -277,22 +277,21 @@ impl Scene {
                 format!("must lie in (0, end_time], got {}", sim.output_step),
             ));
         }
-        if !["dopri5", "sdirk2"].contains(&sim.integrator.as_str()) {
+        if !["dopri5", "sdirk2", "esdirk4"].contains(&sim.integrator.as_str()) {
             return Err(bad(
                 &c("simulation.integrator"),
                 format!(
-                    "unknown integrator \"{}\"; available: dopri5, sdirk2",
+                    "unknown integrator \"{}\"; available: dopri5, sdirk2, esdirk4",
                     sim.integrator
                 ),
             ));
         }
-        if sim.adaptive && sim.integrator != "sdirk2" {
+        if sim.adaptive && sim.integrator == "dopri5" {
             return Err(bad(
                 &c("simulation.adaptive"),
-                format!(
-                    "applies to integrator = \"sdirk2\" only (\"{}\" always controls its step)",
-                    sim.integrator
-                ),
+                "applies to the implicit integrators (sdirk2, esdirk4) only: dopri5 always \
+                 controls its step"
+                    .to_string(),
             ));
         }
         let mut bodies: Vec<RigidBody> = Vec::new();
