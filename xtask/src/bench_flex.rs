@@ -435,10 +435,12 @@ const DEPLOY_BODY: &str = "model = \"deploy_panel.toml\"\n[[interface]]\nname = 
 pub(crate) fn deployment_scene(integrator: &str, end_time: f64, wings: usize) -> String {
     use nalgebra::{Rotation3, Vector3};
     // "sdirk2": fixed 1 ms steps; "sdirk2-adaptive": error-controlled up to 10 ms, at
-    // rtol 1e-4 (a second-order method: its steps shrink as sqrt(tol)).
+    // rtol 1e-4 (a second-order method: its steps shrink as sqrt(tol));
+    // "esdirk4-adaptive": the fourth-order ESDIRK at the same tolerance.
     let (name, extra, h, rtol) = match integrator {
         "sdirk2" => ("sdirk2", "", 1e-3, 1e-6),
         "sdirk2-adaptive" => ("sdirk2", "adaptive = true\n", 0.01, 1e-4),
+        "esdirk4-adaptive" => ("esdirk4", "adaptive = true\n", 0.01, 1e-4),
         other => (other, "", 0.01, 1e-6),
     };
     let mut s = format!(
@@ -587,6 +589,7 @@ pub fn bench_deploy(out: &Path) -> AnyResult<String> {
         ("dopri5", "rtol 1e-6"),
         ("sdirk2", "h 1e-3"),
         ("sdirk2-adaptive", "rtol 1e-4"),
+        ("esdirk4-adaptive", "rtol 1e-4"),
     ] {
         let scene = dir.join(format!("deploy-{integ}.toml"));
         write_text(&scene, &deployment_scene(integ, 10.0, 2))?;
