@@ -1,11 +1,14 @@
-//! The integrator's step loop allocates nothing: a counting global allocator sees zero
-//! allocations over 200 DOPRI5 steps of a 10-body chain and of a rigid body carrying a
-//! flexible panel (after one warm-up step). One test, so no other thread allocates
-//! while it counts.
+//! The integrators' step loops allocate nothing: a counting global allocator sees zero
+//! allocations over 200 steps of DOPRI5, of error-controlled SDIRK2 and of
+//! error-controlled ESDIRK4 (whose step changes refactor the iteration matrix) on a
+//! 10-body chain and on a rigid body carrying a flexible panel (after one warm-up step;
+//! the implicit ones form their first Jacobian there). One test, so no other thread
+//! allocates while it counts.
 
 use mbd::dae::{self, Workspace};
 use mbd::integrate::dopri5::Dopri5;
-use mbd::integrate::System;
+use mbd::integrate::sdirk::{Sdirk, ESDIRK4, SDIRK2};
+use mbd::integrate::{Step, StepError, System};
 use mbd::scene::Scene;
 use std::alloc::{GlobalAlloc, Layout, System as Sys};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -36,6 +39,32 @@ impl System for Rhs<'_> {
     }
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> bool {
         dae::derivative(self.model, t, y, dy, self.ws)
+    }
+    fn second_order(&self) -> Option<(usize, usize)> {
+        let l = &self.ws.layout;
+        Some((l.vel0(), l.dissipated() - l.vel0()))
+    }
+}
+
+/// One step of either integrator family.
+trait Stepper: Step {
+    fn advance(&mut self, sys: &mut dyn System, t: f64, y: &mut [f64]) -> Result<(), StepError>;
+    /// LU factorisations so far (none for an explicit method).
+    fn factorizations(&self) -> usize {
+        0
+    }
+}
+impl Stepper for Dopri5 {
+    fn advance(&mut self, sys: &mut dyn System, t: f64, y: &mut [f64]) -> Result<(), StepError> {
+        self.step(sys, t, y, 10.0)
+    }
+}
+impl Stepper for Sdirk {
+    fn advance(&mut self, sys: &mut dyn System, t: f64, y: &mut [f64]) -> Result<(), StepError> {
+        self.step(sys, t, y, 10.0)
+    }
+    fn factorizations(&self) -> usize {
+        self.stats.factorizations
     }
 }
 
@@ -77,25 +106,40 @@ fn step_loop_allocates_nothing() {
 }
 
 fn count_step_allocations(model: &mbd::model::Model, init: &mbd::scene::InitialState, what: &str) {
-    let mut ws = Workspace::new(model);
-    ws.timing = true;
-    let mut y = mbd::simulate::initial_vector(model, init, &ws);
-    let mut d = Dopri5::new(y.len(), 1e-8, 1e-10, 0.01);
-    let mut t = 0.0;
-    let mut sys = Rhs { model, ws: &mut ws };
-    d.step(&mut sys, t, &mut y, 10.0).unwrap();
-    t = mbd::integrate::Step::t1(&d);
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
-    for _ in 0..200 {
-        d.step(&mut sys, t, &mut y, 10.0).unwrap();
-        t = mbd::integrate::Step::t1(&d);
+    for integrator in ["dopri5", "sdirk2", "esdirk4"] {
+        let mut ws = Workspace::new(model);
+        ws.timing = true;
+        let mut y = mbd::simulate::initial_vector(model, init, &ws);
+        let n = y.len();
+        let mut sys = Rhs { model, ws: &mut ws };
+        let split = sys.second_order();
+        let mut stepper: Box<dyn Stepper> = match integrator {
+            "dopri5" => Box::new(Dopri5::new(n, 1e-8, 1e-10, 0.01)),
+            "sdirk2" => Box::new(Sdirk::new(&SDIRK2, n, 0.01, 1e-6, 1e-8, true, split)),
+            _ => Box::new(Sdirk::new(&ESDIRK4, n, 0.01, 1e-6, 1e-8, true, split)),
+        };
+        let mut t = 0.0;
+        stepper.advance(&mut sys, t, &mut y).unwrap();
+        t = stepper.t1();
+        let lu_before = stepper.factorizations();
+        let before = ALLOCATIONS.load(Ordering::Relaxed);
+        for _ in 0..200 {
+            stepper.advance(&mut sys, t, &mut y).unwrap();
+            t = stepper.t1();
+        }
+        let after = ALLOCATIONS.load(Ordering::Relaxed);
+        assert_eq!(
+            after - before,
+            0,
+            "{what}, {integrator}: {} allocations in 200 steps",
+            after - before
+        );
+        // The steps moved on, and the implicit ones refactored on the way (their
+        // error-controlled start grows h from a thousandth of max_step).
+        assert!(t > 1e-4, "{what}, {integrator}: t = {t}");
+        if integrator != "dopri5" {
+            let lu = stepper.factorizations() - lu_before;
+            assert!(lu >= 2, "{what}, {integrator}: {lu} factorisations");
+        }
     }
-    let after = ALLOCATIONS.load(Ordering::Relaxed);
-    assert_eq!(
-        after - before,
-        0,
-        "{what}: {} allocations in 200 steps",
-        after - before
-    );
-    assert!(t > 0.01, "{what}: t = {t}");
 }
