@@ -283,28 +283,37 @@ fn integrator(dir: &Path, quick: bool) -> AnyResult<String> {
         ss.points.push((s.wall_s, e));
         rows.push(json!({"scene": "chain", "integrator": "sdirk2", "h": h, "steps": s.steps, "wall_s": s.wall_s, "error": e}));
     }
-    let mut sa = Series {
-        label: "SDIRK2 (error-controlled)".into(),
-        points: vec![],
-    };
     let adaptive_rtols: &[f64] = if quick {
         &[1e-3, 1e-5]
     } else {
         &[1e-3, 1e-4, 1e-5, 1e-6, 1e-7]
     };
-    for &rtol in adaptive_rtols {
-        let scene = crate::bench::chain_scene(n, t_end, rtol).replace(
-            "max_step = 0.05",
-            "max_step = 0.05\nintegrator = \"sdirk2\"\nadaptive = true",
-        );
-        let (s, last, cols) = simulate_scene(&scene)?;
-        let e = dist(pos(&last, &cols, &last_body), reference);
-        table.push_str(&format!(
-            "| chain | sdirk2 adaptive | rtol {rtol:.0e} | {} | {:.4} | {e:.3e} |\n",
-            s.steps, s.wall_s
-        ));
-        sa.points.push((s.wall_s, e));
-        rows.push(json!({"scene": "chain", "integrator": "sdirk2-adaptive", "rtol": rtol, "steps": s.steps, "wall_s": s.wall_s, "error": e}));
+    // Both implicit tableaus under error control: second order (sdirk2) and fourth
+    // (esdirk4), whose steps grow as tol^(1/4) instead of tol^(1/2).
+    let mut adaptive = Vec::new();
+    for (name, label) in [
+        ("sdirk2", "SDIRK2 (error-controlled)"),
+        ("esdirk4", "ESDIRK4 (error-controlled)"),
+    ] {
+        let mut series = Series {
+            label: label.into(),
+            points: vec![],
+        };
+        for &rtol in adaptive_rtols {
+            let scene = crate::bench::chain_scene(n, t_end, rtol).replace(
+                "max_step = 0.05",
+                &format!("max_step = 0.05\nintegrator = \"{name}\"\nadaptive = true"),
+            );
+            let (s, last, cols) = simulate_scene(&scene)?;
+            let e = dist(pos(&last, &cols, &last_body), reference);
+            table.push_str(&format!(
+                "| chain | {name} adaptive | rtol {rtol:.0e} | {} | {:.4} | {e:.3e} |\n",
+                s.steps, s.wall_s
+            ));
+            series.points.push((s.wall_s, e));
+            rows.push(json!({"scene": "chain", "integrator": format!("{name}-adaptive"), "rtol": rtol, "steps": s.steps, "wall_s": s.wall_s, "error": e}));
+        }
+        adaptive.push(series);
     }
     // Stiff scene: a rod on a pivot held by a spring 1e6 x stiffer than gravity's m g / L.
     // DOPRI5's step count stops falling as the tolerance loosens: it is then limited by
@@ -339,19 +348,21 @@ fn integrator(dir: &Path, quick: bool) -> AnyResult<String> {
         rows.push(json!({"scene": "stiff", "integrator": "sdirk2", "h": h, "steps": s.steps, "wall_s": s.wall_s}));
     }
     let stiff_rtols: &[f64] = if quick { &[1e-4] } else { &[1e-4, 1e-6] };
-    for &rtol in stiff_rtols {
-        let (s, _, _) = simulate_scene(&stiff(
-            "sdirk2",
-            &format!(
-                "adaptive = true\nmax_step = 0.01\nrtol = {rtol}\natol = {}",
-                rtol * 1e-2
-            ),
-        ))?;
-        table.push_str(&format!(
-            "| sdirk2 adaptive | rtol {rtol:.0e} | {} | {:.4} | no |\n",
-            s.steps, s.wall_s
-        ));
-        rows.push(json!({"scene": "stiff", "integrator": "sdirk2-adaptive", "rtol": rtol, "steps": s.steps, "wall_s": s.wall_s}));
+    for name in ["sdirk2", "esdirk4"] {
+        for &rtol in stiff_rtols {
+            let (s, _, _) = simulate_scene(&stiff(
+                name,
+                &format!(
+                    "adaptive = true\nmax_step = 0.01\nrtol = {rtol}\natol = {}",
+                    rtol * 1e-2
+                ),
+            ))?;
+            table.push_str(&format!(
+                "| {name} adaptive | rtol {rtol:.0e} | {} | {:.4} | no |\n",
+                s.steps, s.wall_s
+            ));
+            rows.push(json!({"scene": "stiff", "integrator": format!("{name}-adaptive"), "rtol": rtol, "steps": s.steps, "wall_s": s.wall_s}));
+        }
     }
     save(dir, &rows)?;
     loglog(
@@ -359,7 +370,7 @@ fn integrator(dir: &Path, quick: bool) -> AnyResult<String> {
         "Integrators: work-precision (chain)",
         "wall time [s]",
         "error [m]",
-        &[sd, ss, sa],
+        &[sd, ss].into_iter().chain(adaptive).collect::<Vec<_>>(),
         true,
     )?;
     Ok(table)

@@ -692,6 +692,29 @@ fn studies_run_quick_with_well_formed_tables_and_falling_errors() {
         dopri.windows(2).all(|w| w[1] < w[0]) && sdirk.windows(2).all(|w| w[1] < w[0]),
         "{dopri:?} {sdirk:?}"
     );
+    // Error-controlled: a tighter tolerance, a smaller error; the fourth-order ESDIRK
+    // needs fewer steps than SDIRK2 at every tolerance.
+    let adaptive = |name: &str, key: &str| -> Vec<f64> {
+        integ
+            .iter()
+            .filter(|r| r["scene"] == "chain" && r["integrator"] == name)
+            .map(|r| r[key].as_f64().unwrap())
+            .collect()
+    };
+    let (e2, e4) = (
+        adaptive("sdirk2-adaptive", "error"),
+        adaptive("esdirk4-adaptive", "error"),
+    );
+    let (n2, n4) = (
+        adaptive("sdirk2-adaptive", "steps"),
+        adaptive("esdirk4-adaptive", "steps"),
+    );
+    assert!(e4.len() >= 2 && e4.len() == e2.len(), "{e2:?} {e4:?}");
+    assert!(e4.windows(2).all(|w| w[1] < w[0]), "esdirk4 errors {e4:?}");
+    assert!(
+        n4.iter().zip(&n2).all(|(a, b)| a < b),
+        "steps {n4:?} vs {n2:?}"
+    );
     // Baumgarte: a stiffer stabilisation gives less drift.
     let baum = data("baumgarte");
     let drift: Vec<f64> = baum
