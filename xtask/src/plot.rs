@@ -21,6 +21,8 @@ fn write_png(path: &Path, rgb: &[u8]) -> AnyResult<()> {
     let mut encoder = png::Encoder::new(&mut bytes, WIDTH, HEIGHT);
     encoder.set_color(png::ColorType::Rgb);
     encoder.set_depth(png::BitDepth::Eight);
+    // Per-row filter choice: plots are flat colour with thin lines, which it halves.
+    encoder.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
     let mut writer = encoder.write_header()?;
     writer.write_image_data(rgb)?;
     writer.finish()?;

@@ -25,7 +25,7 @@ pub struct Settings {
     pub atol: f64,
     pub max_step: f64,
     pub projection: bool,
-    /// sdirk2: error-controlled step instead of the fixed `max_step`.
+    /// sdirk2, esdirk4: error-controlled step instead of the fixed `max_step`.
     pub adaptive: bool,
 }
 

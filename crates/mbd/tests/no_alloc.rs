@@ -136,7 +136,8 @@ fn count_step_allocations(model: &mbd::model::Model, init: &mbd::scene::InitialS
         );
         // The steps moved on, and the implicit ones refactored on the way (their
         // error-controlled start grows h from a thousandth of max_step).
-        assert!(t > 1e-4, "{what}, {integrator}: t = {t}");
+        let progress = if integrator == "dopri5" { 0.01 } else { 1e-4 };
+        assert!(t > progress, "{what}, {integrator}: t = {t}");
         if integrator != "dopri5" {
             let lu = stepper.factorizations() - lu_before;
             assert!(lu >= 2, "{what}, {integrator}: {lu} factorisations");

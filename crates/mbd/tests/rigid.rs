@@ -339,6 +339,45 @@ fn bad_scenes_get_clear_errors() {
     assert!(e.contains("pivot") && e.contains("violate"), "{e}");
     let e = err(base.replace("kind = \"revolute\"", "kind = \"hinge\""));
     assert!(e.contains("unknown kind \"hinge\""), "{e}");
+    let e = err(base.replace(
+        "output_step = 0.01",
+        "output_step = 0.01\nintegrator = \"rk4\"",
+    ));
+    assert!(
+        e.contains("simulation.integrator") && e.contains("dopri5, sdirk2, esdirk4"),
+        "{e}"
+    );
+    // Error control is the implicit integrators' option; dopri5 always has it.
+    let e = err(base.replace("output_step = 0.01", "output_step = 0.01\nadaptive = true"));
+    assert!(
+        e.contains("simulation.adaptive") && e.contains("dopri5"),
+        "{e}"
+    );
+}
+
+#[test]
+fn the_implicit_integrators_follow_the_explicit_one() {
+    // The same pendulum by dopri5 (rtol 1e-10) and by error-controlled sdirk2 and
+    // esdirk4 at rtol 1e-6: the swing angle agrees to well within their tolerance, and
+    // esdirk4 (order 4) takes fewer steps than sdirk2 (order 2).
+    let reference = simulate(&rod_pendulum(30.0, 2.0, ""));
+    let mut steps = Vec::new();
+    for name in ["sdirk2", "esdirk4"] {
+        let scene = rod_pendulum(30.0, 2.0, "").replace(
+            "rtol = 1e-10",
+            &format!("rtol = 1e-6\nintegrator = \"{name}\"\nadaptive = true\nmax_step = 0.05"),
+        );
+        let run = simulate(&scene);
+        let (a, b) = (reference.col("rod.x"), run.col("rod.x"));
+        let diff = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        assert!(diff < 1e-4, "{name}: rod.x differs by {diff:e}");
+        steps.push(run.summary.steps);
+    }
+    assert!(steps[1] < steps[0], "steps sdirk2, esdirk4: {steps:?}");
 }
 
 #[test]

@@ -57,7 +57,7 @@ pub enum StepError {
 impl std::fmt::Display for StepError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Self::StepTooSmall(t) => write!(f, "step size underflow at t = {t}: the scene is too stiff for this integrator or its tolerance (try integrator = \"sdirk2\")"),
+            Self::StepTooSmall(t) => write!(f, "step size underflow at t = {t}: the scene is too stiff for this integrator or its tolerance (try integrator = \"sdirk2\" or \"esdirk4\")"),
             Self::Evaluation(t) => write!(f, "the equations of motion could not be solved at t = {t}"),
             Self::Newton(t) => write!(f, "Newton iteration of the implicit step did not converge at t = {t}; reduce max_step"),
         }

@@ -32,8 +32,15 @@
 //! iteration matrix (Hairer & Wanner IV.8, eq. 8.20) keeps the estimate bounded on stiff
 //! components, which an L-stable method damps correctly, so stiff static modes do not
 //! shrink the step. `h_new = h min(4, max(0.2, 0.9 err^(-1/(q+1))))` for an embedded
-//! order q, and h is kept while the proposal lies in [1, 1.2] h, so the LU is not redone
-//! for a small gain.
+//! order q. An accepted step keeps h unless the proposal exceeds 1.2 h (it is never
+//! below 0.9 h), so the LU is not redone for a small change; only a rejection shrinks h,
+//! and the step after a rejection does not grow it (Hairer & Wanner IV.8).
+//!
+//! A limitation of the explicit first stage (ESDIRK4): its term `h e_1 f0` of the
+//! estimate, filtered, tends to `-(e_1 / gamma)` times a stiff component's distance from
+//! its equilibrium (1.3% of it) instead of vanishing as SDIRK2's does, so a stiff
+//! component started away from equilibrium (after an impact) holds the step down until
+//! it has decayed.
 
 use super::{Stats, Step, StepError, System};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
@@ -43,7 +50,8 @@ use faer::perm::PermRef;
 use faer::{Accum, Mat, Par};
 
 /// Newton stops when its estimated remaining error is below `KAPPA` of the tolerance
-/// (Hairer & Wanner recommend 0.01 to 0.1; the low end, as the step is not adaptive).
+/// (Hairer & Wanner recommend 0.01 to 0.1; the low end, which fixed steps need, and
+/// which keeps the Newton error well below the local error of adaptive ones).
 const KAPPA: f64 = 1e-2;
 /// A step whose slowest contraction exceeds this gets a fresh Jacobian for the next one
 /// (RADAU5's `thet`, raised as they advise when the Jacobian is expensive: here it is
@@ -171,8 +179,9 @@ impl IterationLu {
         ]);
         Self {
             factors: Mat::zeros(n, n),
-            perm: vec![0; n],
-            perm_inv: vec![0; n],
+            // The identity until the first factorisation: a valid permutation always.
+            perm: (0..n).collect(),
+            perm_inv: (0..n).collect(),
             scratch: MemBuffer::new(req),
         }
     }
@@ -354,6 +363,8 @@ impl Sdirk {
         if !self.have_jacobian || self.refresh_next {
             self.jacobian(sys, t, y)?;
         }
+        // A rejection within this step: its retry may not grow h.
+        let mut rejected = false;
         loop {
             let h = self.h.min(t_end - t);
             if h <= 0.0 || h < 1e-14 * t.abs().max(self.h_max) {
@@ -374,6 +385,7 @@ impl Sdirk {
                     if self.adaptive {
                         self.h = h * 0.25;
                         self.stats.rejected_steps += 1;
+                        rejected = true;
                         continue;
                     }
                     return Err(e);
@@ -386,6 +398,7 @@ impl Sdirk {
                 if err > 1.0 {
                     self.h = h * fac.min(0.9);
                     self.stats.rejected_steps += 1;
+                    rejected = true;
                     continue;
                 }
                 // Keep h (and its LU) unless growing it is worth a refactorisation. An
@@ -396,7 +409,7 @@ impl Sdirk {
                 // became 2427 for 644 more rejections, 12% less time). A step cut
                 // short by t_end leaves the running size alone.
                 let proposal = (h * fac).min(self.h_max);
-                if h == self.h && proposal > 1.2 * h {
+                if !rejected && h == self.h && proposal > 1.2 * h {
                     self.h = proposal;
                 }
             }
@@ -703,7 +716,12 @@ impl Sdirk {
             // derivatives cancel in the stage sum (an explicit first stage far from
             // equilibrium), then h |a_ij k_j|.
             let size = (size / n as f64).sqrt();
-            let floor = 10.0 * f64::EPSILON * (1.0 / self.rtol.max(f64::MIN_POSITIVE)).max(size);
+            let relative = if self.rtol > 0.0 {
+                1.0 / self.rtol
+            } else {
+                0.0
+            };
+            let floor = 10.0 * f64::EPSILON * relative.max(size);
             if norm <= floor {
                 return Ok(theta);
             }
@@ -912,9 +930,27 @@ mod tests {
             // The embedding is of exactly its order: it fails the next condition.
             let next = order_conditions(tab, &bhat, tab.embedded_order + 1);
             assert!(next.iter().any(|(_, r)| r.abs() > 1e-6), "{}", tab.name);
-            // L-stability: R(inf) = 1 - b^T A^-1 1 = 0 for a stiffly accurate method
-            // whose first stage is implicit or explicit with the last row's b.
-            assert_eq!(tab.b(s - 1), tab.gamma);
+            // A- and L-stability of the stability function R(z) = 1 + z b^T (I - z A)^-1 1
+            // (Hairer & Wanner IV.3): |R| <= 1 on the imaginary axis, R -> 0 at -inf.
+            let r = |z: faer::c64| {
+                // (I - z A) x = 1 by forward substitution (A is lower triangular).
+                let mut x = vec![faer::c64::new(0.0, 0.0); s];
+                for i in 0..s {
+                    let mut rhs = faer::c64::new(1.0, 0.0);
+                    for (j, xj) in x.iter().enumerate().take(i) {
+                        rhs += z * tab.a_ij(i, j) * xj;
+                    }
+                    x[i] = rhs / (1.0 - z * tab.a_ij(i, i));
+                }
+                1.0 + z * (0..s).map(|j| b[j] * x[j]).sum::<faer::c64>()
+            };
+            for k in 0..=200 {
+                let y = 10f64.powf(-3.0 + 0.05 * k as f64);
+                let m = r(faer::c64::new(0.0, y)).norm();
+                assert!(m <= 1.0 + 1e-12, "{}: |R({y} i)| = {m}", tab.name);
+            }
+            let far = r(faer::c64::new(-1e8, 0.0)).norm();
+            assert!(far < 1e-6, "{}: |R(-1e8)| = {far:e}", tab.name);
         }
     }
 

@@ -49,7 +49,8 @@ pub struct SimulationSpec {
     pub rtol: f64,
     #[serde(default = "default_atol")]
     pub atol: f64,
-    /// Largest step (dopri5) or the fixed step (sdirk2); default: the output step.
+    /// Largest step (dopri5) or the fixed step (sdirk2, esdirk4); default: the output
+    /// step.
     pub max_step: Option<f64>,
     /// Baumgarte alpha and beta (1/s); default `1 / min(output_step, 0.1)` for both.
     pub baumgarte_alpha: Option<f64>,
@@ -57,7 +58,7 @@ pub struct SimulationSpec {
     /// Project positions and velocities onto the constraints after every step.
     #[serde(default)]
     pub projection: bool,
-    /// sdirk2 only: control the step by its embedded error estimate (rtol, atol), up to
+    /// sdirk2 and esdirk4: control the step by the embedded error estimate (rtol, atol), up to
     /// `max_step`, instead of the fixed step `max_step`.
     #[serde(default)]
     pub adaptive: bool,

@@ -84,8 +84,9 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<ModalBody> {
 /// integers widen to 8 bytes), so the limit is the smallest of 1, 16, 256 MiB, 4 and
 /// 64 GiB at or above 16x the payload, else 1 TiB: allocation stays within 256x the file
 /// (above 64 KiB). The limit is a type parameter, and each tier instantiates the whole
-/// serde decoder of `ModalBody`: five tiers, not one per power of two, keep this crate's
-/// build 11% smaller. The limit does not change the encoding.
+/// serde decoder of `ModalBody`: six instantiations instead of the eleven of a tier per
+/// power of four keep this crate's code 11% smaller. The limit does not change the
+/// encoding.
 fn decode_payload(
     payload: &[u8],
 ) -> std::result::Result<(ModalBody, usize), bincode::error::DecodeError> {
