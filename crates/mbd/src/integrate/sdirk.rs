@@ -251,6 +251,8 @@ pub struct Sdirk {
     lu: Option<IterationLu>,
     /// A Jacobian has been computed (the first step computes one).
     have_jacobian: bool,
+    /// `f0` is f(t0, y0) evaluated, not carried over from the step before.
+    f0_exact: bool,
     /// The Jacobian is from the current state's neighbourhood (not yet judged stale).
     jac_fresh: bool,
     /// The step size `lu` was factored for.
@@ -313,6 +315,7 @@ impl Sdirk {
             rhs: Mat::zeros(n, 1),
             lu: Some(IterationLu::new(nv)),
             have_jacobian: false,
+            f0_exact: false,
             jac_fresh: false,
             lu_h: 0.0,
             refresh_next: false,
@@ -356,10 +359,29 @@ impl Sdirk {
         for i in 0..n {
             self.weight[i] = 1.0 / (self.atol + self.rtol * y[i].abs());
         }
-        if !sys.rhs(t, y, &mut self.f0) {
-            return Err(StepError::Evaluation(t));
+        // f0 = f1 of the step before when this step continues it unchanged (the last
+        // stage ends at y1: stiffly accurate), as Newton left it, within KAPPA of the
+        // tolerance; that saves one evaluation per step. A Jacobian needs the exact
+        // f(t, y) as its base (`jacobian` evaluates it then), and so does a restart.
+        // Unchanged: within 1e-6 of the tolerance (the caller renormalises the Euler
+        // parameters after each step, a change of the order of roundoff).
+        let continues = self.have_prev && {
+            let mut sum = 0.0;
+            for i in 0..n {
+                let d = (y[i] - self.y1[i]) * self.weight[i];
+                sum += d * d;
+            }
+            (sum / n as f64).sqrt() <= 1e-6
+        };
+        self.f0_exact = !continues;
+        if self.f0_exact {
+            if !sys.rhs(t, y, &mut self.f0) {
+                return Err(StepError::Evaluation(t));
+            }
+            self.stats.evaluations += 1;
+        } else {
+            self.f0.copy_from_slice(&self.f1);
         }
-        self.stats.evaluations += 1;
         if !self.have_jacobian || self.refresh_next {
             self.jacobian(sys, t, y)?;
         }
@@ -563,10 +585,18 @@ impl Sdirk {
         result.map(|()| theta_max)
     }
 
-    /// The forward-difference Jacobian at (t, y), f0 being f(t, y).
+    /// The forward-difference Jacobian at (t, y), from f0 = f(t, y) (evaluated first if
+    /// it was carried over).
     fn jacobian(&mut self, sys: &mut dyn System, t: f64, y: &[f64]) -> Result<(), StepError> {
         let n = y.len();
         let (nq, nv) = (self.nq, self.nv);
+        if !self.f0_exact {
+            if !sys.rhs(t, y, &mut self.f0) {
+                return Err(StepError::Evaluation(t));
+            }
+            self.stats.evaluations += 1;
+            self.f0_exact = true;
+        }
         // The quadrature columns are zero by the contract of `second_order`.
         for c in 0..nq + nv {
             let d = 1e-7 * y[c].abs().max(1e-5);
@@ -1014,6 +1044,51 @@ mod tests {
         let (e1, e2) = (err(0.1), err(0.05));
         let ratio = e1 / e2;
         assert!((14.0..18.0).contains(&ratio), "{e1:e} / {e2:e} = {ratio}");
+    }
+
+    /// `y' = -y`.
+    struct Decay;
+    impl System for Decay {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) -> bool {
+            dy[0] = -y[0];
+            true
+        }
+    }
+
+    #[test]
+    fn a_state_changed_between_steps_gets_a_fresh_derivative() {
+        // f0 is carried over from the step before only while the state continues it.
+        // Changed by the caller (a projection, an event), the next step must start from
+        // f of the new state: it then equals a fresh integrator's step from there, and
+        // the exact 5 e^-0.1 to the method's local error. Carrying f1 over would make
+        // esdirk4's explicit first stage 5x off.
+        for tab in [&SDIRK2, &ESDIRK4] {
+            let mut a = Sdirk::new(tab, 1, 0.1, 1e-10, 1e-12, false, None);
+            let mut y = [1.0];
+            a.step(&mut Decay, 0.0, &mut y, 1.0).unwrap();
+            y[0] = 5.0;
+            a.step(&mut Decay, 0.1, &mut y, 1.0).unwrap();
+            let mut c = Sdirk::new(tab, 1, 0.1, 1e-10, 1e-12, false, None);
+            let mut z = [5.0];
+            c.step(&mut Decay, 0.1, &mut z, 1.0).unwrap();
+            assert!(
+                (y[0] - z[0]).abs() < 1e-9,
+                "{}: {} vs {}",
+                tab.name,
+                y[0],
+                z[0]
+            );
+            let exact = 5.0 * (-0.1f64).exp();
+            assert!(
+                (y[0] - exact).abs() < 1e-3 * exact,
+                "{}: {}",
+                tab.name,
+                y[0]
+            );
+        }
     }
 
     #[test]
