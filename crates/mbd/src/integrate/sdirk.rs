@@ -228,6 +228,10 @@ pub struct Sdirk {
     nq: usize,
     nv: usize,
     jac: Mat<f64>,
+    /// The non-zeros `(row, column, value)` of the kept Jacobian's G block (positions'
+    /// rates in the velocities); capacity for a dense block, so refreshing allocates
+    /// nothing.
+    g_nonzeros: Vec<(u32, u32, f64)>,
     /// `A_q G` of the kept Jacobian (nv x nv).
     aq_g: Mat<f64>,
     /// The velocity part of a Newton solve.
@@ -291,6 +295,7 @@ impl Sdirk {
             tableau,
             nq,
             nv,
+            g_nonzeros: Vec::with_capacity(nq * nv),
             aq_g: Mat::zeros(nv, nv),
             rhs_v: Mat::zeros(nv, 1),
             // An adaptive run starts small and grows by up to 4x a step.
@@ -485,6 +490,7 @@ impl Sdirk {
         Self::solve(
             lu,
             &self.jac,
+            &self.g_nonzeros,
             (self.nq, self.nv),
             hg,
             &mut self.est,
@@ -611,6 +617,19 @@ impl Sdirk {
         }
         self.stats.evaluations += nq + nv;
         self.stats.jacobians += 1;
+        // G = dq'/dv is the kinematic map: the identity on translations and modes, the
+        // Euler-parameter map on rotations. Its finite differences are exactly zero where
+        // q' does not depend on v, so its non-zeros (a few per velocity) replace the
+        // dense nq x nv product in every Newton solve.
+        self.g_nonzeros.clear();
+        for c in 0..nv {
+            for r in 0..nq {
+                let g = self.jac[(r, nq + c)];
+                if g != 0.0 {
+                    self.g_nonzeros.push((r as u32, c as u32, g));
+                }
+            }
+        }
         if nq > 0 {
             // A_q G, kept with the Jacobian: the iteration matrix for any h follows.
             let a_q = self.jac.as_ref().submatrix(nq, 0, nv, nq);
@@ -645,6 +664,7 @@ impl Sdirk {
     fn solve(
         lu: &mut IterationLu,
         jac: &Mat<f64>,
+        g_nonzeros: &[(u32, u32, f64)],
         (nq, nv): (usize, usize),
         hg: f64,
         rhs: &mut Mat<f64>,
@@ -665,17 +685,10 @@ impl Sdirk {
         }
         lu.solve_in_place(rhs_v.as_mut());
         rhs.as_mut().subrows_mut(nq, nv).copy_from(rhs_v.as_ref());
-        if nq > 0 {
-            // dk_q = r_q + h gamma G dk_v
-            let (mut top, rest) = rhs.as_mut().split_at_row_mut(nq);
-            matmul(
-                top.as_mut(),
-                Accum::Add,
-                jac.as_ref().submatrix(0, nq, nq, nv),
-                rest.as_ref().subrows(0, nv),
-                hg,
-                Par::Seq,
-            );
+        // dk_q = r_q + h gamma G dk_v, G from its non-zeros.
+        for &(r, c, g) in g_nonzeros {
+            let dv = rhs[(nq + c as usize, 0)];
+            rhs[(r as usize, 0)] += hg * g * dv;
         }
         // Quadratures: dk_x = r_x + h gamma (J_xq dk_q + J_xv dk_v).
         for r in nq + nv..n {
@@ -719,6 +732,7 @@ impl Sdirk {
             Self::solve(
                 lu,
                 &self.jac,
+                &self.g_nonzeros,
                 (self.nq, self.nv),
                 hg,
                 &mut self.rhs,
