@@ -14,8 +14,8 @@ pub struct Series {
 const WIDTH: u32 = 900;
 const HEIGHT: u32 = 600;
 
-/// Writes an 8-bit RGB image of `WIDTH` x `HEIGHT` as PNG: to a temporary file first, then
-/// renamed, so an interrupted run never leaves a half-written plot.
+/// Writes an 8-bit RGB image of `WIDTH` x `HEIGHT` as PNG, atomically (`write_atomic`), so
+/// an interrupted run never leaves a half-written plot.
 fn write_png(path: &Path, rgb: &[u8]) -> AnyResult<()> {
     let mut bytes = Vec::new();
     let mut encoder = png::Encoder::new(&mut bytes, WIDTH, HEIGHT);
@@ -26,9 +26,7 @@ fn write_png(path: &Path, rgb: &[u8]) -> AnyResult<()> {
     let mut writer = encoder.write_header()?;
     writer.write_image_data(rgb)?;
     writer.finish()?;
-    let tmp = path.with_extension("tmp.png");
-    std::fs::write(&tmp, &bytes)?;
-    std::fs::rename(&tmp, path)?;
+    fem::io::write_atomic(path, &bytes)?;
     Ok(())
 }
 

@@ -890,33 +890,45 @@ mod tests {
 
     #[test]
     fn the_velocity_reduced_newton_solve_equals_the_full_one() {
-        // The same stiff second-order system with and without the (q, v, x) split: the
-        // reduced iteration matrix must give the same solution to within the Newton
-        // tolerance, and both the closed form (slow oscillator, quadrature) to within
-        // the error tolerance, while the stiff one (omega h ~ 100) decays.
-        let mut results = Vec::new();
-        for split in [false, true] {
-            let mut sys = TwoOscillators { split };
-            let mut s = Sdirk::new(&SDIRK2, 5, 0.05, 1e-7, 1e-9, true, sys.second_order());
-            let mut y = [1.0, 1.0, 0.0, 0.0, 0.0];
-            run(&mut sys, &mut s, &mut y, 5.0);
-            assert!(
-                (y[0] - 5f64.cos()).abs() < 2e-5,
-                "split {split}: q0 {}",
-                y[0]
-            );
-            let x = 2.5 - (10f64).sin() / 4.0;
-            assert!((y[4] - x).abs() < 2e-5, "split {split}: x {} vs {x}", y[4]);
-            assert!(y[1].abs() < 1e-9 && y[3].abs() < 1e-5, "stiff part {y:?}");
-            results.push(y);
-        }
-        for k in 0..5 {
-            assert!(
-                (results[0][k] - results[1][k]).abs() < 1e-7,
-                "component {k}: {:?} vs {:?}",
-                results[0],
-                results[1]
-            );
+        // The same stiff second-order system with and without the (q, v, x) split, for
+        // both tableaus: the reduced iteration matrix must give the same solution to
+        // within the Newton tolerance, and both the closed form (slow oscillator,
+        // quadrature) to within the error tolerance, while the stiff one (omega h ~ 100)
+        // decays.
+        for tab in [&SDIRK2, &ESDIRK4] {
+            let mut results = Vec::new();
+            for split in [false, true] {
+                let mut sys = TwoOscillators { split };
+                let mut s = Sdirk::new(tab, 5, 0.05, 1e-7, 1e-9, true, sys.second_order());
+                let mut y = [1.0, 1.0, 0.0, 0.0, 0.0];
+                run(&mut sys, &mut s, &mut y, 5.0);
+                let name = tab.name;
+                assert!(
+                    (y[0] - 5f64.cos()).abs() < 2e-5,
+                    "{name} split {split}: q0 {}",
+                    y[0]
+                );
+                let x = 2.5 - (10f64).sin() / 4.0;
+                assert!(
+                    (y[4] - x).abs() < 2e-5,
+                    "{name} split {split}: x {} vs {x}",
+                    y[4]
+                );
+                assert!(
+                    y[1].abs() < 1e-9 && y[3].abs() < 1e-5,
+                    "{name}: stiff part {y:?}"
+                );
+                results.push(y);
+            }
+            for k in 0..5 {
+                assert!(
+                    (results[0][k] - results[1][k]).abs() < 1e-7,
+                    "{}: component {k}: {:?} vs {:?}",
+                    tab.name,
+                    results[0],
+                    results[1]
+                );
+            }
         }
     }
 
@@ -1020,46 +1032,6 @@ mod tests {
         assert!(steps[1] * 3 < steps[0], "steps sdirk2, esdirk4: {steps:?}");
     }
 
-    #[test]
-    fn esdirk4_reduced_solve_matches_the_closed_form() {
-        // The second-order split with ESDIRK4: the slow oscillator and the quadrature
-        // to within the tolerance, the stiff part damped, and the same solution as the
-        // unsplit system to within the Newton tolerance.
-        let mut results = Vec::new();
-        for split in [false, true] {
-            let mut sys = TwoOscillators { split };
-            let mut s = Sdirk::new(&ESDIRK4, 5, 0.05, 1e-7, 1e-9, true, sys.second_order());
-            let mut y = [1.0, 1.0, 0.0, 0.0, 0.0];
-            run(&mut sys, &mut s, &mut y, 5.0);
-            assert!((y[0] - 5f64.cos()).abs() < 2e-5, "q0 {}", y[0]);
-            let x = 2.5 - (10f64).sin() / 4.0;
-            assert!((y[4] - x).abs() < 2e-5, "x {} vs {x}", y[4]);
-            assert!(y[1].abs() < 1e-9 && y[3].abs() < 1e-5, "stiff part {y:?}");
-            results.push(y);
-        }
-        for k in 0..5 {
-            assert!(
-                (results[0][k] - results[1][k]).abs() < 1e-7,
-                "component {k}"
-            );
-        }
-    }
-
-    #[test]
-    fn the_fixed_step_esdirk4_is_fourth_order() {
-        // Halving h divides the slow oscillator's error at t = 2 by 16.
-        let err = |h: f64| {
-            let mut sys = TwoOscillators { split: true };
-            let mut s = Sdirk::new(&ESDIRK4, 5, h, 1e-10, 1e-12, false, sys.second_order());
-            let mut y = [1.0, 1.0, 0.0, 0.0, 0.0];
-            run(&mut sys, &mut s, &mut y, 2.0);
-            (y[0] - 2f64.cos()).abs()
-        };
-        let (e1, e2) = (err(0.1), err(0.05));
-        let ratio = e1 / e2;
-        assert!((14.0..18.0).contains(&ratio), "{e1:e} / {e2:e} = {ratio}");
-    }
-
     /// `y' = -y`.
     struct Decay;
     impl System for Decay {
@@ -1106,18 +1078,25 @@ mod tests {
     }
 
     #[test]
-    fn the_fixed_step_method_is_second_order() {
-        // Halving h divides the error of the slow oscillator at t = 2 by 4 (order 2),
-        // the stiff component riding along at omega h >> 1 (L-stability).
-        let err = |h: f64| {
-            let mut sys = TwoOscillators { split: true };
-            let mut s = Sdirk::new(&SDIRK2, 5, h, 1e-10, 1e-12, false, sys.second_order());
-            let mut y = [1.0, 1.0, 0.0, 0.0, 0.0];
-            run(&mut sys, &mut s, &mut y, 2.0);
-            (y[0] - 2f64.cos()).abs()
-        };
-        let (e1, e2) = (err(0.02), err(0.01));
-        let ratio = e1 / e2;
-        assert!((3.6..4.4).contains(&ratio), "{e1:e} / {e2:e} = {ratio}");
+    fn the_fixed_step_methods_have_their_order() {
+        // Halving h divides the error of the slow oscillator at t = 2 by 2^p: 4 for
+        // sdirk2, 16 for esdirk4, the stiff component riding along at omega h >> 1
+        // (L-stability).
+        for (tab, h, ratios) in [(&SDIRK2, 0.02, 3.6..4.4), (&ESDIRK4, 0.1, 14.0..18.0)] {
+            let err = |h: f64| {
+                let mut sys = TwoOscillators { split: true };
+                let mut s = Sdirk::new(tab, 5, h, 1e-10, 1e-12, false, sys.second_order());
+                let mut y = [1.0, 1.0, 0.0, 0.0, 0.0];
+                run(&mut sys, &mut s, &mut y, 2.0);
+                (y[0] - 2f64.cos()).abs()
+            };
+            let (e1, e2) = (err(h), err(h / 2.0));
+            let ratio = e1 / e2;
+            assert!(
+                ratios.contains(&ratio),
+                "{}: {e1:e} / {e2:e} = {ratio}",
+                tab.name
+            );
+        }
     }
 }
