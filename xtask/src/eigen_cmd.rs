@@ -18,9 +18,10 @@ pub struct EigenArgs {
     /// Number of modes.
     #[arg(long)]
     pub modes: usize,
-    /// Shift sigma, below the lowest eigenvalue (negative for free-floating models).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub shift: f64,
+    /// Shift sigma, below the lowest eigenvalue. Default: automatic (0 for a supported
+    /// model, a negative shift from the matrices' own scale for a free-floating one).
+    #[arg(long, allow_negative_numbers = true)]
+    pub shift: Option<f64>,
     /// Print one JSON object on stdout and nothing else.
     #[arg(long)]
     pub json: bool,

@@ -157,23 +157,37 @@ fn static_json_and_errors() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("/no/such/model.toml"), "{err}");
 
-    // A mechanism: no [[fix]] and sigma = 0.
+    // A free-free model (no [[fix]]): `eigen` needs no shift, it reports the automatic
+    // one (negative) and the six rigid modes at about 0 Hz before the elastic ones, with
+    // the Sturm check; `static` of the same mechanism stays an error.
     let free = dir.join("free.toml");
     std::fs::write(
         &free,
         PLATE.replace("[[fix]]\nnodes = \"x0\"\ndofs = [1, 2, 3, 4, 5, 6]\n", ""),
     )
     .unwrap();
+    let v = json_of(
+        &xtask()
+            .args(["eigen", free.to_str().unwrap(), "--modes", "7", "--json"])
+            .output()
+            .unwrap(),
+    );
+    assert!(v["shift"].as_f64().unwrap() < 0.0 && v["shift_automatic"] == true);
+    assert!(v["sturm"]["ok"] == true, "{v}");
+    let f: Vec<f64> = v["modes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["frequency_hz"].as_f64().unwrap())
+        .collect();
+    assert!(f[..6].iter().all(|x| x.abs() < 1e-3 * f[6]), "{f:?}");
     let out = xtask()
-        .args(["eigen", free.to_str().unwrap(), "--modes", "3"])
+        .args(["static", free.to_str().unwrap()])
         .output()
         .unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("mechanism") && err.contains("--shift"),
-        "{err}"
-    );
+    assert!(err.contains("mechanism"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
 

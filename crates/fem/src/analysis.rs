@@ -59,6 +59,9 @@ pub struct EigenReport {
     pub sturm: Option<SturmReport>,
     pub units: String,
     pub shift: f64,
+    /// Whether `shift` was chosen automatically (no `--shift` given).
+    #[serde(default)]
+    pub shift_automatic: bool,
     pub factor_nnz: usize,
     /// Floating-point operations of the numeric factorisation.
     #[serde(default)]
@@ -120,6 +123,7 @@ impl EigenReport {
             sturm: sol.sturm.map(Into::into),
             units: units.to_string(),
             shift: sol.shift,
+            shift_automatic: sol.shift_automatic,
             factor_nnz: sol.factor_len,
             factor_flops: sol.factor_flops,
             restarts: sol.restarts,

@@ -44,7 +44,7 @@ fn cantilever_strip_matches_euler_bernoulli() {
         .iter()
         .map(|bl: &f64| bl.powi(2) * (ei / (rho_a * l.powi(4))).sqrt())
         .collect();
-    let got = omegas(&model, 3, 0.0);
+    let got = omegas(&model, 3, None);
     assert_close_rel(&got, &reference, 0.01, "cantilever strip");
 }
 
@@ -94,11 +94,11 @@ fn ss_square_plate_under_pressure_matches_timoshenko() {
     );
 }
 
-#[test]
-fn free_free_plate_has_six_rigid_modes_then_leissa() {
-    // Free square plate, nu = 0.3: first elastic mode omega a^2 sqrt(rho h / D) = 13.468
-    // (Leissa, *Vibration of Plates*, NASA SP-160, table 4.60). h/a = 0.01; tolerance 1%.
-    let (a, e, nu, rho, h) = (1.0, 7.0e10, 0.3, 2700.0, 0.01);
+/// The free square plate of Leissa (nu = 0.3): first elastic mode
+/// `omega a^2 sqrt(rho h / D) = 13.468` (*Vibration of Plates*, NASA SP-160, table 4.60).
+/// h/a = 0.01; tolerance 1%. Returns the coefficient and checks the six rigid modes.
+fn leissa_free_plate(a: f64, e: f64, rho: f64, shift: Option<f64>) -> f64 {
+    let (nu, h) = (0.3, 0.01 * a);
     let mesh = Rect {
         lx: a,
         ly: a,
@@ -108,27 +108,50 @@ fn free_free_plate_has_six_rigid_modes_then_leissa() {
     .mesh()
     .unwrap();
     let model = Model::new(mesh, &[isotropic(e, nu, rho, h)], &[], "free".into()).unwrap();
-    let w = omegas(&model, 8, -10.0);
+    let w = omegas(&model, 8, shift);
     let d = e * h * h * h / (12.0 * (1.0 - nu * nu));
     let scale = (d / (rho * h)).sqrt() / (a * a);
     for (i, wi) in w.iter().take(6).enumerate() {
         assert!(
-            *wi < 1e-3 * w[6],
+            wi.abs() < 1e-3 * w[6],
             "mode {} should be rigid: {wi} vs {}",
             i + 1,
             w[6]
         );
     }
-    assert!(w[6] > 1.0, "seventh mode must be elastic");
-    assert!(
-        (w[6] / scale - 13.468).abs() / 13.468 < 0.01,
-        "Leissa coefficient {}",
-        w[6] / scale
-    );
+    assert!(w[6] / scale > 1.0, "seventh mode must be elastic");
+    w[6] / scale
 }
 
 #[test]
-fn free_free_without_negative_shift_is_a_clear_error() {
+fn free_free_plate_has_six_rigid_modes_then_leissa() {
+    let c = leissa_free_plate(1.0, 7.0e10, 2700.0, Some(-10.0));
+    assert!((c - 13.468).abs() / 13.468 < 0.01, "Leissa coefficient {c}");
+}
+
+#[test]
+fn free_free_plate_needs_no_shift_in_si_or_inch_pound_units() {
+    // No shift given: the solver picks one from the matrices' scale. The same plate in SI
+    // (m, Pa, kg/m^3) and in inch-pound-second units (in, psi, lbf s^2/in^4: 1 m =
+    // 39.37 in, 1 Pa = 1.4504e-4 psi, 1 kg/m^3 = 9.3577e-8 lbf s^2/in^4), and a soft
+    // material (rubber-like E = 1e6 Pa): six rigid modes, then Leissa's 13.468 (1%).
+    for (a, e, rho) in [
+        (1.0, 7.0e10, 2700.0),
+        (39.37, 7.0e10 * 1.4504e-4, 2700.0 * 9.3577e-8),
+        (0.05, 1.0e6, 1100.0),
+    ] {
+        let c = leissa_free_plate(a, e, rho, None);
+        assert!(
+            (c - 13.468).abs() / 13.468 < 0.01,
+            "a = {a}, E = {e}: Leissa coefficient {c}"
+        );
+    }
+}
+
+#[test]
+fn free_free_with_a_zero_shift_given_is_a_clear_error() {
+    // `--shift 0` given by hand still means sigma = 0: K is singular, and the message
+    // says what to do.
     let mesh = Rect {
         lx: 1.0,
         ly: 1.0,
@@ -146,6 +169,7 @@ fn free_free_without_negative_shift_is_a_clear_error() {
     .unwrap();
     let opts = fem::eigen::EigenOptions {
         modes: 3,
+        shift: Some(0.0),
         ..Default::default()
     };
     let e = fem::analysis::modal_analysis(&model, &opts)
@@ -153,7 +177,7 @@ fn free_free_without_negative_shift_is_a_clear_error() {
         .expect("singular K must be refused")
         .to_string();
     assert!(
-        e.contains("not positive definite") && e.contains("mechanism") && e.contains("--shift"),
+        e.contains("not positive definite") && e.contains("automatic"),
         "{e}"
     );
 }
@@ -262,9 +286,9 @@ fn bending_patch_test_passes_on_distorted_patch() {
 fn lumped_and_consistent_mass_agree_on_total_mass_and_converge_together() {
     let (mut model, ei, rho_a, l) = strip(40, true);
     let reference = 1.875_104_07f64.powi(2) * (ei / (rho_a * l.powi(4))).sqrt();
-    let consistent = omegas(&model, 1, 0.0)[0];
+    let consistent = omegas(&model, 1, None)[0];
     model.mass = fem::model::MassKind::Lumped;
-    let lumped = omegas(&model, 1, 0.0)[0];
+    let lumped = omegas(&model, 1, None)[0];
     // Consistent mass bounds from above; both within 1% of Euler-Bernoulli.
     assert!(
         (consistent - reference) / reference < 0.01
@@ -392,9 +416,9 @@ fn drilling_stiffness_neither_locks_nor_adds_modes() {
         "in-plane".into(),
     )
     .unwrap();
-    let stiff = omegas(&model, 2, 0.0);
+    let stiff = omegas(&model, 2, None);
     model.drilling = 1e-6;
-    let soft = omegas(&model, 2, 0.0);
+    let soft = omegas(&model, 2, None);
     for (a, b) in stiff.iter().zip(&soft) {
         assert!(
             (a - b).abs() / b < 1e-3,

@@ -54,7 +54,7 @@ fn check_rotor(sol: &eigen::EigenSolution) {
 fn abaqus_rotor_dense_path_matches_reference() {
     check_rotor(&rotor_modes(&EigenOptions {
         modes: 16,
-        shift: -1e6,
+        shift: Some(-1e6),
         ..Default::default()
     }));
 }
@@ -65,7 +65,7 @@ fn abaqus_rotor_block_lanczos_matches_reference() {
     // double eigenvalues must all come out (block size 6).
     let opts = EigenOptions {
         modes: 16,
-        shift: -1e6,
+        shift: Some(-1e6),
         dense_below: 0,
         lanczos: LanczosSettings {
             block: 6,
@@ -76,6 +76,31 @@ fn abaqus_rotor_block_lanczos_matches_reference() {
     let sol = rotor_modes(&opts);
     check_rotor(&sol);
     assert!(sol.restarts > 0 || sol.operator_applications > 1);
+}
+
+#[test]
+fn abaqus_free_rotor_needs_no_shift() {
+    // The free rotor given as matrices, no shift: the automatic one (reported, negative)
+    // gives the six rigid modes and Abaqus's frequencies to the same 1e-8, on both the
+    // dense and the block Lanczos paths, with the Sturm check.
+    for dense_below in [usize::MAX, 0] {
+        let sol = rotor_modes(&EigenOptions {
+            modes: 16,
+            shift: None,
+            dense_below,
+            lanczos: LanczosSettings {
+                block: 6,
+                ..Default::default()
+            },
+            ..Default::default()
+        });
+        assert!(
+            sol.shift_automatic && sol.shift < 0.0,
+            "shift {}",
+            sol.shift
+        );
+        check_rotor(&sol);
+    }
 }
 
 #[test]
@@ -150,8 +175,8 @@ fn gmsh_model_file_cantilever_matches_built_in_mesh() {
         &dir.join("m.toml"),
     )
     .unwrap();
-    let a = omegas(&from_file, 5, 0.0);
-    let b = omegas(&built_in, 5, 0.0);
+    let a = omegas(&from_file, 5, None);
+    let b = omegas(&built_in, 5, None);
     assert_close_rel(&a, &b, 1e-9, "gmsh vs built-in mesh");
 }
 

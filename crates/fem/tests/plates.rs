@@ -26,7 +26,7 @@ fn constants_of(section: &SectionSpec) -> PlateConstants {
 fn check_against_navier(section: SectionSpec, what: &str) -> Vec<f64> {
     let reference = navier_mindlin(A, B, &constants_of(&section), 6);
     let model = ss_plate(A, B, 48, 40, section);
-    let got = omegas(&model, 6, 0.0);
+    let got = omegas(&model, 6, None);
     assert_close_rel(&got, &reference, 0.01, what);
     reference
 }
@@ -93,7 +93,7 @@ fn ss_orthotropic_rotated_material_is_the_transposed_plate() {
         ..c
     };
     let reference = navier_mindlin(A, B, &swapped, 6);
-    let got = omegas(&ss_plate(A, B, 48, 40, mk(90.0)), 6, 0.0);
+    let got = omegas(&ss_plate(A, B, 48, 40, mk(90.0)), 6, None);
     assert_close_rel(&got, &reference, 0.01, "orthotropic at 90 degrees");
 }
 
@@ -148,7 +148,7 @@ fn very_thin_plate_does_not_lock_and_meets_kirchhoff() {
     let (e, nu, rho, h): (f64, f64, f64, f64) = (2.1e11, 0.3, 7850.0, 1e-3);
     let d = e * h.powi(3) / (12.0 * (1.0 - nu * nu));
     let reference = kirchhoff_ss(A, B, d, rho * h, 6);
-    let got = omegas(&ss_plate(A, B, 48, 40, isotropic(e, nu, rho, h)), 6, 0.0);
+    let got = omegas(&ss_plate(A, B, 48, 40, isotropic(e, nu, rho, h)), 6, None);
     assert_close_rel(&got, &reference, 0.01, "h/a = 1e-3 vs Kirchhoff");
 }
 
@@ -161,7 +161,7 @@ fn mesh_convergence_rate_is_quadratic() {
     let err: Vec<f64> = [8usize, 16, 32]
         .iter()
         .map(|&n| {
-            (omegas(&ss_plate(A, A, n, n, s.clone()), 1, 0.0)[0] - reference).abs() / reference
+            (omegas(&ss_plate(A, A, n, n, s.clone()), 1, None)[0] - reference).abs() / reference
         })
         .collect();
     for w in err.windows(2) {

@@ -814,3 +814,54 @@ fn the_per_evaluation_fast_paths_equal_the_term_by_term_equations() {
         assert!((mx - b[r]).abs() < 1e-10, "row {r}: {mx} vs {}", b[r]);
     }
 }
+
+#[test]
+fn a_one_interface_craig_bampton_body_clamped_vibrates_at_the_fem_first_frequency() {
+    // A free panel with one rigid-spider interface (the root edge) and craig_bampton =
+    // true: its six constraint modes are exactly the rigid motions, and all six must be
+    // removed (before, three 0 Hz modes stayed and `simulate` refused the file). Clamped
+    // through a `fixed` joint at that interface, the one fixed-interface normal mode is
+    // the system's only motion: released undeformed under gravity, the modal coordinate
+    // oscillates about the static sag at the first frequency of the FE model clamped at
+    // the root ([[fix]], full model, no reduction): 0.1%.
+    let dir = temp_dir("cb1");
+    let body = "model = \"plate.toml\"\ncraig_bampton = true\n[[interface]]\nname = \"root\"\nnodes = \"x0\"\nspider = \"rigid\"\n[normal_modes]\ncount = 1\n[damping]\nratio = 0.0\n";
+    let file = make_modal(&dir, "cantilever", &plate_model(0.01, 7e10, ""), body);
+    assert_eq!(file.rigid_removed, 6);
+    assert_eq!(file.modes.len(), 1);
+    assert!(file.modes[0].eigenvalue > 0.0);
+    let sim = "[simulation]\nend_time = 2.0\noutput_step = 1e-3\n[effects]\ngravity = [0.0, 0.0, -9.81]\n";
+    let run = run_scene_at(&cantilever_scene(sim, "", ""), &dir.join("cb1.toml")).unwrap();
+    let t = run.col("time");
+    let q = run.col("panel.q1");
+    let (lo, hi) = q
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+    assert!(hi - lo > 0.0);
+    let q: Vec<f64> = q.iter().map(|v| v - 0.5 * (lo + hi)).collect();
+    let mut ups = Vec::new();
+    for i in 1..q.len() {
+        if q[i - 1] < 0.0 && q[i] >= 0.0 {
+            ups.push(t[i - 1] + (t[i] - t[i - 1]) * (-q[i - 1]) / (q[i] - q[i - 1]));
+        }
+    }
+    assert!(ups.len() > 5, "{} upward crossings", ups.len());
+    let f_sim = (ups.len() - 1) as f64 / (ups[ups.len() - 1] - ups[0]);
+    let path = dir.join("fem-modal.toml");
+    std::fs::write(&path, plate_model(0.01, 7e10, CLAMP)).unwrap();
+    let model = fem::Model::from_file(&path).unwrap();
+    let opts = fem::eigen::EigenOptions {
+        modes: 1,
+        ..Default::default()
+    };
+    let lambda = fem::analysis::modal_analysis(&model, &opts)
+        .unwrap()
+        .solution
+        .eigenvalues[0];
+    let f_fem = lambda.sqrt() / (2.0 * std::f64::consts::PI);
+    let err = (f_sim - f_fem).abs() / f_fem;
+    assert!(
+        err < 1e-3,
+        "clamped frequency {f_sim} Hz vs fem {f_fem} Hz ({err:.1e})"
+    );
+}

@@ -49,9 +49,10 @@ pub struct NormalModesSpec {
     pub count: usize,
     #[serde(default)]
     pub interfaces: InterfaceCondition,
-    /// Eigen shift; needed (negative) for free-interface modes of a free body.
+    /// Eigen shift; absent: automatic (0 when the stiffness is positive definite, else a
+    /// negative shift from the matrices' scale, as free-interface modes of a free body need).
     #[serde(default)]
-    pub shift: f64,
+    pub shift: Option<f64>,
 }
 
 #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
@@ -273,9 +274,9 @@ impl BodySpec {
         let normal_modes = raw.normal_modes.unwrap_or(NormalModesSpec {
             count: 0,
             interfaces: InterfaceCondition::Fixed,
-            shift: 0.0,
+            shift: None,
         });
-        if !normal_modes.shift.is_finite() {
+        if normal_modes.shift.is_some_and(|s| !s.is_finite()) {
             return Err(ModesError::input(
                 ctx("normal_modes.shift"),
                 "must be finite",

@@ -54,46 +54,48 @@ pub fn reduce(spec: &BodySpec) -> Result<Reduction> {
     let ((k_ii, k_ib, k_bb), (m_ii, _, _)) = (kb?, mb?);
     timing.assembly = t.elapsed().as_secs_f64();
 
-    // Factor K_II once (sigma = 0): fixed-interface eigen solve and static modes.
+    // Factor K_II once (sigma = 0) for the fixed-interface eigen solve and the static
+    // modes; free-interface normal modes alone do not need it (a body with no interface
+    // held is free, and its K_II singular).
     let t = Instant::now();
+    let nm = &spec.normal_modes;
+    let fixed_at_zero = nm.count > 0
+        && nm.interfaces == InterfaceCondition::Fixed
+        && nm.shift.unwrap_or(0.0) == 0.0;
     let symbolic = SymbolicFactor::new(k_ii.as_ref())?;
-    let factor = symbolic.llt(k_ii.as_ref(), Par::Seq).map_err(|e| {
-        ModesError::Numeric(format!(
-            "{ctx}: the interior stiffness K_II (interfaces held) is not positive definite ({e}); the body still has a mechanism with its interfaces fixed"
-        ))
-    })?;
+    let factor = if fixed_at_zero || spec.craig_bampton || !spec.cases.is_empty() {
+        Some(symbolic.llt(k_ii.as_ref(), Par::Seq).map_err(|e| {
+            ModesError::Numeric(format!(
+                "{ctx}: the interior stiffness K_II (interfaces held) is not positive definite ({e}); the body still has a mechanism with its interfaces fixed"
+            ))
+        })?)
+    } else {
+        None
+    };
     timing.factorization = t.elapsed().as_secs_f64();
 
     // Normal modes.
     let t = Instant::now();
-    let nm = &spec.normal_modes;
     let mut basis_cols: Vec<Vec<f64>> = Vec::new();
     let mut labels = Vec::new();
-    let mut free_rigid = 0;
     if nm.count > 0 {
         let opts = EigenOptions {
             modes: nm.count,
             shift: nm.shift,
             ..Default::default()
         };
-        let sol = match nm.interfaces {
-            InterfaceCondition::Fixed if nm.shift == 0.0 => eigen::solve_with_factor(
+        let sol = match (nm.interfaces, &factor) {
+            (InterfaceCondition::Fixed, Some(factor)) if fixed_at_zero => eigen::solve_with_factor(
                 &k_ii,
                 &m_ii,
                 &opts,
                 &symbolic,
-                &factor,
+                factor,
                 EigenTiming::default(),
             )?,
-            InterfaceCondition::Fixed => eigen::solve(&k_ii, &m_ii, &opts)?,
-            InterfaceCondition::Free => eigen::solve(&space.k, &space.m, &opts)?,
+            (InterfaceCondition::Fixed, _) => eigen::solve(&k_ii, &m_ii, &opts)?,
+            (InterfaceCondition::Free, _) => eigen::solve(&space.k, &space.m, &opts)?,
         };
-        let lmax = sol.eigenvalues.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        free_rigid = sol
-            .eigenvalues
-            .iter()
-            .filter(|l| l.abs() < 1e-8 * lmax)
-            .count();
         if let Some(s) = sol.sturm {
             if !s.ok {
                 return Err(ModesError::Numeric(format!(
@@ -126,7 +128,6 @@ pub fn reduce(spec: &BodySpec) -> Result<Reduction> {
     // Static modes.
     let t = Instant::now();
     let mut static_count = 0;
-    let mut rigid_count = 0;
     if (spec.craig_bampton || !spec.cases.is_empty()) && space.b.is_empty() {
         // Still validate the cases: a "unit" on a held DOF is the likely mistake.
         crate::static_modes::validate_cases(&space, &spec.cases, &ctx)?;
@@ -136,21 +137,14 @@ pub fn reduce(spec: &BodySpec) -> Result<Reduction> {
         ));
     }
     if !space.b.is_empty() && (spec.craig_bampton || !spec.cases.is_empty()) {
-        let cond = Condensation::new(&factor, &k_ib, &k_bb);
+        let factor = factor.as_ref().expect("K_II is factored for static modes");
+        let cond = Condensation::new(factor, &k_ib, &k_bb);
         let mut modes = if spec.craig_bampton {
             craig_bampton(&space, &cond)
         } else {
             Vec::new()
         };
-        modes.extend(solve_cases(&space, &cond, &factor, &spec.cases, &ctx)?);
-        // Fixed-interface normal modes vanish on the interfaces, so the rigid motions in
-        // the basis are those the static modes span; free-interface normal modes may
-        // carry the rest of the body's rigid freedom.
-        rigid_count = if nm.interfaces == InterfaceCondition::Fixed || normal_count == 0 {
-            cond.rigid_motions_in_span(&space, &modes)
-        } else {
-            cond.rigid_body_freedom()
-        };
+        modes.extend(solve_cases(&space, &cond, factor, &spec.cases, &ctx)?);
         static_count = modes.len();
         for m in modes {
             labels.push(if m.inertia_relief {
@@ -172,10 +166,8 @@ pub fn reduce(spec: &BodySpec) -> Result<Reduction> {
     let t = Instant::now();
     let (vectors, eigenvalues, fractions, origins, dropped, rigid_removed, ortho, koff) =
         if spec.orthonormalize.enabled {
-            if nm.interfaces == InterfaceCondition::Free && static_count == 0 {
-                // Free-interface modes of a floating body include its rigid modes (lambda ~ 0).
-                rigid_count = free_rigid;
-            }
+            // Whatever rigid-body motions the basis spans (static modes of free interfaces,
+            // free-interface rigid modes) are removed: the floating frame carries them.
             let o = orthonormalize(
                 &space.k,
                 &space.m,
@@ -183,8 +175,9 @@ pub fn reduce(spec: &BodySpec) -> Result<Reduction> {
                 normal_count,
                 &labels,
                 spec.orthonormalize.dependence_tol,
-                rigid_count,
-            )?;
+                &space.rigid_motions(),
+            )
+            .map_err(|e| ModesError::Numeric(format!("{ctx}: {e}")))?;
             (
                 o.vectors,
                 o.eigenvalues,
@@ -205,6 +198,7 @@ pub fn reduce(spec: &BodySpec) -> Result<Reduction> {
                 let (kk, mm) = quad(&space, &col);
                 lam.push(kk / mm);
             }
+            check_raw_basis(&ctx, ortho, koff, &lam)?;
             let origins = (0..p)
                 .map(|c| {
                     if c < normal_count {
@@ -323,6 +317,33 @@ pub fn reduce(spec: &BodySpec) -> Result<Reduction> {
         static_count,
         free_dofs: sys.dofs.free,
     })
+}
+
+/// Largest `|Phi^T M Phi - I|` and relative off-diagonal of `Phi^T K Phi` that a basis
+/// written without the orthonormalisation may have: the floating-frame equations of
+/// `mbd` take unit modal mass and diagonal modal stiffness `omega^2` from the file.
+const RAW_BASIS_TOLERANCE: f64 = 1e-8;
+
+/// `[orthonormalize] enabled = false` writes the basis as it is, so it must already be
+/// what `mbd` assumes (normal modes alone are): never a file that is silently wrong.
+fn check_raw_basis(ctx: &str, ortho: f64, koff: f64, lam: &[f64]) -> Result<()> {
+    let lmax = lam.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let rigid = lam.iter().position(|&l| !(l > 1e-10 * lmax));
+    if ortho > RAW_BASIS_TOLERANCE || koff > RAW_BASIS_TOLERANCE || rigid.is_some() {
+        let why = match rigid {
+            Some(c) => format!("vector {} is a rigid-body mode (lambda = {:.3e})", c + 1, lam[c]),
+            None => format!(
+                "max |Phi^T M Phi - I| = {ortho:.2e}, relative off-diagonal of Phi^T K Phi = {koff:.2e}, above {RAW_BASIS_TOLERANCE:e}"
+            ),
+        };
+        return Err(ModesError::input(
+            format!("{ctx}: orthonormalize.enabled"),
+            format!(
+                "the basis is not mass-orthonormal, stiffness-diagonal and elastic ({why}); the multibody equations assume unit modal mass and diagonal stiffness, so this file would be simulated wrongly. Set [orthonormalize] enabled = true"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn quad(space: &BodySpace, col: &Mat<f64>) -> (f64, f64) {

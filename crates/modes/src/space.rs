@@ -46,6 +46,9 @@ pub struct BodySpace {
     pub i: Vec<usize>,
     /// For each space DOF: `Ok(index in I)` or `Err(index in B)`.
     pub part: Vec<std::result::Result<usize, usize>>,
+    /// For each space DOF: the point it moves (model coordinates) and its component
+    /// (0-2 translation x y z, 3-5 rotation), for the rigid-body fields.
+    pub sites: Vec<([f64; 3], usize)>,
 }
 
 impl BodySpace {
@@ -188,6 +191,18 @@ impl BodySpace {
                 node_of[*e] = (g / 6, g % 6);
             }
         }
+        let mut sites = vec![([0.0; 3], 0usize); n];
+        for e in 0..nf {
+            if index[e] != usize::MAX {
+                let (node, q) = node_of[e];
+                sites[index[e]] = (model.mesh.nodes[node], q);
+            }
+        }
+        for &r in &spiders {
+            for q in 0..6 {
+                sites[resolved[r].dofs[q].unwrap()] = (resolved[r].position, q);
+            }
+        }
         let mut t_rows: Vec<Vec<(usize, f64)>> = Vec::with_capacity(nf);
         for e in 0..nf {
             if let Some((a, k)) = avg_dep[e] {
@@ -264,6 +279,34 @@ impl BodySpace {
             b,
             i,
             part,
+            sites,
+        })
+    }
+
+    /// The six rigid-body fields on the space DOFs: unit translations along x, y, z, then
+    /// unit rotations about the axes through the model origin (translations `e_k x X`,
+    /// rotations `e_k`). Spiders carry rigid motion exactly, so these are the model's
+    /// rigid motions in space coordinates (on the DOFs the model's `[[fix]]` leaves free).
+    pub fn rigid_motions(&self) -> Mat<f64> {
+        Mat::from_fn(self.n, 6, |d, k| {
+            let (x, q) = self.sites[d];
+            match (k, q) {
+                (0..=2, 0..=2) => f64::from(u8::from(k == q)),
+                (0..=2, _) => 0.0,
+                (_, 0..=2) => {
+                    // (e_a x X)_q with a = k - 3.
+                    let a = k - 3;
+                    let (b, c) = ((a + 1) % 3, (a + 2) % 3);
+                    if q == b {
+                        -x[c]
+                    } else if q == c {
+                        x[b]
+                    } else {
+                        0.0
+                    }
+                }
+                _ => f64::from(u8::from(k - 3 == q - 3)),
+            }
         })
     }
 

@@ -308,15 +308,17 @@ fn inertia_relief_for_a_case_that_leaves_the_body_free() {
     // A free plate with a unit force at R3 and every other interface DOF free: no
     // support at all, so the attachment mode needs inertia relief. Its response must be
     // finite and M-orthogonal to the six rigid-body modes (checked through the
-    // invariants of the raw basis: zero participation and rotation coupling).
+    // invariants: zero participation and rotation coupling). The one vector is only
+    // normalised by the orthonormalisation, and it is not rigid, so none is removed.
     let dir = temp_dir("relief");
     let free = "[\"free\", \"free\", \"free\", \"free\", \"free\", \"free\"]";
     let spec = body(
         &dir,
         &plate_model(""),
-        &format!("{INTERFACES}[orthonormalize]\nenabled = false\n[[static_mode]]\nkind = \"attachment\"\nR3 = [\"free\", \"free\", \"unit\", \"free\", \"free\", \"free\"]\nR4 = {free}\n"),
+        &format!("{INTERFACES}[[static_mode]]\nkind = \"attachment\"\nR3 = [\"free\", \"free\", \"unit\", \"free\", \"free\", \"free\"]\nR4 = {free}\n"),
     );
     let r = reduce(&spec).unwrap();
+    assert_eq!((r.body.modes.len(), r.body.rigid_removed), (1, 0));
     let inv = &r.body.invariants;
     let scale = inv.mass.sqrt()
         * r.body
@@ -488,4 +490,65 @@ fn interface_rows_are_the_mode_shapes_at_the_interface_node_beside_a_spider() {
         moved = moved.max(itf.rows[a][2].abs());
     }
     assert!(moved > 0.1, "no mode moves the interface node ({moved})");
+}
+
+#[test]
+fn an_unorthonormalised_basis_is_written_only_if_it_is_what_mbd_assumes() {
+    // `[orthonormalize] enabled = false`: mbd takes unit modal mass and diagonal modal
+    // stiffness from the file. Fixed-interface normal modes alone are exactly that (the
+    // eigen solver's M-orthonormal vectors) and are written; normal + static modes are
+    // not, and must be refused with the field named, never written silently wrong.
+    let dir = temp_dir("raw");
+    let spec = body(
+        &dir,
+        &plate_model(CLAMPED),
+        &format!("{INTERFACES}[normal_modes]\ncount = 4\n[orthonormalize]\nenabled = false\n"),
+    );
+    let r = reduce(&spec).unwrap();
+    assert!(r.orthonormality_error < 1e-8 && r.k_offdiagonal < 1e-8);
+    let spec = body(
+        &dir,
+        &plate_model(CLAMPED),
+        &format!("craig_bampton = true\n{INTERFACES}[normal_modes]\ncount = 4\n[orthonormalize]\nenabled = false\n"),
+    );
+    let e = reduce(&spec)
+        .err()
+        .expect("a raw CB basis is refused")
+        .to_string();
+    assert!(
+        e.contains("orthonormalize.enabled") && e.contains("unit modal mass"),
+        "{e}"
+    );
+}
+
+#[test]
+fn free_interface_modes_of_a_free_body_need_no_shift() {
+    // A free plate, free-interface normal modes and no `shift`: the automatic shift gives
+    // its six rigid modes, which the orthonormalisation removes (they lie in the span of
+    // the rigid fields, and their stiffness is roundoff); the elastic ones are the free
+    // plate's, against the full FE eigen solve of the same model (1e-8).
+    let dir = temp_dir("freeshift");
+    let spec = body(
+        &dir,
+        &plate_model(""),
+        &format!("{INTERFACES}[normal_modes]\ncount = 10\ninterfaces = \"free\"\n"),
+    );
+    let r = reduce(&spec).unwrap();
+    assert_eq!((r.body.rigid_removed, r.body.modes.len()), (6, 4));
+    let model = fem::Model::from_toml(&plate_model(""), &dir.join("plate.toml")).unwrap();
+    let full = fem::analysis::modal_analysis(
+        &model,
+        &fem::eigen::EigenOptions {
+            modes: 10,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    for (m, want) in r.body.modes.iter().zip(&full.solution.eigenvalues[6..]) {
+        assert!(
+            (m.eigenvalue - want).abs() / want < 1e-8,
+            "{} vs {want}",
+            m.eigenvalue
+        );
+    }
 }

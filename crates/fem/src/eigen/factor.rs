@@ -162,7 +162,7 @@ impl SymbolicFactor {
     }
 }
 
-fn diagonal(a: SparseColMatRef<'_, usize, f64>) -> Vec<f64> {
+pub(crate) fn diagonal(a: SparseColMatRef<'_, usize, f64>) -> Vec<f64> {
     let mut d = vec![0.0; a.nrows()];
     for (j, dj) in d.iter_mut().enumerate() {
         for (i, v) in a.row_idx_of_col(j).zip(a.val_of_col(j)) {

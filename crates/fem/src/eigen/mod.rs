@@ -27,8 +27,10 @@ use std::time::Instant;
 pub struct EigenOptions {
     /// Number of modes (lowest above the shift).
     pub modes: usize,
-    /// Shift sigma; must lie below the lowest eigenvalue (e.g. negative for free bodies).
-    pub shift: f64,
+    /// Shift sigma, below the lowest eigenvalue; `None` chooses one from the matrices
+    /// ([`automatic_shift`]): 0 when `K` is positive definite, else a negative shift of
+    /// the pencil's own scale, so free-free models need no hand-picked value.
+    pub shift: Option<f64>,
     pub lanczos: LanczosSettings,
     /// Problems with at most this many DOFs are solved densely (same operator).
     pub dense_below: usize,
@@ -40,7 +42,7 @@ impl Default for EigenOptions {
     fn default() -> Self {
         Self {
             modes: 10,
-            shift: 0.0,
+            shift: None,
             lanczos: LanczosSettings::default(),
             dense_below: 400,
             sturm_check: true,
@@ -89,7 +91,10 @@ pub struct EigenSolution {
     pub block: usize,
     pub restarts: usize,
     pub operator_applications: usize,
+    /// The shift used (the given one, or the automatic choice).
     pub shift: f64,
+    /// Whether `shift` was chosen automatically.
+    pub shift_automatic: bool,
 }
 
 impl EigenSolution {
@@ -133,46 +138,126 @@ impl BlockOperator for ShiftInvert<'_> {
 
 use faer::reborrow::*;
 
-/// Lowest `opts.modes` eigenpairs of `(K, M)` above `opts.shift`.
+/// Lowest `opts.modes` eigenpairs of `(K, M)` above `opts.shift` (or above the automatic
+/// shift, see [`automatic_shift`]).
 pub fn solve(
     k: &SparseColMat<usize, f64>,
     m: &SparseColMat<usize, f64>,
     opts: &EigenOptions,
 ) -> Result<EigenSolution> {
-    let n = k.nrows();
-    if opts.modes == 0 || opts.modes > n {
-        return Err(FemError::input(
-            "eigen",
-            format!(
-                "--modes must lie in 1..={n} (the free DOF count), got {}",
-                opts.modes
-            ),
-        ));
-    }
-    if !opts.shift.is_finite() {
-        return Err(FemError::input("eigen", "the shift must be finite"));
-    }
-    let sigma = opts.shift;
+    check_mode_count(k.nrows(), opts.modes)?;
     let mut timing = EigenTiming::default();
     let t = Instant::now();
-    let a = crate::assembly::shifted(k, m, sigma);
-    let symbolic = SymbolicFactor::new(a.as_ref())?;
+    let symbolic = SymbolicFactor::new(k.as_ref())?; // K and M share one pattern
     timing.symbolic = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let factor = symbolic.llt(a.as_ref(), Par::Seq).map_err(|e| match e {
-        FemError::NotPositiveDefinite(why) => FemError::NotPositiveDefinite(format!(
-            "K - sigma M is not positive definite at sigma = {sigma:e} ({why}). Either the model has a mechanism \
-             (a free rigid-body motion or an unsupported DOF: add [[fix]] entries) or sigma is not below the lowest \
-             eigenvalue; for a free-floating body pass a negative shift, e.g. --shift -1"
-        )),
-        other => other,
-    })?;
+    let (sigma, factor) = match opts.shift {
+        Some(sigma) => (sigma, factor_at(k, m, &symbolic, sigma)?),
+        None => automatic_shift(k, m, &symbolic)?,
+    };
     timing.factorization = t.elapsed().as_secs_f64();
-    solve_with_factor(k, m, opts, &symbolic, &factor, timing)
+    let given = EigenOptions {
+        shift: Some(sigma),
+        ..*opts
+    };
+    let mut sol = solve_with_factor(k, m, &given, &symbolic, &factor, timing)?;
+    sol.shift_automatic = opts.shift.is_none();
+    Ok(sol)
 }
 
-/// The eigen solve with an existing factorisation of `K - opts.shift M` (for callers that
-/// reuse the factor, such as the static modes of `modes`, which need `K_II^-1` at sigma 0).
+fn check_mode_count(n: usize, modes: usize) -> Result<()> {
+    if modes == 0 || modes > n {
+        return Err(FemError::input(
+            "eigen",
+            format!("--modes must lie in 1..={n} (the free DOF count), got {modes}"),
+        ));
+    }
+    Ok(())
+}
+
+/// `K - sigma M = P^T L L^T P`, or a clear error naming the two causes.
+fn factor_at<'s>(
+    k: &SparseColMat<usize, f64>,
+    m: &SparseColMat<usize, f64>,
+    symbolic: &'s SymbolicFactor,
+    sigma: f64,
+) -> Result<LltFactor<'s>> {
+    if !sigma.is_finite() {
+        return Err(FemError::input("eigen", "the shift must be finite"));
+    }
+    let a = crate::assembly::shifted(k, m, sigma);
+    symbolic.llt(a.as_ref(), Par::Seq).map_err(|e| match e {
+        FemError::NotPositiveDefinite(why) => FemError::NotPositiveDefinite(format!(
+            "K - sigma M is not positive definite at sigma = {sigma:e} ({why}): sigma is not below the \
+             lowest eigenvalue (give a smaller shift, or none for the automatic choice), or K is \
+             indefinite (a negative stiffness)"
+        )),
+        other => other,
+    })
+}
+
+/// Fractions of the pencil's scale tried, in order, as the negative automatic shift. The
+/// smallest keeps the shift below the lowest elastic eigenvalue of most models (Lanczos
+/// converges slowly on modes far below |sigma|) while staying 1e8 above the roundoff of a
+/// rigid-body mode's pivot (eps s), and the elastic eigenvalues' relative error
+/// `eps lambda / |sigma|` stays below 1e-8 for `lambda < s / 100`.
+const AUTOMATIC_SHIFT_FRACTIONS: [f64; 5] = [1e-8, 1e-6, 1e-4, 1e-2, 1.0];
+
+/// The automatic shift (what NASTRAN, Abaqus and ARPACK users expect for free-free runs):
+/// sigma = 0 when `K` factors (no pivot at roundoff level, [`SymbolicFactor::llt`]);
+/// otherwise `sigma = -f s`, with `s` the median over the massive DOFs of `K_ii / M_ii` (an
+/// eigenvalue scale of the model's own units: SI or in-lbf-s alike) and f the first of
+/// [`AUTOMATIC_SHIFT_FRACTIONS`] at which `K - sigma M` factors. Rigid-body modes then
+/// come out at about 0 Hz above sigma, the elastic ones beside them, and the Sturm check
+/// covers both. A model that fails even at `sigma = -s` has negative stiffness. (A free
+/// body whose first elastic eigenvalue is below 1e-8 s, a very slender free strip, may
+/// need more restarts: give `--shift` near minus that eigenvalue.)
+pub fn automatic_shift<'s>(
+    k: &SparseColMat<usize, f64>,
+    m: &SparseColMat<usize, f64>,
+    symbolic: &'s SymbolicFactor,
+) -> Result<(f64, LltFactor<'s>)> {
+    if let Ok(f) = symbolic.llt(k.as_ref(), Par::Seq) {
+        return Ok((0.0, f));
+    }
+    let s = pencil_scale(k, m)?;
+    for f in AUTOMATIC_SHIFT_FRACTIONS {
+        let sigma = -f * s;
+        if let Ok(factor) = symbolic.llt(crate::assembly::shifted(k, m, sigma).as_ref(), Par::Seq) {
+            return Ok((sigma, factor));
+        }
+    }
+    Err(FemError::NotPositiveDefinite(format!(
+        "K - sigma M is not positive definite even at sigma = {:e} (the pencil's scale, median K_ii / M_ii): \
+         K has a negative stiffness",
+        -s
+    )))
+}
+
+/// Median of `K_ii / M_ii` over the DOFs with positive mass and stiffness diagonals.
+fn pencil_scale(k: &SparseColMat<usize, f64>, m: &SparseColMat<usize, f64>) -> Result<f64> {
+    let (dk, dm) = (factor::diagonal(k.as_ref()), factor::diagonal(m.as_ref()));
+    let mut ratios: Vec<f64> = dk
+        .iter()
+        .zip(&dm)
+        .filter(|(kk, mm)| **kk > 0.0 && **mm > 0.0)
+        .map(|(kk, mm)| kk / mm)
+        .filter(|r| r.is_finite())
+        .collect();
+    if ratios.is_empty() {
+        return Err(FemError::input(
+            "eigen",
+            "no DOF has both a positive stiffness and a positive mass diagonal: the model has no mass",
+        ));
+    }
+    let mid = ratios.len() / 2;
+    let (_, median, _) = ratios.select_nth_unstable_by(mid, f64::total_cmp);
+    Ok(*median)
+}
+
+/// The eigen solve with an existing factorisation of `K - opts.shift M` (`None`: 0), for
+/// callers that reuse the factor, such as the static modes of `modes`, which need
+/// `K_II^-1` at sigma 0.
 pub fn solve_with_factor(
     k: &SparseColMat<usize, f64>,
     m: &SparseColMat<usize, f64>,
@@ -182,16 +267,8 @@ pub fn solve_with_factor(
     mut timing: EigenTiming,
 ) -> Result<EigenSolution> {
     let n = k.nrows();
-    let sigma = opts.shift;
-    if opts.modes == 0 || opts.modes > n {
-        return Err(FemError::input(
-            "eigen",
-            format!(
-                "--modes must lie in 1..={n} (the free DOF count), got {}",
-                opts.modes
-            ),
-        ));
-    }
+    let sigma = opts.shift.unwrap_or(0.0);
+    check_mode_count(n, opts.modes)?;
     let t = Instant::now();
     let mp = permute_symmetric(m, &factor.fwd)?;
     let b = opts.lanczos.block.max(1).min(n);
@@ -307,7 +384,13 @@ pub fn solve_with_factor(
             tau += 1e-7 * scale; // an exactly zero pivot: move tau a little
         }
         timing.sturm = t.elapsed().as_secs_f64();
-        below.map(|below| SturmCheck {
+        // A check that cannot run is an error, never a silent skip.
+        let below = below.ok_or_else(|| {
+            FemError::Numeric(format!(
+                "the Sturm check could not run: K - tau M has an exactly zero pivot at every tau tried up to {tau:e}"
+            ))
+        })?;
+        Some(SturmCheck {
             tau,
             below,
             returned: nev,
@@ -329,6 +412,7 @@ pub fn solve_with_factor(
         restarts,
         operator_applications: applications,
         shift: sigma,
+        shift_automatic: false,
     })
 }
 

@@ -141,7 +141,7 @@ pub fn isotropic(e: f64, nu: f64, density: f64, thickness: f64) -> SectionSpec {
 }
 
 /// Lowest `n` angular frequencies (rad/s) of a model, asserting the Sturm check passed.
-pub fn omegas(model: &Model, n: usize, shift: f64) -> Vec<f64> {
+pub fn omegas(model: &Model, n: usize, shift: Option<f64>) -> Vec<f64> {
     let opts = EigenOptions {
         modes: n,
         shift,

@@ -22,6 +22,11 @@ use rayon::prelude::*;
 pub struct Condensation {
     pub psi: Mat<f64>,
     pub khat: Mat<f64>,
+    /// `1 / sqrt(K_BB,kk)`: Khat's null space and solves are taken in the coordinates
+    /// `D Khat D` (D = diag of these), whose diagonal is at most 1 whatever the units
+    /// and however many of Khat's directions are rigid (a one-interface body's Khat is
+    /// all roundoff, so a threshold relative to Khat's own largest eigenvalue fails).
+    pub scale: Vec<f64>,
 }
 
 impl Condensation {
@@ -48,50 +53,42 @@ impl Condensation {
                 khat[(c, r)] = v;
             }
         }
-        Self { psi, khat }
+        let scale = (0..nb)
+            .map(|k| {
+                let d = k_bb[(k, k)];
+                if d > 0.0 {
+                    1.0 / d.sqrt()
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        Self { psi, khat, scale }
     }
 
-    /// Dimension of the body's rigid-body freedom with every interface free: the null
-    /// space of Khat (K_II is positive definite, so null(K) and null(Khat) correspond).
-    pub fn rigid_body_freedom(&self) -> usize {
-        let all: Vec<usize> = (0..self.khat.nrows()).collect();
-        let (vals, _) = sub_eigen(&self.khat, &all);
-        let vmax = vals.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        vals.iter().filter(|&&l| l <= SINGULAR * vmax).count()
-    }
-
-    /// How many rigid-body motions lie in the span of the static modes `modes` (with
-    /// fixed-interface normal modes, which vanish on the interfaces, beside them): the
-    /// dimension of `span(u_B of the modes) ∩ null(Khat)`, counted by the principal
-    /// cosines between the two subspaces. Inertia-relief modes are M-orthogonal to the
-    /// rigid motions and are left out. A case set that holds some interface in every
-    /// case (a cantilever's root) spans no rigid motion, however free the body is.
-    pub fn rigid_motions_in_span(&self, space: &BodySpace, modes: &[StaticMode]) -> usize {
-        let nb = space.b.len();
-        let cols: Vec<&StaticMode> = modes.iter().filter(|m| !m.inertia_relief).collect();
-        if nb == 0 || cols.is_empty() {
-            return 0;
-        }
-        let all: Vec<usize> = (0..nb).collect();
-        let (vals, vecs) = sub_eigen(&self.khat, &all);
-        let vmax = vals.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let null: Vec<usize> = (0..nb).filter(|&c| vals[c] <= SINGULAR * vmax).collect();
-        if null.is_empty() {
-            return 0;
-        }
-        let u = Mat::<f64>::from_fn(nb, cols.len(), |r, c| cols[c].vector[space.b[r]]);
-        let svd = u.thin_svd().expect("dense SVD");
-        let sv: Vec<f64> = svd.S().column_vector().iter().copied().collect();
-        let smax = sv.iter().fold(0.0f64, |m, v| m.max(*v));
-        let range: Vec<usize> = (0..sv.len()).filter(|&k| sv[k] > 1e-10 * smax).collect();
-        // Cosines: singular values of N^T Q_U (both orthonormal).
-        let c = Mat::<f64>::from_fn(null.len(), range.len(), |i, j| {
-            (0..nb)
-                .map(|r| vecs[(r, null[i])] * svd.U()[(r, range[j])])
-                .sum()
+    /// Eigen decomposition of Khat restricted to the interface DOFs `s`, scaled.
+    fn sub_eigen(&self, s: &[usize]) -> SubEigen {
+        let d: Vec<f64> = s.iter().map(|&k| self.scale[k]).collect();
+        let sub = Mat::<f64>::from_fn(s.len(), s.len(), |i, j| {
+            d[i] * self.khat[(s[i], s[j])] * d[j]
         });
-        let cos = c.singular_values().expect("dense SVD");
-        cos.iter().filter(|&&x| x > 1.0 - 1e-6).count()
+        if s.is_empty() {
+            return SubEigen {
+                d,
+                vals: vec![],
+                vecs: sub.clone(),
+                scaled: sub,
+            };
+        }
+        let evd = sub
+            .self_adjoint_eigen(Side::Lower)
+            .expect("dense symmetric eigen");
+        SubEigen {
+            d,
+            vals: evd.S().column_vector().iter().copied().collect(),
+            vecs: evd.U().to_owned(),
+            scaled: sub,
+        }
     }
 
     /// The space vector `[Psi u_B; u_B]` of boundary displacements `u_b`.
@@ -151,36 +148,54 @@ pub fn validate_cases(space: &BodySpace, cases: &[LoadCase], context: &str) -> R
     Ok(())
 }
 
-/// Eigen decomposition of a small symmetric matrix restricted to index set `s`.
-fn sub_eigen(a: &Mat<f64>, s: &[usize]) -> (Vec<f64>, Mat<f64>) {
-    let sub = Mat::<f64>::from_fn(s.len(), s.len(), |i, j| a[(s[i], s[j])]);
-    if s.is_empty() {
-        return (vec![], sub);
-    }
-    let evd = sub
-        .self_adjoint_eigen(Side::Lower)
-        .expect("dense symmetric eigen");
-    let vals = evd.S().column_vector().iter().copied().collect();
-    (vals, evd.U().to_owned())
+/// `D Khat_ss D = V diag(vals) V^T` on an interface DOF set s, with `d` the scale of each.
+struct SubEigen {
+    d: Vec<f64>,
+    vals: Vec<f64>,
+    vecs: Mat<f64>,
+    /// `D Khat_ss D` itself, for the direct solve.
+    scaled: Mat<f64>,
 }
 
-/// Pseudo-inverse solve `A_ss x = g` dropping eigen directions below `tol * max`.
-fn solve_small(vals: &[f64], vecs: &Mat<f64>, g: &[f64], tol: f64) -> Vec<f64> {
-    let vmax = vals.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let mut x = vec![0.0; g.len()];
-    for (c, &l) in vals.iter().enumerate() {
-        if l.abs() <= tol * vmax {
-            continue;
-        }
-        let coef: f64 = (0..g.len()).map(|r| vecs[(r, c)] * g[r]).sum::<f64>() / l;
-        for r in 0..g.len() {
-            x[r] += coef * vecs[(r, c)];
-        }
+impl SubEigen {
+    /// The rigid directions: eigenvalues at roundoff level of the unit diagonal.
+    fn null(&self) -> Vec<usize> {
+        (0..self.vals.len())
+            .filter(|&q| self.vals[q] <= SINGULAR)
+            .collect()
     }
-    x
+
+    /// `Khat_ss x = g` on the non-null directions (`x = D V diag(1/vals) V^T D g`): the
+    /// exact solve when Khat_ss is regular, the minimum-norm one in the scaled
+    /// coordinates when its null part is loaded out by inertia relief.
+    fn solve(&self, g: &[f64]) -> Vec<f64> {
+        let n = g.len();
+        let gs: Vec<f64> = (0..n).map(|r| self.d[r] * g[r]).collect();
+        if self.null().is_empty() {
+            // Regular: Cholesky, backward stable (the eigen form loses eps cond(Khat)).
+            if let Ok(llt) = self.scaled.llt(Side::Lower) {
+                use faer::linalg::solvers::Solve;
+                let x = llt.solve(Mat::<f64>::from_fn(n, 1, |r, _| gs[r]));
+                return (0..n).map(|r| self.d[r] * x[(r, 0)]).collect();
+            }
+        }
+        let mut x = vec![0.0; n];
+        for (c, &l) in self.vals.iter().enumerate() {
+            if l <= SINGULAR {
+                continue;
+            }
+            let coef: f64 = (0..n).map(|r| self.vecs[(r, c)] * gs[r]).sum::<f64>() / l;
+            for r in 0..n {
+                x[r] += coef * self.vecs[(r, c)];
+            }
+        }
+        (0..n).map(|r| self.d[r] * x[r]).collect()
+    }
 }
 
-/// Relative eigenvalue below which the condensed stiffness is singular (rigid freedom).
+/// Eigenvalue of the scaled condensed stiffness `D Khat D` (unit diagonal scale) below
+/// which a direction is rigid: roundoff is ~1e-14 there, and a real interface stiffness
+/// of a slender body, ~(h/L)^3 of the element stiffness, stays above it for L/h < 1e3.
 const SINGULAR: f64 = 1e-10;
 
 /// Solves every load case (cases are independent: one factorisation serves all).
@@ -205,9 +220,8 @@ pub fn solve_cases(
                 for &k in &unit {
                     u_b[k] = 1.0;
                 }
-                let (vals, vecs) = sub_eigen(&cond.khat, &free);
-                let vmax = vals.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                if vals.iter().any(|&l| l <= SINGULAR * vmax) {
+                let sub = cond.sub_eigen(&free);
+                if !sub.null().is_empty() {
                     return Err(ModesError::input(
                         format!("{context}: {}", case.label),
                         "the \"free\" DOFs of this constraint case leave a mechanism; fix some of them or use an attachment case",
@@ -217,7 +231,7 @@ pub fn solve_cases(
                     .iter()
                     .map(|&f| -unit.iter().map(|&u| cond.khat[(f, u)]).sum::<f64>())
                     .collect();
-                let x = solve_small(&vals, &vecs, &g, 0.0);
+                let x = sub.solve(&g);
                 for (q, &f) in free.iter().enumerate() {
                     u_b[f] = x[q];
                 }
@@ -225,24 +239,21 @@ pub fn solve_cases(
             }
             CaseKind::Attachment => {
                 let s: Vec<usize> = (0..nb).filter(|&k| c[k] != DofCondition::Fixed).collect();
-                let (vals, vecs) = sub_eigen(&cond.khat, &s);
-                let vmax = vals.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                let null: Vec<usize> = (0..vals.len())
-                    .filter(|&q| vals[q] <= SINGULAR * vmax)
-                    .collect();
+                let sub = cond.sub_eigen(&s);
+                let null = sub.null();
                 let g: Vec<f64> = s
                     .iter()
                     .map(|&k| if c[k] == DofCondition::Unit { 1.0 } else { 0.0 })
                     .collect();
                 if null.is_empty() {
-                    let x = solve_small(&vals, &vecs, &g, 0.0);
+                    let x = sub.solve(&g);
                     for (q, &k) in s.iter().enumerate() {
                         u_b[k] = x[q];
                     }
                     cond.expand(space, &u_b)
                 } else {
                     relief = true;
-                    inertia_relief(space, cond, factor, &s, &vals, &vecs, &null, &g)
+                    inertia_relief(space, cond, factor, &s, &sub, &g)
                 }
             }
         };
@@ -288,17 +299,15 @@ pub fn craig_bampton(space: &BodySpace, cond: &Condensation) -> Vec<StaticMode> 
     out
 }
 
-#[allow(clippy::too_many_arguments)]
 fn inertia_relief(
     space: &BodySpace,
     cond: &Condensation,
     factor: &LltFactor<'_>,
     s: &[usize],
-    vals: &[f64],
-    vecs: &Mat<f64>,
-    null: &[usize],
+    sub: &SubEigen,
     g: &[f64],
 ) -> Vec<f64> {
+    let null = sub.null();
     let nb = space.b.len();
     let n = space.n;
     // Rigid modes R of the body with the case's fixed DOFs held.
@@ -307,7 +316,7 @@ fn inertia_relief(
     for (c, &q) in null.iter().enumerate() {
         let mut u_b = vec![0.0; nb];
         for (p, &k) in s.iter().enumerate() {
-            u_b[k] = vecs[(p, q)];
+            u_b[k] = sub.d[p] * sub.vecs[(p, q)];
         }
         let v = cond.expand(space, &u_b);
         for i in 0..n {
@@ -356,7 +365,7 @@ fn inertia_relief(
             .sum::<f64>();
     }
     factor.solve_block(f_i.as_mut());
-    let x = solve_small(vals, vecs, &gb, SINGULAR);
+    let x = sub.solve(&gb);
     let mut u_b = vec![0.0; nb];
     for (p, &k) in s.iter().enumerate() {
         u_b[k] = x[p];
