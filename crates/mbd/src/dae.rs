@@ -138,6 +138,9 @@ pub struct Workspace {
     /// The Schur complement column-major (leading dimension m) and its right-hand side.
     pub schur_small: Vec<f64>,
     pub rhs_small: Vec<f64>,
+    /// The acceleration-level right-hand side `gamma - 2 alpha Phi_dot - beta^2 Phi` of
+    /// each active row (in solve order), for the refinement.
+    pub gamma_hat: Vec<f64>,
     /// Multipliers of every row (zero for inactive or dependent rows).
     pub lambda: Vec<f64>,
     /// Rows used in the solve (independent, active).
@@ -199,6 +202,7 @@ impl Workspace {
             rhs: Mat::zeros(rows, 1),
             schur_small: vec![0.0; rows * rows],
             rhs_small: vec![0.0; rows],
+            gamma_hat: vec![0.0; rows],
             lambda: vec![0.0; rows],
             active: (0..rows).collect(),
             n_active: model.rows,
@@ -394,6 +398,7 @@ fn solve_accelerations(
             let gamma =
                 ws.gamma[row] - 2.0 * baum.alpha * phidot - baum.beta * baum.beta * ws.phi[row];
             ws.rhs_small[r] = pq - gamma;
+            ws.gamma_hat[r] = gamma;
         }
         if m <= SMALL_SCHUR {
             if !crate::dense::cholesky_in_place(&mut ws.schur_small[..m * m], m) {
@@ -413,7 +418,84 @@ fn solve_accelerations(
         }
     }
     accelerations_from_multipliers(model, dy, ws);
+    if m > 0 {
+        refine_multipliers(model, dy, ws);
+    }
     true
+}
+
+/// Iterative refinement of the multipliers on the acceleration-level constraint
+/// `Phi_q v_dot = gamma_hat`, with the Schur factor already computed. Forming
+/// `S = Phi_q M^-1 Phi_q^T` squares the conditioning: a point mass (J = 1e-12 m L^2)
+/// puts `L^2 / J` beside `1 / m` in one entry, and the multipliers' roundoff, divided by
+/// J, returns as spin accelerations of 1e-3 rad/s^2 that no constraint holds. Each step
+/// solves `S dlambda = Phi_q v_dot - gamma_hat` and corrects
+/// `v_dot -= M^-1 Phi_q^T dlambda`; it converges while `cond(S) eps < 1` (to J/(m L^2) of
+/// about 1e-15) and leaves `Phi_q v_dot = gamma_hat` to roundoff in the accelerations'
+/// own scale. A well-conditioned system already meets the test and costs one residual.
+fn refine_multipliers(model: &Model, dy: &mut [f64], ws: &mut Workspace) {
+    let vel0 = ws.layout.vel0();
+    let m = ws.n_active;
+    for _ in 0..REFINEMENTS {
+        let (mut worst, mut scale) = (0.0f64, 0.0f64);
+        for r in 0..m {
+            let row = ws.active[r];
+            let pr = ws.phi_rows.col_as_slice(r);
+            let (mut s, mut size) = (0.0, ws.gamma_hat[r].abs());
+            for &b in ws.row_bodies[row].iter().filter(|&&b| b != usize::MAX) {
+                let (rigid, modal) = model.body_dofs(b);
+                for d in rigid.chain(modal) {
+                    s += pr[d] * dy[vel0 + d];
+                    size += (pr[d] * dy[vel0 + d]).abs();
+                }
+            }
+            let res = s - ws.gamma_hat[r];
+            ws.rhs_small[r] = res;
+            worst = worst.max(res.abs());
+            scale = scale.max(size);
+        }
+        if !(worst > 8.0 * f64::EPSILON * scale) {
+            return;
+        }
+        solve_with_schur_factor(ws, m);
+        for r in 0..m {
+            let row = ws.active[r];
+            let dl = ws.rhs_small[r];
+            ws.lambda[row] += dl;
+            let xr = ws.minv_phit.col_as_slice(r);
+            for &b in ws.row_bodies[row].iter().filter(|&&b| b != usize::MAX) {
+                let (rigid, modal) = model.body_dofs(b);
+                for d in rigid.chain(modal) {
+                    dy[vel0 + d] -= xr[d] * dl;
+                }
+            }
+        }
+    }
+}
+
+/// At most this many refinement steps (each gains a factor `1 / (cond(S) eps)`).
+const REFINEMENTS: usize = 2;
+
+/// `rhs_small <- S^-1 rhs_small` with the factor the last solve left (dense or faer).
+fn solve_with_schur_factor(ws: &mut Workspace, m: usize) {
+    if m <= SMALL_SCHUR {
+        crate::dense::solve_in_place(&ws.schur_small[..m * m], m, &mut ws.rhs_small[..m]);
+        return;
+    }
+    for r in 0..m {
+        ws.rhs[(r, 0)] = ws.rhs_small[r];
+    }
+    let stack = MemStack::new(&mut ws.stack);
+    llt::solve::solve_in_place_with_conj(
+        ws.schur.as_ref().submatrix(0, 0, m, m),
+        Conj::No,
+        ws.rhs.as_mut().subrows_mut(0, m),
+        Par::Seq,
+        stack,
+    );
+    for r in 0..m {
+        ws.rhs_small[r] = ws.rhs[(r, 0)];
+    }
 }
 
 /// Up to this many active rows the Schur complement goes through [`crate::dense`]; beyond,
@@ -518,28 +600,58 @@ use faer::reborrow::*;
 /// load (no mode deforms the panel along the axis there).
 const RANK_TOL: f64 = 1e-4;
 
+/// The column scale of the rank test, per body `sqrt(m) M^-1/2` (modal coordinates have
+/// unit modal mass): translations 1, rotations `1 / max(rho_k, l)` with `rho_k` the radius
+/// of gyration and l the body's longest lever arm to a joint marker, modal coordinates
+/// `sqrt(m)`. Redundancy is a property of the constraint geometry, not of the masses, so
+/// no body outweighs another: with the plain `M^-1/2` a body 1e8 times heavier than its
+/// neighbour enters their joint's rows at 1e-4 and the rows look dependent; and with the
+/// plain `J^-1/2` a point mass (J = 1e-9 m L^2) weights its rotation columns 3e4 times
+/// its translation ones, so a pendulum's position rows look dependent on its orientation
+/// rows by 3e-5.
+fn rank_scale(model: &Model) -> Vec<f64> {
+    let nb = model.bodies.len();
+    let mut lever = vec![0.0f64; nb];
+    for j in &model.joints {
+        for m in [&j.m1, &j.m2] {
+            if let BodyRef::Body(b) = m.body {
+                lever[b] = lever[b].max(m.s_b.norm());
+            }
+        }
+    }
+    let mut scale: Vec<f64> = (0..model.dofs())
+        .map(|d| {
+            if d >= 6 * nb {
+                return 1.0; // set per flexible body below
+            }
+            let (b, k) = (d / 6, d % 6);
+            let body = &model.bodies[b];
+            if k < 3 {
+                1.0
+            } else {
+                let floor = body.mass * lever[b] * lever[b];
+                (body.mass / body.inertia_b[(k - 3, k - 3)].max(floor)).sqrt()
+            }
+        })
+        .collect();
+    for (b, body) in model.bodies.iter().enumerate() {
+        if body.flex.is_some() {
+            let (_, modal) = model.body_dofs(b);
+            scale[modal].iter_mut().for_each(|s| *s = body.mass.sqrt());
+        }
+    }
+    scale
+}
+
 /// Chooses the independent constraint rows among `candidates` by Gram-Schmidt on the rows
-/// of `Phi_q M^-1/2` (earlier rows win); returns (independent, dependent).
+/// of `Phi_q` scaled by [`rank_scale`] (earlier rows win); returns (independent, dependent).
 pub fn independent_rows(
     model: &Model,
     ws: &Workspace,
     candidates: &[usize],
 ) -> (Vec<usize>, Vec<usize>) {
     let n = model.dofs();
-    let nb6 = 6 * model.bodies.len();
-    let scale: Vec<f64> = (0..n)
-        .map(|d| {
-            if d >= nb6 {
-                return 1.0; // modal coordinates have unit modal mass
-            }
-            let b = &model.bodies[d / 6];
-            if d % 6 < 3 {
-                1.0 / b.mass.sqrt()
-            } else {
-                1.0 / b.inertia_b[(d % 6 - 3, d % 6 - 3)].sqrt()
-            }
-        })
-        .collect();
+    let scale = rank_scale(model);
     let mut basis: Vec<Vec<f64>> = Vec::new();
     let (mut ind, mut dep) = (Vec::new(), Vec::new());
     for &row in candidates {

@@ -129,6 +129,45 @@ fn chain(n: usize, end: f64, rtol: f64, alpha: Option<f64>) -> String {
 }
 
 #[test]
+fn the_output_step_never_changes_the_solution() {
+    // Rows every 10 ms and every 1 ms of the same chaotic double pendulum (rtol 1e-6,
+    // max_step 0.01 s in both): the same Baumgarte rates (they come from the scene, not
+    // from the sampling; before, 1 / output_step gave 100 and 1000 /s) and, at the common
+    // times, the same states within the integrator's tolerance (10 rtol of the 1 m
+    // scale, 3 s, past the onset of chaos where any change in the dynamics shows).
+    let scene = |step: f64| {
+        chain(2, 3.0, 1e-6, None).replace(
+            "output_step = 0.01\n",
+            &format!("output_step = {step}\nmax_step = 0.01\n"),
+        )
+    };
+    let (coarse, fine) = (simulate(&scene(0.01)), simulate(&scene(0.001)));
+    assert_eq!(
+        (
+            coarse.summary.baumgarte.alpha,
+            coarse.summary.baumgarte.beta
+        ),
+        (fine.summary.baumgarte.alpha, fine.summary.baumgarte.beta)
+    );
+    let (tc, tf) = (coarse.col("time"), fine.col("time"));
+    for name in ["link1.x", "link1.z", "link0.x", "link0.z"] {
+        let (c, f) = (coarse.col(name), fine.col(name));
+        for (i, t) in tc.iter().enumerate() {
+            let j = tf
+                .iter()
+                .position(|x| (x - t).abs() < 1e-9)
+                .expect("common time");
+            assert!(
+                (c[i] - f[j]).abs() < 1e-5,
+                "{name} at t = {t}: {} vs {}",
+                c[i],
+                f[j]
+            );
+        }
+    }
+}
+
+#[test]
 fn double_pendulum_and_ten_body_chain_conserve_energy() {
     // Conservative: kinetic + potential constant. Tolerance 1e-7 relative to the
     // energy scale m g L over 10 s at rtol 1e-10.

@@ -52,7 +52,7 @@ pub struct SimulationSpec {
     /// Largest step (dopri5) or the fixed step (sdirk2, esdirk4); default: the output
     /// step.
     pub max_step: Option<f64>,
-    /// Baumgarte alpha and beta (1/s); default `1 / min(output_step, 0.1)` for both.
+    /// Baumgarte alpha and beta (1/s); default [`default_baumgarte`] for both.
     pub baumgarte_alpha: Option<f64>,
     pub baumgarte_beta: Option<f64>,
     /// Project positions and velocities onto the constraints after every step.
@@ -874,7 +874,7 @@ impl Scene {
         let gravity = self.effects.gravity.map(Vector3::from);
         let alpha = sim
             .baumgarte_alpha
-            .unwrap_or(1.0 / sim.output_step.min(0.1));
+            .unwrap_or_else(|| default_baumgarte(sim.end_time));
         let beta = sim.baumgarte_beta.unwrap_or(alpha);
         let joint_groups = joint_groups(&joints);
         let model = Model {
@@ -892,6 +892,15 @@ impl Scene {
         };
         Ok((model, init))
     }
+}
+
+/// The default Baumgarte rate `1 / tau`, `tau = min(end_time / 100, 0.01 s)`: constraint
+/// errors decay (critically damped) over a hundredth of the run, and at most 10 ms, so a
+/// run of seconds gets 100 /s. It depends on the scene, never on `output_step`, which only
+/// samples the solution (before, `1 / min(output_step, 0.1)` made rows every 1 ms
+/// simulate other dynamics than rows every 10 ms).
+pub fn default_baumgarte(end_time: f64) -> f64 {
+    1.0 / (end_time / 100.0).min(0.01)
 }
 
 /// The inertia matrix of a rigid body from 3 or 6 values, checked: positive mass,
