@@ -167,52 +167,67 @@ fn simulate(exe: &Path, scene: &Path, out: &Path) -> AnyResult<(Value, Vec<Strin
     Ok((v, header, last))
 }
 
-/// A Python with exudyn importable, installing it with pip if needed.
-pub(crate) fn exudyn_python(out: &Path) -> Option<PathBuf> {
-    let candidates = ["python3", "python"]
-        .iter()
-        .map(PathBuf::from)
-        .chain(std::iter::once(
-            std::path::absolute(out.join("venv/bin/python")).unwrap_or_default(),
-        ))
-        .collect::<Vec<_>>();
-    let ok = |py: &PathBuf| {
+/// The peer codes' Python: the project-local virtual environment `target/peers-venv`
+/// with `peers/requirements.txt` (Exudyn, numpy, scipy: everything the peer scripts
+/// import), created with `python3 -m venv` and pip on first use, the same environment
+/// `peers/setup.sh` makes. Nothing is ever installed into the system Python. Returns the
+/// environment's interpreter once `import exudyn, numpy, scipy` works in it; otherwise
+/// None, with the reason on stderr. (`_out`: the benchmark's output folder, not used: the
+/// environment is shared by every benchmark and the cross-code suite.)
+pub(crate) fn exudyn_python(_out: &Path) -> Option<PathBuf> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent()?;
+    let requirements = root.join("peers/requirements.txt");
+    let venv = root.join("target/peers-venv");
+    let py = venv.join("bin/python");
+    let imports = |py: &Path| {
         Command::new(py)
-            .args(["-c", "import exudyn"])
+            .args(["-c", "import exudyn, numpy, scipy"])
             .output()
             .map(|o| o.status.success())
             .unwrap_or(false)
     };
-    if let Some(p) = candidates.iter().find(|p| ok(p)) {
-        return Some(p.clone());
-    }
-    eprintln!("installing exudyn with pip ...");
-    let installed = Command::new("python3")
-        .args(["-m", "pip", "install", "-q", "exudyn"])
-        .status()
-        .map(|s| s.success())
-        .unwrap_or(false);
-    if installed && ok(&PathBuf::from("python3")) {
-        return Some(PathBuf::from("python3"));
-    }
-    // A virtual environment in the output folder (system Pythons that refuse pip).
-    let venv = out.join("venv");
-    let made = Command::new("python3")
-        .args(["-m", "venv", venv.to_str().unwrap()])
-        .status()
-        .map(|s| s.success())
-        .unwrap_or(false);
-    let py = std::path::absolute(venv.join("bin/python")).ok()?;
-    if made
-        && Command::new(&py)
-            .args(["-m", "pip", "install", "-q", "exudyn", "numpy", "scipy"])
-            .status()
-            .map(|s| s.success())
-            .unwrap_or(false)
-        && ok(&py)
-    {
+    if imports(&py) {
         return Some(py);
     }
+    if !py.exists() {
+        eprintln!(
+            "creating the peers' Python environment {} ...",
+            venv.display()
+        );
+        let made = Command::new("python3")
+            .arg("-m")
+            .arg("venv")
+            .arg(&venv)
+            .status()
+            .map(|s| s.success())
+            .unwrap_or(false);
+        if !made {
+            eprintln!(
+                "python3 -m venv {} failed (is python3 with its venv module installed?)",
+                venv.display()
+            );
+            return None;
+        }
+    }
+    eprintln!(
+        "installing {} into {} with pip ...",
+        requirements.display(),
+        venv.display()
+    );
+    let installed = Command::new(&py)
+        .args(["-m", "pip", "install", "-q", "-r"])
+        .arg(&requirements)
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false);
+    if installed && imports(&py) {
+        return Some(py);
+    }
+    eprintln!(
+        "pip could not install {} into {}: no Exudyn column",
+        requirements.display(),
+        venv.display()
+    );
     None
 }
 
