@@ -38,6 +38,33 @@ nodes = "x1y1"
 force = [0.0, 0.0, -10.0, 0.0, 0.0, 0.0]
 "#;
 
+/// A cantilever strip for the closed form of `static`: the PLATE with nu = 0, clamped at
+/// x = 0, with a uniform line load of 10 N along the tip edge as consistent nodal forces
+/// (1 N at each of the 11 tip nodes, halved at the two corners).
+const STRIP: &str = r#"units = "SI"
+[mesh]
+rect = { lx = 1.0, ly = 0.8, nx = 12, ny = 10 }
+[[section]]
+elements = "all"
+kind = "isotropic"
+E = 7.0e10
+nu = 0.0
+density = 2700.0
+thickness = 0.005
+[[fix]]
+nodes = "x0"
+dofs = [1, 2, 3, 4, 5, 6]
+[[load]]
+nodes = "x1"
+force = [0.0, 0.0, -1.0, 0.0, 0.0, 0.0]
+[[load]]
+nodes = "x1y0"
+force = [0.0, 0.0, 0.5, 0.0, 0.0, 0.0]
+[[load]]
+nodes = "x1y1"
+force = [0.0, 0.0, 0.5, 0.0, 0.0, 0.0]
+"#;
+
 fn json_of(out: &std::process::Output) -> Value {
     assert!(
         out.status.success(),
@@ -54,6 +81,7 @@ fn eigen_json_contract_export_and_external_matrices_agree() {
     std::fs::write(&model, PLATE).unwrap();
     let mm = dir.join("mm");
     let vtk = dir.join("vtk");
+    let started = std::time::Instant::now();
     let out = xtask()
         .args([
             "eigen",
@@ -68,6 +96,7 @@ fn eigen_json_contract_export_and_external_matrices_agree() {
         ])
         .output()
         .unwrap();
+    let wall = started.elapsed().as_secs_f64();
     let v = json_of(&out);
     assert_eq!(v["dofs"].as_u64().unwrap(), 6 * 12 * 11);
     let modes = v["modes"].as_array().unwrap();
@@ -78,12 +107,30 @@ fn eigen_json_contract_export_and_external_matrices_agree() {
         .collect();
     assert!(f.windows(2).all(|w| w[0] <= w[1]), "ascending: {f:?}");
     assert!(modes.iter().all(|m| m["residual"].as_f64().unwrap() < 1e-6));
-    for key in ["assembly", "factorization", "eigensolve", "total"] {
-        assert!(
-            v["timing_s"][key].as_f64().unwrap() >= 0.0,
-            "timing_s.{key}"
-        );
+    // The stage times are disjoint parts of the run: each was measured (a real stage
+    // of a 792-DOF solve takes microseconds, far above the clock's nanoseconds), they add
+    // up to no more than the total, and the total is no more than the process's wall
+    // time as this test measures it from outside.
+    let t = &v["timing_s"];
+    let stage = |k: &str| t[k].as_f64().unwrap_or(0.0);
+    for key in ["assembly", "factorization", "eigensolve"] {
+        assert!(stage(key) > 0.0, "timing_s.{key} = {}", t[key]);
     }
+    let parts: f64 = [
+        "assembly",
+        "symbolic",
+        "factorization",
+        "eigensolve",
+        "sturm",
+    ]
+    .iter()
+    .map(|k| stage(k))
+    .sum();
+    let total = t["total"].as_f64().unwrap();
+    assert!(
+        parts <= total && total <= wall,
+        "stages {parts} s, total {total} s, wall time {wall} s: {t}"
+    );
     assert_eq!(v["sturm"]["below"].as_u64(), Some(6));
     assert_eq!(v["sturm"]["returned"].as_u64(), Some(6));
     assert_eq!(v["sturm"]["ok"].as_bool(), Some(true));
@@ -136,15 +183,40 @@ fn eigen_of_the_rotor_matrices_from_another_code() {
 #[test]
 fn static_json_and_errors() {
     let dir = temp_dir("static");
-    let model = dir.join("plate.toml");
-    std::fs::write(&model, PLATE).unwrap();
+    let model = dir.join("strip.toml");
+    std::fs::write(&model, STRIP).unwrap();
     let v = json_of(
         &xtask()
             .args(["static", model.to_str().unwrap(), "--json"])
             .output()
             .unwrap(),
     );
-    assert!(v["max_displacement"].as_f64().unwrap() > 0.0);
+    // Reference: the closed form of this cantilever (STRIP: nu = 0, so its bending is
+    // cylindrical and the plate is a Timoshenko beam) under the tip line load P = 10 N,
+    // with the MITC4 discretisation error written out. Along the span MITC4 is the linear
+    // Timoshenko element with constant assumed shear: its nodal rotations are exact (the
+    // curvature is M/EI at each element's midpoint, and the midpoint rule integrates the
+    // linear M exactly) and w integrates them by the trapezoidal rule, which misses
+    // P L h^2 / (12 EI) on n elements of length h = L/n. So
+    //   w_tip = P L^3 / (3 E I) (1 - 1 / (4 n^2)) + P L / (5/6 G b t),
+    // I = b t^3 / 12, G = E / 2 (nu = 0), n = 12: 5.7044508e-3 m (beam theory alone,
+    // 5.7143e-3, is 0.17% off). Tolerance 1e-8 relative (the forward error of a thin
+    // shell's solve; measured 2.5e-10). The largest displacement is on the tip edge.
+    let (p, l, e, b, t, n) = (10.0, 1.0f64, 7.0e10, 0.8, 0.005, 12.0);
+    let i = b * t * t * t / 12.0;
+    let w_tip = p * l.powi(3) / (3.0 * e * i) * (1.0 - 1.0 / (4.0 * n * n))
+        + p * l / (5.0 / 6.0 * e / 2.0 * b * t);
+    let got = v["max_displacement"].as_f64().unwrap();
+    assert!(
+        (got - w_tip).abs() / w_tip < 1e-8,
+        "tip deflection {got} vs closed form {w_tip}"
+    );
+    let node = v["max_displacement_node"].as_u64().unwrap();
+    assert_eq!(
+        node % 13,
+        12,
+        "the largest displacement is on the tip edge x = 1"
+    );
     assert!(v["backward_error"].as_f64().unwrap() < 1e-14);
 
     // A missing file: non-zero exit, the path and the reason on stderr, nothing on stdout.
@@ -191,6 +263,360 @@ fn static_json_and_errors() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// A `results.csv`: column names and rows (`NaN` cells parse as NaN).
+struct Csv {
+    header: Vec<String>,
+    rows: Vec<Vec<f64>>,
+}
+
+impl Csv {
+    fn read(path: &Path) -> Self {
+        let text = std::fs::read_to_string(path).unwrap();
+        let mut lines = text.lines();
+        let header = lines
+            .next()
+            .unwrap()
+            .split(',')
+            .map(str::to_string)
+            .collect();
+        let rows = lines
+            .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+            .collect();
+        Self { header, rows }
+    }
+    fn col(&self, name: &str) -> Vec<f64> {
+        let k = self
+            .header
+            .iter()
+            .position(|c| c == name)
+            .unwrap_or_else(|| panic!("no column {name}"));
+        self.rows.iter().map(|r| r[k]).collect()
+    }
+    fn vec3(&self, prefix: &str, i: usize) -> [f64; 3] {
+        ["x", "y", "z"].map(|c| self.at(&format!("{prefix}{c}"), i))
+    }
+    fn at(&self, name: &str, i: usize) -> f64 {
+        let k = self
+            .header
+            .iter()
+            .position(|c| c == name)
+            .unwrap_or_else(|| panic!("no column {name}"));
+        self.rows[i][k]
+    }
+    /// The rotation matrix A (body axes to world) from the body's Euler parameters.
+    fn rotation(&self, body: &str, i: usize) -> [[f64; 3]; 3] {
+        let [e0, e1, e2, e3] = [0, 1, 2, 3].map(|k| self.at(&format!("{body}.e{k}"), i));
+        [
+            [
+                e0 * e0 + e1 * e1 - e2 * e2 - e3 * e3,
+                2.0 * (e1 * e2 - e0 * e3),
+                2.0 * (e1 * e3 + e0 * e2),
+            ],
+            [
+                2.0 * (e1 * e2 + e0 * e3),
+                e0 * e0 - e1 * e1 + e2 * e2 - e3 * e3,
+                2.0 * (e2 * e3 - e0 * e1),
+            ],
+            [
+                2.0 * (e1 * e3 - e0 * e2),
+                2.0 * (e2 * e3 + e0 * e1),
+                e0 * e0 - e1 * e1 - e2 * e2 + e3 * e3,
+            ],
+        ]
+    }
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+fn summary_of(dir: &Path, run: &str) -> Value {
+    serde_json::from_str(
+        &std::fs::read_to_string(dir.join(format!("runs/{run}/summary.json"))).unwrap(),
+    )
+    .unwrap()
+}
+
+/// The components the report says it chose, e.g. `["X", "Z", "RX", "RZ"]`.
+fn chosen_components(report: &str) -> Vec<String> {
+    let tail = report
+        .split("Chosen components: ")
+        .nth(1)
+        .expect("the report names the chosen components");
+    tail[..tail.find('.').unwrap()]
+        .split(", ")
+        .map(str::to_string)
+        .collect()
+}
+
+/// The static-mode selection, recomputed from the normal-modes run's `results.csv` by the
+/// rule of the satellite README (a pair component gets static modes when its peak over
+/// the run is at least `[pipeline] static_threshold` of the largest force, or moment,
+/// peak; RY is the hinge axis, carried by the spring): each pair's total reaction on its
+/// panel (world axes in the file) turned into the panel's axes here with the panel's
+/// Euler parameters. The report's list must be this one. And the physics behind it: the
+/// satellite is mirror-symmetric about the plane z = 0 (main body, yokes, panels and
+/// hinge pairs; both hinges of a pair carry the same spring) and every hinge axis is
+/// vertical, so a pair's total force along its hinge line (panel Y) vanishes: its peak
+/// must be roundoff (< 1e-9 of the X peak; measured 1e-12) and Y is never chosen.
+fn check_static_mode_selection(dir: &Path, config: &toml::Value, chosen: &[String]) {
+    let run = Csv::read(&dir.join("runs/orbit_normal/results.csv"));
+    let names = ["X", "Y", "Z", "RX", "RY", "RZ"];
+    let mut peaks = Vec::new();
+    for wing in ["a", "b"] {
+        for fold in [1, 2] {
+            let g = format!("h{fold}0_{wing}+h{fold}1_{wing}");
+            let panel = format!("panel{fold}_{wing}");
+            let mut p = [0.0f64; 6];
+            for i in 0..run.rows.len() {
+                let a = run.rotation(&panel, i);
+                let f = run.vec3(&format!("{g}.f"), i);
+                let t = run.vec3(&format!("{g}.t"), i);
+                for k in 0..3 {
+                    // Body-axes components A^T x.
+                    let fb: f64 = (0..3).map(|l| a[l][k] * f[l]).sum();
+                    let tb: f64 = (0..3).map(|l| a[l][k] * t[l]).sum();
+                    p[k] = p[k].max(fb.abs());
+                    p[3 + k] = p[3 + k].max(tb.abs());
+                }
+            }
+            assert!(
+                p[1] < 1e-9 * p[0],
+                "{g}: the pair's force along the hinge line is {:e} (X {:e}); mirror symmetry makes it zero",
+                p[1],
+                p[0]
+            );
+            peaks.push(p);
+        }
+    }
+    let th = config["pipeline"]["static_threshold"].as_float().unwrap();
+    let fmax = peaks
+        .iter()
+        .flat_map(|p| p[..3].to_vec())
+        .fold(0.0, f64::max);
+    let mmax = peaks.iter().flat_map(|p| [p[3], p[5]]).fold(0.0, f64::max);
+    let expected: Vec<String> = [0usize, 1, 2, 3, 5]
+        .iter()
+        .filter(|&&c| {
+            let scale = if c < 3 { fmax } else { mmax };
+            peaks.iter().any(|p| p[c] >= th * scale)
+        })
+        .map(|&c| names[c].to_string())
+        .collect();
+    assert_eq!(chosen, expected, "pair peaks (panel axes) {peaks:?}");
+}
+
+/// Which reaction components the final (static-mode) run can determine, derived from the
+/// modes: a coaxial pair's split in a direction is determinate when some mode moves one
+/// fitting relative to the other in it. The fixed-interface normal modes do not move the
+/// fittings; the Table-1 static modes move each fitting in the chosen components only
+/// (panel axes: X span, Y hinge line = world z = the joint axis, Z normal; the deployment
+/// turns every panel about world z, so X and Z mix in the horizontal world components).
+/// So on the panels' hinges (folds 1 and 2) the axial force (fz, jfz) is determinate
+/// only with Y chosen, the horizontal forces (fx, fy, jfx, jfy) only with X and Z, the
+/// horizontal torques (tx, ty, jtx, jty) only with RX and RZ; the main body-yoke hinges
+/// (fold 0, rigid bodies) are indeterminate in all but the torque about their axis (tz,
+/// jtz, free and carried by the spring). `summary.json` must list exactly these, and
+/// `results.csv` must hold NaN exactly in them, in every row.
+fn check_determinate_components(dir: &Path, chosen: &[String]) {
+    let has = |c: &str| chosen.iter().any(|x| x == c);
+    let mut flex_nan = Vec::new();
+    if !has("Y") {
+        flex_nan.extend(["fz", "jfz"]);
+    }
+    if !(has("X") && has("Z")) {
+        flex_nan.extend(["fx", "fy", "jfx", "jfy"]);
+    }
+    if !(has("RX") && has("RZ")) {
+        flex_nan.extend(["tx", "ty", "jtx", "jty"]);
+    }
+    let rigid_nan = [
+        "fx", "fy", "fz", "tx", "ty", "jfx", "jfy", "jfz", "jtx", "jty",
+    ];
+    let all = [
+        "fx", "fy", "fz", "tx", "ty", "tz", "jfx", "jfy", "jfz", "jtx", "jty", "jtz",
+    ];
+    let summary = summary_of(dir, "orbit_final");
+    let listed: Vec<&str> = summary["indeterminate_components"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c.as_str().unwrap())
+        .collect();
+    let run = Csv::read(&dir.join("runs/orbit_final/results.csv"));
+    for wing in ["a", "b"] {
+        for fold in 0..3 {
+            for h in 0..2 {
+                let j = format!("h{fold}{h}_{wing}");
+                let nan: &[&str] = if fold == 0 { &rigid_nan } else { &flex_nan };
+                for c in all {
+                    let name = format!("{j}.{c}");
+                    let want = nan.contains(&c);
+                    assert_eq!(
+                        listed.contains(&name.as_str()),
+                        want,
+                        "summary.json: {name} indeterminate should be {want} (chosen {chosen:?})"
+                    );
+                    let col = run.col(&name);
+                    assert!(
+                        col.iter().all(|v| v.is_nan() == want),
+                        "results.csv: {name} should be {}",
+                        if want { "NaN" } else { "a number" }
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// With the static modes each hinge's reaction is determinate, and while the satellite
+/// and its loads are mirror-symmetric about the plane z = 0 (module doc of
+/// `check_static_mode_selection`) the two hinges of a pair, at z = -h and +h, carry
+/// mirror-image reactions: equal horizontal forces (fx, fy) and opposite horizontal
+/// torques (tx, ty), i.e. each carries half the pair's horizontal force. That holds until
+/// the first latch on a panel hinge fires: latches act on the lower hinge of a pair only.
+/// Tolerance 1e-3 of the window's peak horizontal force (for torques times the hinge
+/// separation): the symmetry is exact in the equations, and the implicit integrator's
+/// finite-difference Jacobians break it at the level of its tolerance (rtol 1e-4;
+/// measured <= 2e-4).
+fn check_mirror_symmetric_split(dir: &Path, config: &toml::Value) {
+    let y: Vec<f64> = config["panel"]["hinge_y"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_float().unwrap())
+        .collect();
+    let separation = y[1] - y[0];
+    let summary = summary_of(dir, "orbit_final");
+    let t_sym = summary["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|e| !e["joint"].as_str().unwrap().starts_with("h0"))
+        .map(|e| e["time"].as_f64().unwrap())
+        .fold(f64::INFINITY, f64::min);
+    let run = Csv::read(&dir.join("runs/orbit_final/results.csv"));
+    let time = run.col("time");
+    let window: Vec<usize> = (0..time.len()).filter(|&i| time[i] < t_sym).collect();
+    assert!(
+        window.len() > 100,
+        "symmetric window of {} rows",
+        window.len()
+    );
+    for wing in ["a", "b"] {
+        for fold in [1, 2] {
+            let (lo, hi) = (format!("h{fold}0_{wing}"), format!("h{fold}1_{wing}"));
+            let c = |j: &str, k: &str| run.col(&format!("{j}.{k}"));
+            let (fx, fy) = (c(&lo, "fx"), c(&lo, "fy"));
+            let fpk = window
+                .iter()
+                .map(|&i| fx[i].hypot(fy[i]))
+                .fold(0.0, f64::max);
+            assert!(fpk > 0.0);
+            let mut worst = 0.0f64;
+            for (k, sign, scale) in [
+                ("fx", 1.0, fpk),
+                ("fy", 1.0, fpk),
+                ("tx", -1.0, fpk * separation),
+                ("ty", -1.0, fpk * separation),
+            ] {
+                let (a, b) = (c(&lo, k), c(&hi, k));
+                for &i in &window {
+                    let e = (a[i] - sign * b[i]).abs() / scale;
+                    worst = worst.max(e);
+                    assert!(
+                        e < 1e-3,
+                        "t = {}: {lo}.{k} = {} vs {hi}.{k} = {}: not mirror images",
+                        time[i],
+                        a[i],
+                        b[i]
+                    );
+                }
+            }
+            eprintln!(
+                "{lo}/{hi}: mirror symmetry to {worst:.1e} of the peak force {fpk:.3} before t = {t_sym:.3}"
+            );
+        }
+    }
+}
+
+/// The pair reactions against Newton's second law. In orbit nothing but the fold-2 hinge
+/// pair pushes on the outer panel (springs and latches act as torques), so that pair's
+/// total force on it is m a_cm; the fold-1 pair carries both panels, m (a_cm1 + a_cm2).
+/// The rigid run (`flexibility = false`: the same mass properties; `results.csv` reports
+/// its FE origin) gives the centre of mass velocity v + w x (A c) with c the panel's
+/// centre (44.4, 23.8, 0) in FE axes, and m = rho t a b from panel.toml (4.636e-6
+/// lbf s^2/in^4 x 0.5978 in x 88.8 in x 47.6 in). Accelerations by central differences of
+/// the output rows (10 ms apart) before the first latch (the 10 Hz latch ringing would
+/// need a finer output). Tolerance 1e-3 of the window's peak force: the output
+/// velocities carry the integration error (dopri5, rtol 1e-6), differentiated over 20 ms;
+/// measured 1e-4.
+fn check_newton_on_the_outer_panels(dir: &Path) {
+    let m = 4.636e-6 * (0.59 + 2.0 * 0.0039) * 88.8 * 47.6;
+    let c_fe = [44.4, 23.8, 0.0];
+    let run = Csv::read(&dir.join("runs/orbit_rigid/results.csv"));
+    let time = run.col("time");
+    let t_latch = summary_of(dir, "orbit_rigid")["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["time"].as_f64().unwrap())
+        .fold(f64::INFINITY, f64::min);
+    let v_cm = |body: &str, i: usize| -> [f64; 3] {
+        let a = run.rotation(body, i);
+        let ac = [0, 1, 2].map(|k| (0..3).map(|l| a[k][l] * c_fe[l]).sum::<f64>());
+        let v = run.vec3(&format!("{body}.v"), i);
+        let wc = cross(run.vec3(&format!("{body}.w"), i), ac);
+        [v[0] + wc[0], v[1] + wc[1], v[2] + wc[2]]
+    };
+    for wing in ["a", "b"] {
+        let (p1, p2) = (format!("panel1_{wing}"), format!("panel2_{wing}"));
+        let (g1, g2) = (
+            format!("h10_{wing}+h11_{wing}"),
+            format!("h20_{wing}+h21_{wing}"),
+        );
+        let (mut e1, mut e2, mut pk1, mut pk2) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        for i in 1..time.len() - 1 {
+            if time[i + 1] >= t_latch {
+                break;
+            }
+            let dt = time[i + 1] - time[i - 1];
+            let acc = |b: &str| {
+                let (a, z) = (v_cm(b, i + 1), v_cm(b, i - 1));
+                [0, 1, 2].map(|k| (a[k] - z[k]) / dt)
+            };
+            let (a1, a2) = (acc(&p1), acc(&p2));
+            let (f1, f2) = (
+                run.vec3(&format!("{g1}.f"), i),
+                run.vec3(&format!("{g2}.f"), i),
+            );
+            for k in 0..3 {
+                e1 = e1.max((f1[k] - m * (a1[k] + a2[k])).abs());
+                e2 = e2.max((f2[k] - m * a2[k]).abs());
+                pk1 = pk1.max(f1[k].abs());
+                pk2 = pk2.max(f2[k].abs());
+            }
+        }
+        eprintln!(
+            "wing {wing}, t < {t_latch:.3}: fold-1 pair vs m (a1 + a2): {:.1e} of {pk1:.3} lbf; fold-2 pair vs m a2: {:.1e} of {pk2:.3} lbf",
+            e1 / pk1,
+            e2 / pk2
+        );
+        assert!(
+            pk1 > 0.1 && pk2 > 0.1,
+            "the hinges carry the deployment loads"
+        );
+        assert!(
+            e1 < 1e-3 * pk1 && e2 < 1e-3 * pk2,
+            "Newton's second law: {e1:e}, {e2:e}"
+        );
+    }
+}
+
 #[test]
 fn pipeline_runs_the_papers_procedure_end_to_end_on_a_coarse_variant() {
     // The satellite with 6 normal modes per panel and 8 s of deployment: the redundancy is
@@ -216,13 +642,13 @@ fn pipeline_runs_the_papers_procedure_end_to_end_on_a_coarse_variant() {
         String::from_utf8_lossy(&out.stderr)
     );
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    // The report's sections. "30 redundant hinge equations" is the hand count: each of
+    // the 6 coaxial hinge pairs (3 folds x 2 wings) imposes 2 x 5 equations of rank 5.
     for needle in [
         "53.0",
         "Sturm check",
         "30 redundant hinge equations",
         "Indeterminate reactions",
-        "Chosen components: X, Z",
-        "no longer redundant in X, Z",
         "Picked:",
         "ground test 12m, flexible",
         "ground test 18m, rigid",
@@ -232,6 +658,10 @@ fn pipeline_runs_the_papers_procedure_end_to_end_on_a_coarse_variant() {
             "report lacks \"{needle}\":\n{report}"
         );
     }
+    let config: toml::Value = toml::from_str(
+        &std::fs::read_to_string(root().join("fixtures/satellite/satellite.toml")).unwrap(),
+    )
+    .unwrap();
     let modes: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("panel_modes.json")).unwrap())
             .unwrap();
@@ -249,40 +679,19 @@ fn pipeline_runs_the_papers_procedure_end_to_end_on_a_coarse_variant() {
         assert_eq!(&b[1..4], b"PNG", "{png}");
     }
     assert!(dir.join("vtk/deployment/deployment.pvd").exists());
-    assert!(
-        dir.join("panel_static.body.toml").exists()
-            && std::fs::read_to_string(dir.join("panel_static.body.toml"))
-                .unwrap()
-                .contains("[[static_mode]]")
+    let chosen = chosen_components(&report);
+    check_static_mode_selection(&dir, &config, &chosen);
+    // The Table-1 cases of the chosen components (satellite README): per component a
+    // unit at each of the four hinge fittings, the other fitting of its edge held.
+    let static_body = std::fs::read_to_string(dir.join("panel_static.body.toml")).unwrap();
+    assert_eq!(
+        static_body.matches("[[static_mode]]").count(),
+        4 * chosen.len(),
+        "{static_body}"
     );
-    let csv = std::fs::read_to_string(dir.join("runs/orbit_final/results.csv")).unwrap();
-    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
-    let col = |name: &str| -> Vec<f64> {
-        let k = header.iter().position(|c| *c == name).unwrap();
-        csv.lines()
-            .skip(1)
-            .map(|l| l.split(',').nth(k).unwrap().parse().unwrap())
-            .collect()
-    };
-    // With the static modes the split between the coaxial hinges is determinate in the
-    // span direction: each hinge's force is a number, and the two add up to the pair's
-    // total (an equivalence: the group total is summed from the same multipliers).
-    let (h0, h1, pair) = (col("h10_a.fx"), col("h11_a.fx"), col("h10_a+h11_a.fx"));
-    let peak = pair.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    assert!(peak > 0.0);
-    for i in 0..pair.len() {
-        assert!(
-            h0[i].is_finite() && h1[i].is_finite(),
-            "row {i}: indeterminate"
-        );
-        assert!(
-            (h0[i] + h1[i] - pair[i]).abs() <= 1e-9 * peak,
-            "row {i}: {} + {} vs {}",
-            h0[i],
-            h1[i],
-            pair[i]
-        );
-    }
+    check_determinate_components(&dir, &chosen);
+    check_mirror_symmetric_split(&dir, &config);
+    check_newton_on_the_outer_panels(&dir);
     // Angular momentum stays zero to within the integration error. It is quadratic in
     // the state, so no Runge-Kutta method keeps it exactly: its drift is a local-error
     // effect bounded by the tolerance. The normal-modes run (dopri5, rtol 1e-6) must keep
@@ -758,15 +1167,37 @@ fn studies_run_quick_with_well_formed_tables_and_falling_errors() {
         .iter()
         .map(|r| r["attitude_change_deg"].as_f64().unwrap())
         .collect();
+    // (Row 0 is the reference itself: its zero change tests nothing.)
     assert!(
-        att[0] < 1e-20 && att[1] > 0.0 && att[1] < att[3] && att[2] < att[3],
+        att[1] > 0.0 && att[1] < att[3] && att[2] < att[3],
         "{att:?}"
     );
+    // The second-order terms are smaller than the first-order inertia coupling by the
+    // ratio of deformation to panel size (their integrands carry Phi eta where the
+    // first-order ones carry the position; about 1e-4 here: first modal coordinate
+    // 2e-4 kg^1/2 m, mode shapes of order 1/sqrt(10.8 kg), on the 1 m panels of
+    // `bench flex`), so dropping them changes the outer panel's
+    // deformation by that order, relatively: below 1e-3 (measured 3e-5), while dropping
+    // the damping changes it by order one (measured 0.6).
+    let def: Vec<f64> = coup
+        .iter()
+        .map(|r| r["deformation_change"].as_f64().unwrap())
+        .collect();
+    assert!(def[1] < 1e-3 && def[2] > 0.1, "{def:?}");
+    // An absent effect costs nothing (rigid panels: no flexible-body terms), and the
+    // flexible-body terms are a part of each run's wall time.
     let ft: Vec<f64> = coup
         .iter()
         .map(|r| r["flexible_terms_s"].as_f64().unwrap())
         .collect();
-    assert!(ft[3] == 0.0 && ft[0] > 0.0, "{ft:?}");
+    assert!(ft[3] == 0.0, "{ft:?}");
+    for r in &coup {
+        let (f, w) = (
+            r["flexible_terms_s"].as_f64().unwrap(),
+            r["wall_s"].as_f64().unwrap(),
+        );
+        assert!(f <= w, "flexible-body terms {f} s of a {w} s run");
+    }
     // Modes: the last row (5 normal + static modes on X Z RX RZ) is the reference. With
     // normal modes only, more modes come closer to it (mode 2 is the panel's torsion,
     // which the deployment does not excite: 1 and 2 modes agree to the integration
@@ -785,8 +1216,34 @@ fn studies_run_quick_with_well_formed_tables_and_falling_errors() {
         normal_only.windows(2).all(|w| w[1] <= w[0] * (1.0 + 1e-6)),
         "{normal_only:?}"
     );
-    assert_eq!(err(5, "X Z RX RZ"), 0.0);
-    assert!(err(1, "X Z RX RZ") > 0.0);
+    // The reference row is the reference (its error against itself, zero, tests
+    // nothing); what can be checked is its basis. Simulated modes = normal modes + the
+    // static modes left after the orthonormalisation removes the rigid motions the
+    // Table-1 cases span. Counted by hand: the cases put units on X, Z, RX, RZ at the
+    // four fittings (Y and RY always held), 16 cases; a rigid motion in their span must
+    // have zero Y and RY at every fitting: the translations along X and Z and the
+    // rotation about X (which moves the fittings, at different FE y, along Z only), not
+    // the rotations about Y (RY) or Z (moves them along Y): 3, so 13 static modes. With
+    // X, Z only (8 cases) the rotation about X needs RX: 2, so 6 static modes.
+    let simulated = |n: u64, on: &str| -> u64 {
+        m.iter()
+            .find(|r| r["normal_modes"] == n && r["static_modes_on"] == on)
+            .unwrap()["simulated"]
+            .as_u64()
+            .unwrap()
+    };
+    assert_eq!(simulated(5, "X Z RX RZ"), 5 + 16 - 3);
+    assert_eq!(simulated(1, "X Z RX RZ"), 1 + 16 - 3);
+    assert_eq!(simulated(5, "X Z"), 5 + 8 - 2);
+    // Static modes matter more than normal modes for the reactions (the paper's point):
+    // one normal mode with the static set is closer to the reference than five normal
+    // modes alone (measured 0.19 against 3.0).
+    assert!(
+        err(1, "X Z RX RZ") < err(5, "none"),
+        "1 + static {} vs 5 normal {}",
+        err(1, "X Z RX RZ"),
+        err(5, "none")
+    );
     assert!(
         err(5, "X Z") < 0.1 * err(5, "none"),
         "static modes on X Z: {} vs normal only {}",
@@ -834,7 +1291,13 @@ fn flexible_pendulum_from_the_fixtures_with_vtk_series() {
         .output()
         .unwrap();
     let v = json_of(&out);
-    assert!(v["effects_wall_s"]["flexible bodies"].as_f64().unwrap() > 0.0);
+    // The flexible-body terms were evaluated and timed, as a part of the run.
+    let flex_s = v["effects_wall_s"]["flexible bodies"].as_f64().unwrap();
+    assert!(
+        flex_s > 0.0 && flex_s <= v["wall_s"].as_f64().unwrap(),
+        "{}",
+        v["effects_wall_s"]
+    );
     let csv = std::fs::read_to_string(dir.join("out/results.csv")).unwrap();
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
     for c in [
