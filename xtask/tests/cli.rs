@@ -461,9 +461,19 @@ fn check_determinate_components(dir: &Path, chosen: &[String]) {
                         want,
                         "summary.json: {name} indeterminate should be {want} (chosen {chosen:?})"
                     );
+                    // Joint-frame components (j*) turn with body1, so their mask holds in
+                    // every row. A world component is NaN from the row on which its axis
+                    // takes a part of an indeterminate joint-frame axis (the main body
+                    // yaws, so fold 0's world tz mixes in jtx, jty): at t = 0, where the
+                    // frames are the world's, it is exactly the joint-frame mask.
                     let col = run.col(&name);
+                    let rows = if c.starts_with('j') || want {
+                        &col[..]
+                    } else {
+                        &col[..1]
+                    };
                     assert!(
-                        col.iter().all(|v| v.is_nan() == want),
+                        rows.iter().all(|v| v.is_nan() == want),
                         "results.csv: {name} should be {}",
                         if want { "NaN" } else { "a number" }
                     );
@@ -511,7 +521,10 @@ fn check_mirror_symmetric_split(dir: &Path, config: &toml::Value) {
         for fold in [1, 2] {
             let (lo, hi) = (format!("h{fold}0_{wing}"), format!("h{fold}1_{wing}"));
             let c = |j: &str, k: &str| run.col(&format!("{j}.{k}"));
-            let (fx, fy) = (c(&lo, "fx"), c(&lo, "fy"));
+            // In the joint frame of body1 (z along the hinge axis, normal to the mirror
+            // plane, so the reflection acts on it as on world axes): the world components
+            // take in the indeterminate axial split as soon as the frame turns (NaN).
+            let (fx, fy) = (c(&lo, "jfx"), c(&lo, "jfy"));
             let fpk = window
                 .iter()
                 .map(|&i| fx[i].hypot(fy[i]))
@@ -519,10 +532,10 @@ fn check_mirror_symmetric_split(dir: &Path, config: &toml::Value) {
             assert!(fpk > 0.0);
             let mut worst = 0.0f64;
             for (k, sign, scale) in [
-                ("fx", 1.0, fpk),
-                ("fy", 1.0, fpk),
-                ("tx", -1.0, fpk * separation),
-                ("ty", -1.0, fpk * separation),
+                ("jfx", 1.0, fpk),
+                ("jfy", 1.0, fpk),
+                ("jtx", -1.0, fpk * separation),
+                ("jty", -1.0, fpk * separation),
             ] {
                 let (a, b) = (c(&lo, k), c(&hi, k));
                 for &i in &window {

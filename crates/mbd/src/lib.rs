@@ -20,6 +20,7 @@ pub mod integrate;
 pub mod joint;
 pub mod kinematics;
 pub mod model;
+pub mod reactions;
 pub mod scene;
 pub mod simulate;
 

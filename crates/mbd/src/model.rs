@@ -179,12 +179,33 @@ pub enum ForceElement {
     },
 }
 
-/// A latch on an angle joint: locks when the angle crosses `angle` (either way).
+/// A latch on an angle joint: engages when the angle passes `angle` in its `direction`.
 #[derive(Clone, Debug)]
 pub struct Latch {
     pub joint: usize,
     pub angle: f64,
     pub kind: LatchKind,
+    pub direction: LatchDirection,
+}
+
+/// Which way the angle must pass the latch angle for the latch to engage.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LatchDirection {
+    Increasing,
+    Decreasing,
+    /// Either way (a bilateral latch).
+    Both,
+}
+
+impl LatchDirection {
+    /// Whether a crossing that starts at `theta - angle = before` (non-zero) engages.
+    pub fn engages(self, before: f64) -> bool {
+        match self {
+            Self::Increasing => before < 0.0,
+            Self::Decreasing => before > 0.0,
+            Self::Both => true,
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -51,9 +51,36 @@ pub struct Event {
     pub time: f64,
     pub kind: String,
     pub joint: String,
-    /// Largest reaction force magnitude at that joint over the following 0.1 s (lock-up peak).
+    /// Largest reaction force magnitude at that joint (or, for a joint of a group between
+    /// the same two bodies, the group's determinate total) over the following 0.1 s,
+    /// sampled on the integrator's own steps (dense output, [`PEAK_SAMPLES`] per step),
+    /// whatever the output step.
     pub peak_reaction: f64,
+    /// The same for the reaction torque (with the locking torque of a kinematic latch).
+    #[serde(default)]
+    pub peak_torque: f64,
+    /// Spring latch: the largest latch torque `|k (theta - angle) + c theta_dot|` over the
+    /// window; 0 for a kinematic latch.
+    #[serde(default)]
+    pub peak_latch_torque: f64,
+    /// Spring latch: the largest angle past the latch angle, degrees.
+    #[serde(default)]
+    pub peak_overshoot_deg: f64,
+    /// Kinematic latch: the angular impulse of the plastic impact about the joint axis
+    /// (the lock row's multiplier impulse, torque x time).
+    #[serde(default)]
+    pub lock_impulse: f64,
+    /// Kinematic latch: kinetic energy lost in the plastic impact (added to
+    /// `energy.dissipated`).
+    #[serde(default)]
+    pub energy_lost: f64,
+    /// What the peaks refer to: the joint, or its group `J1+J2`.
+    #[serde(default)]
+    pub load_of: String,
 }
+
+/// Dense-output samples per integrator step in an event's watch window.
+pub const PEAK_SAMPLES: usize = 8;
 
 /// The run summary (`summary.json`).
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
@@ -75,6 +102,12 @@ pub struct Summary {
     /// undetermined: reported NaN; the others of an indeterminate joint are numbers.
     #[serde(default)]
     pub indeterminate_components: Vec<String>,
+    /// The same at the end of the run (the mask is rebuilt when the rank changes or a
+    /// lock row becomes active, and world components follow the joint frames).
+    #[serde(default)]
+    pub indeterminate_components_final: Vec<String>,
+    /// Largest `abs(Phi)` over every equation (joints, drivers, locks in effect),
+    /// dependent ones left out of the solve included, at the output rows.
     pub max_constraint_violation: f64,
     pub events: Vec<Event>,
     pub effects_wall_s: std::collections::BTreeMap<String, f64>,
@@ -228,51 +261,8 @@ pub fn initial_vector(model: &Model, init: &InitialState, ws: &Workspace) -> Vec
     y
 }
 
-/// Reaction on body2 at the joint point, world axes: (force, torque).
-pub fn reaction(
-    model: &Model,
-    j: usize,
-    y: &[f64],
-    ws: &Workspace,
-) -> (Vector3<f64>, Vector3<f64>) {
-    reaction_for(model, j, y, ws, &ws.lambda)
-}
-
-/// [`reaction`] for the multipliers `lambda` (one per constraint row).
-pub fn reaction_for(
-    model: &Model,
-    j: usize,
-    y: &[f64],
-    ws: &Workspace,
-    lambda: &[f64],
-) -> (Vector3<f64>, Vector3<f64>) {
-    let joint = &model.joints[j];
-    let l = ws.layout;
-    let rows = joint.row0..joint.row0 + joint.rows();
-    let on = |b: BodyRef| -> Option<(Vector3<f64>, Vector3<f64>)> {
-        let BodyRef::Body(i) = b else { return None };
-        let mut f = [0.0; 6];
-        for r in rows.clone() {
-            for k in 0..6 {
-                f[k] -= ws.phi_q[(r, 6 * i + k)] * lambda[r];
-            }
-        }
-        let view = l.view(y, b);
-        let fw = Vector3::new(f[0], f[1], f[2]);
-        let t_cm = view.a * Vector3::new(f[3], f[4], f[5]);
-        Some((fw, t_cm))
-    };
-    let (b1, b2) = (l.view(y, joint.m1.body), l.view(y, joint.m2.body));
-    // The joint point where it is now (on a flexible body: the deformed interface).
-    let p2 = crate::joint::marker_state(model, &l, y, &joint.m2).0.p;
-    if let Some((f, t_cm)) = on(joint.m2.body) {
-        (f, t_cm - (p2 - b2.r).cross(&f))
-    } else {
-        let (f, t_cm) = on(joint.m1.body).expect("a joint has a body");
-        let p1 = crate::joint::marker_state(model, &l, y, &joint.m1).0.p;
-        (-f, -(t_cm - (p1 - b1.r).cross(&f)))
-    }
-}
+use crate::reactions::{event_load, group_reaction, joint_frame, lock_row, Indeterminacy};
+pub use crate::reactions::{reaction, reaction_for};
 
 fn normalize_quaternions(model: &Model, y: &mut [f64], ws: &Workspace) {
     for b in 0..model.bodies.len() {
@@ -309,11 +299,11 @@ fn active_schur(model: &Model, y: &[f64], ws: &mut Workspace) -> (faer::Mat<f64>
 
 /// Velocity projection onto the active constraints: `v <- v - M^-1 Phi^T S^-1 Phi v`
 /// (mass-weighted least change: a perfectly plastic impact when a lock engages).
-fn project_velocities(model: &Model, t: f64, y: &mut [f64], ws: &mut Workspace) {
+fn project_velocities(model: &Model, t: f64, y: &mut [f64], ws: &mut Workspace) -> Vec<f64> {
     dae::constraints(model, t, y, ws);
     let m = ws.n_active;
     if m == 0 {
-        return;
+        return Vec::new();
     }
     let v0 = ws.layout.vel0();
     let n = model.dofs();
@@ -323,13 +313,16 @@ fn project_velocities(model: &Model, t: f64, y: &mut [f64], ws: &mut Workspace) 
             .map(|d| ws.phi_q[(ws.active[r], d)] * y[v0 + d])
             .sum()
     });
-    if let Ok(f) = s.llt(faer::Side::Lower) {
-        let x = faer::linalg::solvers::Solve::solve(&f, rhs.as_ref());
-        for d in 0..n {
-            let dv: f64 = (0..m).map(|c| minv_phit[(d, c)] * x[(c, 0)]).sum();
-            y[v0 + d] -= dv;
-        }
+    let Ok(f) = s.llt(faer::Side::Lower) else {
+        return vec![0.0; m];
+    };
+    let x = faer::linalg::solvers::Solve::solve(&f, rhs.as_ref());
+    for d in 0..n {
+        let dv: f64 = (0..m).map(|c| minv_phit[(d, c)] * x[(c, 0)]).sum();
+        y[v0 + d] -= dv;
     }
+    // x is the impulse of each row: delta v = -M^-1 Phi^T x.
+    (0..m).map(|c| x[(c, 0)]).collect()
 }
 
 /// Position projection onto the active constraints (two Gauss-Newton iterations in the
@@ -419,13 +412,7 @@ pub fn run_until(
     }
     let all: Vec<usize> = (0..model.rows).collect();
     let (ind, dep) = dae::independent_rows(model, &ws, &all);
-    let row_owner = |r: usize| {
-        model
-            .joints
-            .iter()
-            .position(|j| r >= j.row0 && r < j.row0 + j.rows())
-            .unwrap()
-    };
+    let row_owner = |r: usize| crate::reactions::row_owner(model, r).expect("a joint row");
     let redundant: Vec<String> = dep
         .iter()
         .map(|&r| {
@@ -436,71 +423,13 @@ pub fn run_until(
             )
         })
         .collect();
-    let mut indeterminate: Vec<usize> = dep.iter().map(|&r| row_owner(r)).collect();
-    // Joints whose rows combine into a dependent row share its indeterminacy.
-    for &d in &dep {
-        for j in crate::dae::dependency_partners(model, &ws, &ind, d) {
-            indeterminate.push(row_owner(j));
-        }
-    }
-    indeterminate.sort_unstable();
-    indeterminate.dedup();
-    // Which reaction components the dependent rows leave undetermined: along each null
-    // direction of Phi_q^T (a dependent row minus its combination of independent rows) a
-    // component that changes is indeterminate; one that does not (e.g. the torque about a
-    // hinge pair's free axis, or a component a flexible body's static modes pin down) is
-    // reported.
-    let mut indeterminate_part = vec![[false; 12]; model.joints.len()];
-    {
-        let frames: Vec<nalgebra::Matrix3<f64>> = model
-            .joints
-            .iter()
-            .map(|j| ws.layout.view(&y, j.m1.body).a * j.m1.frame_b)
-            .collect();
-        let mut lam = vec![0.0; ws.rows];
-        for &d in &dep {
-            lam.iter_mut().for_each(|v| *v = 0.0);
-            lam[d] = 1.0;
-            let coeffs = dae::dependency_coefficients(model, &ws, &ind, d);
-            for &(r, c) in &coeffs {
-                lam[r] -= c;
-            }
-            let mut touched: Vec<usize> = coeffs.iter().map(|&(r, _)| row_owner(r)).collect();
-            touched.push(row_owner(d));
-            touched.sort_unstable();
-            touched.dedup();
-            let vals: Vec<[f64; 12]> = touched
-                .iter()
-                .map(|&jn| {
-                    let (f, t) = reaction_for(model, jn, &y, &ws, &lam);
-                    let (fj, tj) = (frames[jn].transpose() * f, frames[jn].transpose() * t);
-                    [
-                        f[0], f[1], f[2], t[0], t[1], t[2], fj[0], fj[1], fj[2], tj[0], tj[1],
-                        tj[2],
-                    ]
-                })
-                .collect();
-            let scale = vals.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
-            for (k, &jn) in touched.iter().enumerate() {
-                for c in 0..12 {
-                    if vals[k][c].abs() > 1e-9 * scale {
-                        indeterminate_part[jn][c] = true;
-                    }
-                }
-            }
-        }
-    }
-    let component_names = [
-        "fx", "fy", "fz", "tx", "ty", "tz", "jfx", "jfy", "jfz", "jtx", "jty", "jtz",
-    ];
-    let mut indeterminate_components: Vec<String> = Vec::new();
-    for (jn, j) in model.joints.iter().enumerate() {
-        for c in 0..12 {
-            if indeterminate_part[jn][c] {
-                indeterminate_components.push(format!("{}.{}", j.name, component_names[c]));
-            }
-        }
-    }
+    let mut indet = Indeterminacy::new(model, &ws, &y, &ind, &dep);
+    let frames = |y: &[f64], ws: &Workspace| -> Vec<nalgebra::Matrix3<f64>> {
+        (0..model.joints.len())
+            .map(|jn| joint_frame(model, jn, y, ws))
+            .collect()
+    };
+    let indeterminate_components = indet.component_names(model, &frames(&y, &ws));
     ws.active[..ind.len()].copy_from_slice(&ind);
     ws.n_active = ind.len();
     for (k, j) in model.joints.iter().enumerate() {
@@ -538,11 +467,13 @@ pub fn run_until(
         factorizations: 0,
         wall_s: 0.0,
         redundant_constraints: redundant,
-        indeterminate_joints: indeterminate
+        indeterminate_joints: indet
+            .joints
             .iter()
             .map(|&j| model.joints[j].name.clone())
             .collect(),
         indeterminate_components,
+        indeterminate_components_final: Vec::new(),
         max_constraint_violation: 0.0,
         events: Vec::new(),
         effects_wall_s: Default::default(),
@@ -558,10 +489,11 @@ pub fn run_until(
     let emit = |t: f64,
                 yv: &[f64],
                 ws: &mut Workspace,
+                indet: &Indeterminacy,
                 summary: &mut Summary,
                 out: &mut Vec<f64>,
                 dy: &mut Vec<f64>|
-     -> Result<f64> {
+     -> Result<()> {
         dae::derivative(model, t, yv, dy, ws); // multipliers at this state
         let mut k = 0;
         out[k] = t;
@@ -600,23 +532,17 @@ pub fn run_until(
                 k += 6;
             }
         }
-        let mut peak = 0.0f64;
         for (jn, j) in model.joints.iter().enumerate() {
             let (f, tq) = reaction(model, jn, yv, ws);
-            let b1 = l.view(yv, j.m1.body);
-            let r_wj = b1.a * j.m1.frame_b;
+            let r_wj = joint_frame(model, jn, yv, ws);
             let (fj, tj) = (r_wj.transpose() * f, r_wj.transpose() * tq);
             let vals = [
                 f[0], f[1], f[2], tq[0], tq[1], tq[2], fj[0], fj[1], fj[2], tj[0], tj[1], tj[2],
             ];
+            let mask = indet.world_mask(jn, &r_wj);
             for (q, v) in vals.iter().enumerate() {
-                out[k + q] = if indeterminate_part[jn][q] {
-                    f64::NAN
-                } else {
-                    *v
-                };
+                out[k + q] = if mask[q] { f64::NAN } else { *v };
             }
-            peak = peak.max(f.norm());
             k += 12;
             if j.kind.has_angle() {
                 out[k] = joint_angle(model, j, yv, ws, ws.angle_ref[jn])
@@ -628,20 +554,8 @@ pub fn run_until(
         // Total reaction of each group of joints between the same two bodies (determinate
         // even when the split between them is not), at the first joint's point.
         for g in &model.joint_groups {
-            let j0 = &model.joints[g[0]];
-            let (s0, _) = crate::joint::marker_state(model, &l, yv, &j0.m2);
-            let (mut f, mut tq) = (Vector3::zeros(), Vector3::zeros());
-            for &jn in g {
-                let j = &model.joints[jn];
-                let (fj, tj) = reaction(model, jn, yv, ws);
-                // reaction() acts on body2 of joint jn; flip if its bodies run the other way.
-                let sign = if j.m2.body == j0.m2.body { 1.0 } else { -1.0 };
-                let (sj, _) = crate::joint::marker_state(model, &l, yv, &j.m2);
-                f += sign * fj;
-                tq += sign * (tj + (sj.p - s0.p).cross(&fj));
-            }
-            let b1 = l.view(yv, j0.m1.body);
-            let r_wj = b1.a * j0.m1.frame_b;
+            let (f, tq) = group_reaction(model, g, yv, ws);
+            let r_wj = joint_frame(model, g[0], yv, ws);
             let (fj, tj) = (r_wj.transpose() * f, r_wj.transpose() * tq);
             let vals = [
                 f[0], f[1], f[2], tq[0], tq[1], tq[2], fj[0], fj[1], fj[2], tj[0], tj[1], tj[2],
@@ -651,11 +565,7 @@ pub fn run_until(
         }
         let ke = force::kinetic(model, yv, ws);
         let pe = force::potential(model, yv, ws);
-        // `derivative` above evaluated the constraints at (t, yv) for the active rows.
-        let viol = ws.active[..ws.n_active]
-            .iter()
-            .map(|&r| ws.phi[r].abs())
-            .fold(0.0, f64::max);
+        let viol = violation(model, t, yv, ws);
         summary.max_constraint_violation = summary.max_constraint_violation.max(viol);
         out[k] = ke;
         out[k + 1] = pe;
@@ -664,16 +574,16 @@ pub fn run_until(
         let (pm, hm) = force::momentum(model, yv, ws);
         out[k + 4..k + 7].copy_from_slice(pm.as_slice());
         out[k + 7..k + 10].copy_from_slice(hm.as_slice());
-        Ok(peak)
+        Ok(())
     };
-    emit(0.0, &y, &mut ws, &mut summary, &mut out, &mut dy)?;
+    emit(0.0, &y, &mut ws, &indet, &mut summary, &mut out, &mut dy)?;
     summary.energy_initial = out[energy_col] + out[energy_col + 1];
     row(&out)?;
     let mut t = 0.0;
     let mut next_out = 1usize;
     let n_out = (settings.end_time / settings.output_step).round() as usize;
     let out_time = |k: usize| (k as f64 * settings.output_step).min(settings.end_time);
-    let mut watch: Vec<(usize, f64)> = Vec::new(); // (event index, until)
+    let mut watch: Vec<Watch> = Vec::new();
     let mut crossings: Vec<(f64, usize)> = Vec::with_capacity(model.latches.len());
     let mut y_prev = vec![0.0; y.len()];
     let mut checked_out = 0usize;
@@ -703,7 +613,7 @@ pub fn run_until(
             let j = &model.joints[latch.joint];
             let a0 = joint_angle(model, j, &y_prev, &ws, ws.angle_ref[latch.joint]).0 - latch.angle;
             let a1 = joint_angle(model, j, &y, &ws, ws.angle_ref[latch.joint]).0 - latch.angle;
-            if a0 == 0.0 || a0.signum() == a1.signum() {
+            if a0 == 0.0 || a0.signum() == a1.signum() || !latch.direction.engages(a0) {
                 continue;
             }
             let (mut lo, mut hi) = (t_prev, t1);
@@ -726,16 +636,28 @@ pub fn run_until(
             }
         }
         let t_stop = event.map_or(t1, |e| e.0);
-        // Outputs up to t_stop from the dense output.
+        // Event peaks on the integrator's own step, then outputs up to t_stop.
+        watch.retain(|w| w.until > t_prev);
+        for w in &watch {
+            let end = t_stop.min(w.until);
+            for i in 1..=PEAK_SAMPLES {
+                let s = t_prev + (end - t_prev) * i as f64 / PEAK_SAMPLES as f64;
+                integ.dense().interpolate(s, &mut yi);
+                sample_peaks(
+                    model,
+                    s,
+                    &yi,
+                    &mut ws,
+                    &mut dy,
+                    w.latch,
+                    &mut summary.events[w.event],
+                );
+            }
+        }
         while next_out <= n_out && out_time(next_out) <= t_stop * (1.0 + 1e-14) {
             let to = out_time(next_out);
             integ.dense().interpolate(to, &mut yi);
-            let peak = emit(to, &yi, &mut ws, &mut summary, &mut out, &mut dy)?;
-            for &(e, until) in &watch {
-                if to <= until {
-                    summary.events[e].peak_reaction = summary.events[e].peak_reaction.max(peak);
-                }
-            }
+            emit(to, &yi, &mut ws, &indet, &mut summary, &mut out, &mut dy)?;
             row(&out)?;
             next_out += 1;
         }
@@ -748,19 +670,27 @@ pub fn run_until(
             for &(_, k) in crossings.iter().filter(|(tk, _)| *tk <= te + tol) {
                 ws.lock_on[k] = true;
                 let latch = &model.latches[k];
-                if latch.kind == LatchKind::Kinematic {
-                    let lock_row = model.rows
-                        + model.latches[..k]
-                            .iter()
-                            .filter(|l| l.kind == LatchKind::Kinematic)
-                            .count();
+                let (mut lock_impulse, mut energy_lost) = (0.0, 0.0);
+                if let Some(lock) = lock_row(model, k) {
                     dae::constraints(model, te, &y, &mut ws);
                     let mut cand: Vec<usize> = ws.active[..ws.n_active].to_vec();
-                    cand.push(lock_row);
+                    cand.push(lock);
                     let (ind2, _) = dae::independent_rows(model, &ws, &cand);
                     ws.active[..ind2.len()].copy_from_slice(&ind2);
                     ws.n_active = ind2.len();
-                    project_velocities(model, te, &mut y, &mut ws);
+                    // The plastic impact: the kinetic energy it takes goes to
+                    // energy.dissipated, so the balance holds across the lock.
+                    let ke0 = force::kinetic(model, &y, &ws);
+                    let impulses = project_velocities(model, te, &mut y, &mut ws);
+                    energy_lost = ke0 - force::kinetic(model, &y, &ws);
+                    y[ws.layout.dissipated()] += energy_lost;
+                    lock_impulse = ws.active[..ws.n_active]
+                        .iter()
+                        .position(|&r| r == lock)
+                        .map_or(0.0, |c| impulses[c].abs());
+                    let all: Vec<usize> = (0..model.rows).chain(lock_rows_on(model, &ws)).collect();
+                    let (ind3, dep3) = dae::independent_rows(model, &ws, &all);
+                    indet = Indeterminacy::new(model, &ws, &y, &ind3, &dep3);
                 }
                 summary.events.push(Event {
                     time: te,
@@ -774,8 +704,28 @@ pub fn run_until(
                     ),
                     joint: model.joints[latch.joint].name.clone(),
                     peak_reaction: 0.0,
+                    peak_torque: 0.0,
+                    peak_latch_torque: 0.0,
+                    peak_overshoot_deg: 0.0,
+                    lock_impulse,
+                    energy_lost,
+                    load_of: load_name(model, latch.joint),
                 });
-                watch.push((summary.events.len() - 1, te + 0.1));
+                let event = summary.events.len() - 1;
+                sample_peaks(
+                    model,
+                    te,
+                    &y,
+                    &mut ws,
+                    &mut dy,
+                    k,
+                    &mut summary.events[event],
+                );
+                watch.push(Watch {
+                    event,
+                    latch: k,
+                    until: te + 0.1,
+                });
             }
             integ.reset();
             t = te;
@@ -805,12 +755,13 @@ pub fn run_until(
                 ws.active[..ind2.len()].copy_from_slice(&ind2);
                 ws.n_active = ind2.len();
                 summary.rank_changes.push((t, dep2.len()));
+                indet = Indeterminacy::new(model, &ws, &y, &ind2, &dep2);
                 integ.reset();
             }
         }
         if settings.projection {
             project_positions(model, t, &mut y, &mut ws);
-            project_velocities(model, t, &mut y, &mut ws);
+            let _ = project_velocities(model, t, &mut y, &mut ws);
             integ.reset();
         }
         for (k, j) in model.joints.iter().enumerate() {
@@ -820,6 +771,7 @@ pub fn run_until(
         }
     }
     let stats = integ.stats();
+    summary.indeterminate_components_final = indet.component_names(model, &frames(&y, &ws));
     summary.completed = !stopped;
     summary.steps = stats.steps;
     summary.rejected_steps = stats.rejected_steps;
@@ -850,6 +802,64 @@ pub fn run_until(
         .effects_wall_s
         .insert("constraints".into(), ws.constraint_time);
     Ok(summary)
+}
+
+/// An event whose peaks are being sampled until `until`.
+struct Watch {
+    event: usize,
+    latch: usize,
+    until: f64,
+}
+
+/// Rows of the kinematic latches that have locked.
+fn lock_rows_on<'a>(model: &'a Model, ws: &'a Workspace) -> impl Iterator<Item = usize> + 'a {
+    (0..model.latches.len())
+        .filter(|&k| ws.lock_on[k])
+        .filter_map(|k| lock_row(model, k))
+}
+
+/// `max abs(Phi)` over every joint equation and every lock in effect at (t, y).
+fn violation(model: &Model, t: f64, y: &[f64], ws: &mut Workspace) -> f64 {
+    dae::constraints(model, t, y, ws);
+    (0..model.rows)
+        .chain(lock_rows_on(model, ws))
+        .map(|r| ws.phi[r].abs())
+        .fold(0.0, f64::max)
+}
+
+/// The joint, or the group `J1+J2` it belongs to, whose load an event reports.
+fn load_name(model: &Model, j: usize) -> String {
+    match model.joint_groups.iter().find(|g| g.contains(&j)) {
+        Some(g) => group_name(model, g),
+        None => model.joints[j].name.clone(),
+    }
+}
+
+/// Updates an event's peaks with the state (s, y): the joint's (or group's) reaction
+/// force and torque, and for a spring latch its torque and overshoot.
+fn sample_peaks(
+    model: &Model,
+    s: f64,
+    y: &[f64],
+    ws: &mut Workspace,
+    dy: &mut [f64],
+    latch: usize,
+    event: &mut Event,
+) {
+    dae::derivative(model, s, y, dy, ws); // multipliers at this state
+    let l = &model.latches[latch];
+    let (f, tq) = event_load(model, l.joint, y, ws);
+    event.peak_reaction = event.peak_reaction.max(f.norm());
+    event.peak_torque = event.peak_torque.max(tq.norm());
+    if let LatchKind::Spring { stiffness, damping } = l.kind {
+        let j = &model.joints[l.joint];
+        let (theta, rate) = joint_angle(model, j, y, ws, ws.angle_ref[l.joint]);
+        let torque = (stiffness * (theta - l.angle) + damping * rate).abs();
+        event.peak_latch_torque = event.peak_latch_torque.max(torque);
+        event.peak_overshoot_deg = event
+            .peak_overshoot_deg
+            .max((theta - l.angle).abs().to_degrees());
+    }
 }
 
 /// The column prefix of a joint group: its joints' names joined by `+`.

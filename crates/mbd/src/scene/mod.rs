@@ -193,6 +193,10 @@ pub struct LatchSpec {
     pub stiffness: f64,
     #[serde(default)]
     pub damping: f64,
+    /// `"increasing"`, `"decreasing"` or `"both"`; default: the way from the initial pose
+    /// (angle 0) to `angle_deg`, `"both"` for 0.
+    #[serde(default)]
+    pub direction: Option<String>,
 }
 
 fn default_latch() -> String {
@@ -865,10 +869,27 @@ impl Scene {
                     ))
                 }
             };
+            let direction = match l.direction.as_deref() {
+                Some("increasing") => LatchDirection::Increasing,
+                Some("decreasing") => LatchDirection::Decreasing,
+                Some("both") => LatchDirection::Both,
+                None if l.angle_deg > 0.0 => LatchDirection::Increasing,
+                None if l.angle_deg < 0.0 => LatchDirection::Decreasing,
+                None => LatchDirection::Both,
+                Some(d) => {
+                    return Err(bad(
+                        &format!("{ctx}.direction"),
+                        format!(
+                            "unknown direction \"{d}\"; available: increasing, decreasing, both"
+                        ),
+                    ))
+                }
+            };
             latches.push(Latch {
                 joint: j,
                 angle: l.angle_deg.to_radians(),
                 kind,
+                direction,
             });
         }
         let gravity = self.effects.gravity.map(Vector3::from);
