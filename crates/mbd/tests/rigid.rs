@@ -712,3 +712,17 @@ fn mirror_image_latches_lock_together() {
         assert!((e.time - exact).abs() < 1e-8, "event {e:?} vs {exact}");
     }
 }
+
+#[test]
+fn the_constraint_violation_covers_the_equations_left_out_of_the_solve() {
+    // A door on two revolutes whose axes differ by 2e-7 rad: hinge hb's orientation rows
+    // are dependent to within the rank tolerance and left out of the solve, so nothing
+    // holds them, and as the door turns by 90 deg they are violated by about 2e-7 (the
+    // angle between the axes times sin of the turn). The reported violation must show
+    // it (before, it covered only the equations in the solve: 1e-12).
+    let scene = "[simulation]\nend_time = 1.0\noutput_step = 0.01\nrtol = 1e-10\natol = 1e-12\n[[body]]\nname = \"door\"\nmass = 3.0\ninertia = [0.3, 0.2, 0.25]\nposition = [0.5, 0.0, 0.0]\nvelocity = [0.0, 1.0, 0.0]\nangular_velocity = [0.0, 0.0, 2.0]\n[[joint]]\nname = \"ha\"\nkind = \"revolute\"\nbody1 = \"ground\"\nbody2 = \"door\"\npoint = [0.0, 0.0, -0.5]\naxis = [0.0, 0.0, 1.0]\n[[joint]]\nname = \"hb\"\nkind = \"revolute\"\nbody1 = \"ground\"\nbody2 = \"door\"\npoint = [0.0, 0.0, 0.5]\naxis = [2e-7, 0.0, 1.0]\n";
+    let run = simulate(scene);
+    assert!(!run.summary.redundant_constraints.is_empty());
+    let v = run.summary.max_constraint_violation;
+    assert!(v > 5e-8 && v < 1e-6, "max violation {v:e}");
+}
