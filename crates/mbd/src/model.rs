@@ -1,5 +1,5 @@
 //! The immutable multibody model: bodies, markers, joints, force elements, latches.
-//! Built from a scene by [`crate::scene`]; the state and workspace live elsewhere.
+//! Built from a scene (the `scene` module); the state and workspace live elsewhere.
 
 use nalgebra::{Matrix3, Vector3};
 

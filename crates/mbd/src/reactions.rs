@@ -7,8 +7,9 @@
 //! lambda_r` (generalised force, DESIGN.md 4), turned into a force and a torque about the
 //! joint point in world axes.
 
-use crate::dae::{self, Workspace};
+use crate::data::Workspace;
 use crate::model::{BodyRef, LatchKind, Model};
+use crate::redundancy;
 use nalgebra::{Matrix3, Vector3};
 
 /// Constraint row of latch `k` when it is a kinematic latch (after every joint row, in
@@ -155,7 +156,7 @@ impl Indeterminacy {
         for &d in dependent {
             lam.iter_mut().for_each(|v| *v = 0.0);
             lam[d] = 1.0;
-            let coeffs = dae::dependency_coefficients(model, ws, independent, d);
+            let coeffs = redundancy::dependency_coefficients(model, ws, independent, d);
             for &(r, c) in &coeffs {
                 lam[r] -= c;
             }

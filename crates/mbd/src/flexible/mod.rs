@@ -91,7 +91,7 @@ pub struct VisualMesh {
 /// One flexible body of the model.
 #[derive(Clone, Debug)]
 pub struct FlexibleBody {
-    /// Index in [`crate::model::Model::bodies`].
+    /// Index in `Model::bodies`.
     pub body: usize,
     pub name: String,
     /// First modal coordinate of this body among all modal coordinates.

@@ -1,7 +1,7 @@
 //! Force elements. Each adds its generalised force to `ws.q` (per body: force in W on the
 //! centre of mass, torque in B) and returns the power its dampers dissipate.
 
-use crate::dae::Workspace;
+use crate::data::Workspace;
 use crate::flexible::inertia;
 use crate::joint::{for_each_dof, joint_angle, joint_angle_full, marker_state, MarkerGrad};
 use crate::model::{ForceElement, LatchKind, Marker, Model};

@@ -18,7 +18,7 @@
 //! ```
 
 use super::primitives::{MarkerGrad, MarkerState};
-use crate::dae::Layout;
+use crate::data::Layout;
 use crate::model::{BodyRef, Marker, Model};
 use nalgebra::{Matrix3, Vector3};
 

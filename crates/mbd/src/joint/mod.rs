@@ -19,7 +19,7 @@ pub mod primitives;
 pub use marker::{for_each_dof, marker_state, MarkerFrame};
 pub use primitives::{MarkerGrad, MarkerState, Row};
 
-use crate::dae::Workspace;
+use crate::data::Workspace;
 use crate::model::{Joint, JointKind, LatchKind, Model};
 
 /// The constraint rows of one joint, unscattered, from the two markers' states.

@@ -1,0 +1,232 @@
+//! The evaluation's data: the layout of the ODE vector y, a body's frame read from it,
+//! and [`Workspace`], every buffer an evaluation writes (constraint rows, Jacobian,
+//! forces, the Schur complement, multipliers), preallocated so an evaluation allocates
+//! nothing. The stages (constraints in `joint`, forces in `force`, the dynamics in
+//! `dae`, reactions and the rank test after them) read the model and write here; this
+//! module imports none of them.
+
+use crate::flexible::inertia::FlexWork;
+use crate::flexible::FlexibleBody;
+use crate::kinematics::rotation;
+use crate::model::{BodyRef, Model};
+use faer::dyn_stack::MemBuffer;
+use faer::linalg::cholesky::llt;
+use faer::{Mat, Par};
+use nalgebra::{Vector3, Vector4};
+
+/// Layout of the ODE vector y: per body r (3) and p (4), then every flexible body's
+/// eta; then the generalised velocities in column order (per body v (3) and w_B (3),
+/// then every flexible body's eta_dot); then the energy dissipated so far.
+#[derive(Clone, Copy, Debug)]
+pub struct Layout {
+    pub bodies: usize,
+    /// Total number of modal coordinates.
+    pub modal: usize,
+}
+
+impl Layout {
+    pub fn len(&self) -> usize {
+        13 * self.bodies + 2 * self.modal + 1
+    }
+    /// Index in y of generalised velocity 0 (velocity column d is at `vel0() + d`).
+    pub fn vel0(&self) -> usize {
+        7 * self.bodies + self.modal
+    }
+    /// First position index of a flexible body's eta.
+    pub fn eta(&self, fb: &FlexibleBody) -> usize {
+        7 * self.bodies + fb.eta0
+    }
+    /// First index of a flexible body's eta_dot.
+    pub fn eta_dot(&self, fb: &FlexibleBody) -> usize {
+        self.vel0() + 6 * self.bodies + fb.eta0
+    }
+    /// A flexible body's (eta, eta_dot) in y.
+    pub fn modal<'y>(&self, y: &'y [f64], fb: &FlexibleBody) -> (&'y [f64], &'y [f64]) {
+        let n = fb.modes();
+        let (e, ed) = (self.eta(fb), self.eta_dot(fb));
+        (&y[e..e + n], &y[ed..ed + n])
+    }
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+    pub fn r(&self, b: usize) -> usize {
+        7 * b
+    }
+    pub fn p(&self, b: usize) -> usize {
+        7 * b + 3
+    }
+    pub fn v(&self, b: usize) -> usize {
+        self.vel0() + 6 * b
+    }
+    pub fn w(&self, b: usize) -> usize {
+        self.vel0() + 6 * b + 3
+    }
+    pub fn dissipated(&self) -> usize {
+        13 * self.bodies + 2 * self.modal
+    }
+    pub fn view(&self, y: &[f64], b: BodyRef) -> BodyView {
+        match b {
+            BodyRef::Ground => BodyView::GROUND,
+            BodyRef::Body(i) => {
+                let p = Vector4::new(
+                    y[self.p(i)],
+                    y[self.p(i) + 1],
+                    y[self.p(i) + 2],
+                    y[self.p(i) + 3],
+                );
+                BodyView {
+                    r: Vector3::new(y[self.r(i)], y[self.r(i) + 1], y[self.r(i) + 2]),
+                    a: rotation(&(p / p.norm())),
+                    v: Vector3::new(y[self.v(i)], y[self.v(i) + 1], y[self.v(i) + 2]),
+                    w_b: Vector3::new(y[self.w(i)], y[self.w(i) + 1], y[self.w(i) + 2]),
+                }
+            }
+        }
+    }
+}
+
+/// The state of one body's frame: `A`, position, world velocity of its origin, body
+/// angular velocity.
+#[derive(Clone, Copy, Debug)]
+pub struct BodyView {
+    pub r: Vector3<f64>,
+    pub a: nalgebra::Matrix3<f64>,
+    pub v: Vector3<f64>,
+    pub w_b: Vector3<f64>,
+}
+
+impl BodyView {
+    pub const GROUND: Self = Self {
+        r: Vector3::new(0.0, 0.0, 0.0),
+        a: nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0),
+        v: Vector3::new(0.0, 0.0, 0.0),
+        w_b: Vector3::new(0.0, 0.0, 0.0),
+    };
+}
+
+/// Preallocated buffers of one evaluation.
+pub struct Workspace {
+    pub layout: Layout,
+    /// Constraint rows (all joints, then kinematic latch locks).
+    pub rows: usize,
+    pub phi: Vec<f64>,
+    /// Explicit time derivative of each row (drivers).
+    pub phi_t: Vec<f64>,
+    pub gamma: Vec<f64>,
+    /// Phi_q, rows x 6 nb.
+    pub phi_q: Mat<f64>,
+    /// Generalised applied force, 6 nb.
+    pub q: Vec<f64>,
+    /// M^-1 Phi_q^T on the active rows.
+    pub minv_phit: Mat<f64>,
+    /// The active rows of `phi_q` as columns (n x rows), on their bodies' DOFs.
+    pub phi_rows: Mat<f64>,
+    pub schur: Mat<f64>,
+    pub rhs: Mat<f64>,
+    /// The Schur complement column-major (leading dimension m) and its right-hand side.
+    pub schur_small: Vec<f64>,
+    pub rhs_small: Vec<f64>,
+    /// The acceleration-level right-hand side `gamma - 2 alpha Phi_dot - beta^2 Phi` of
+    /// each active row (in solve order), for the refinement.
+    pub gamma_hat: Vec<f64>,
+    /// Multipliers of every row (zero for inactive or dependent rows).
+    pub lambda: Vec<f64>,
+    /// Rows used in the solve (independent, active).
+    pub active: Vec<usize>,
+    pub n_active: usize,
+    /// Rows of kinematic latches in effect.
+    pub lock_on: Vec<bool>,
+    /// The (at most two) bodies each row touches, `usize::MAX` for ground.
+    pub row_bodies: Vec<[usize; 2]>,
+    pub(crate) stack: MemBuffer,
+    /// Unwrapped joint angles from the last accepted step (RSDA, latches, output).
+    pub angle_ref: Vec<f64>,
+    /// Accumulated wall time per force element and for the constraint solve.
+    pub effect_time: Vec<f64>,
+    pub constraint_time: f64,
+    pub timing: bool,
+    /// Per flexible body: its factored mass matrix.
+    pub flex: Vec<FlexWork>,
+    /// Index in `effect_time` of the flexible bodies' inertia and elastic terms.
+    pub flex_time: usize,
+    /// Why the last failed evaluation failed.
+    pub failure: Option<String>,
+}
+
+impl Workspace {
+    pub fn new(model: &Model) -> Self {
+        let layout = Layout {
+            bodies: model.bodies.len(),
+            modal: model.modal_dofs,
+        };
+        let n = model.dofs();
+        let locks = model
+            .latches
+            .iter()
+            .filter(|l| matches!(l.kind, crate::model::LatchKind::Kinematic))
+            .count();
+        let rows = model.rows + locks;
+        let req = faer::linalg::cholesky::llt::factor::cholesky_in_place_scratch::<f64>(
+            rows.max(1),
+            Par::Seq,
+            Default::default(),
+        )
+        .or(llt::solve::solve_in_place_scratch::<f64>(
+            rows.max(1),
+            1,
+            Par::Seq,
+        ));
+        Self {
+            layout,
+            rows,
+            phi: vec![0.0; rows],
+            phi_t: vec![0.0; rows],
+            gamma: vec![0.0; rows],
+            phi_q: Mat::zeros(rows, n),
+            q: vec![0.0; n],
+            minv_phit: Mat::zeros(n, rows),
+            phi_rows: Mat::zeros(n, rows),
+            schur: Mat::zeros(rows, rows),
+            rhs: Mat::zeros(rows, 1),
+            schur_small: vec![0.0; rows * rows],
+            rhs_small: vec![0.0; rows],
+            gamma_hat: vec![0.0; rows],
+            lambda: vec![0.0; rows],
+            active: (0..rows).collect(),
+            n_active: model.rows,
+            lock_on: vec![false; model.latches.len()],
+            row_bodies: row_bodies(model, rows),
+            stack: MemBuffer::new(req),
+            angle_ref: vec![0.0; model.joints.len()],
+            effect_time: vec![0.0; model.forces.len() + 2],
+            constraint_time: 0.0,
+            timing: false,
+            flex: model.flexible.iter().map(FlexWork::new).collect(),
+            flex_time: model.forces.len() + 1,
+            failure: None,
+        }
+    }
+}
+
+/// The (at most two) bodies each constraint row touches (`usize::MAX` for ground).
+pub(crate) fn row_bodies(model: &Model, rows: usize) -> Vec<[usize; 2]> {
+    let id = |b: BodyRef| match b {
+        BodyRef::Body(i) => i,
+        BodyRef::Ground => usize::MAX,
+    };
+    let mut out = vec![[usize::MAX; 2]; rows];
+    for j in &model.joints {
+        for r in j.row0..j.row0 + j.rows() {
+            out[r] = [id(j.m1.body), id(j.m2.body)];
+        }
+    }
+    let mut r = model.rows;
+    for latch in &model.latches {
+        if latch.kind == crate::model::LatchKind::Kinematic {
+            let j = &model.joints[latch.joint];
+            out[r] = [id(j.m1.body), id(j.m2.body)];
+            r += 1;
+        }
+    }
+    out
+}

@@ -1,0 +1,134 @@
+//! Redundant constraints: which rows are independent (a Gram-Schmidt rank test in a
+//! mass-independent metric), how a dependent row combines the independent ones, and so
+//! which joints share an indeterminate reaction.
+
+use crate::data::Workspace;
+use crate::model::{BodyRef, Model};
+use faer::Mat;
+
+/// A row whose part independent of the earlier rows (mass-scaled) is below this fraction
+/// of its norm counts as dependent. A row independent by a fraction `e` puts a pivot of
+/// about `e^2` (relative) into the Schur complement, so its multiplier carries roundoff
+/// amplified by `1 / e^2`: 1e-8 of the reaction at this tolerance, while below ~1e-8 the
+/// Cholesky factor breaks down. Coaxial hinges on a deformed flexible panel are such a
+/// case: the hinge nodes' small deflection across the axis makes the rows along the axis
+/// "independent" by 1e-6 to 1e-5, which says nothing about how the structure splits that
+/// load (no mode deforms the panel along the axis there).
+const RANK_TOL: f64 = 1e-4;
+
+/// The column scale of the rank test, per body `sqrt(m) M^-1/2` (modal coordinates have
+/// unit modal mass): translations 1, rotations `1 / max(rho_k, l)` with `rho_k` the radius
+/// of gyration and l the body's longest lever arm to a joint marker, modal coordinates
+/// `sqrt(m)`. Redundancy is a property of the constraint geometry, not of the masses, so
+/// no body outweighs another: with the plain `M^-1/2` a body 1e8 times heavier than its
+/// neighbour enters their joint's rows at 1e-4 and the rows look dependent; and with the
+/// plain `J^-1/2` a point mass (J = 1e-9 m L^2) weights its rotation columns 3e4 times
+/// its translation ones, so a pendulum's position rows look dependent on its orientation
+/// rows by 3e-5.
+fn rank_scale(model: &Model) -> Vec<f64> {
+    let nb = model.bodies.len();
+    let mut lever = vec![0.0f64; nb];
+    for j in &model.joints {
+        for m in [&j.m1, &j.m2] {
+            if let BodyRef::Body(b) = m.body {
+                lever[b] = lever[b].max(m.s_b.norm());
+            }
+        }
+    }
+    let mut scale: Vec<f64> = (0..model.dofs())
+        .map(|d| {
+            if d >= 6 * nb {
+                return 1.0; // set per flexible body below
+            }
+            let (b, k) = (d / 6, d % 6);
+            let body = &model.bodies[b];
+            if k < 3 {
+                1.0
+            } else {
+                let floor = body.mass * lever[b] * lever[b];
+                (body.mass / body.inertia_b[(k - 3, k - 3)].max(floor)).sqrt()
+            }
+        })
+        .collect();
+    for (b, body) in model.bodies.iter().enumerate() {
+        if body.flex.is_some() {
+            let (_, modal) = model.body_dofs(b);
+            scale[modal].iter_mut().for_each(|s| *s = body.mass.sqrt());
+        }
+    }
+    scale
+}
+
+/// Chooses the independent constraint rows among `candidates` by Gram-Schmidt on the rows
+/// of `Phi_q` scaled by [`rank_scale`] (earlier rows win); returns (independent, dependent).
+pub fn independent_rows(
+    model: &Model,
+    ws: &Workspace,
+    candidates: &[usize],
+) -> (Vec<usize>, Vec<usize>) {
+    let n = model.dofs();
+    let scale = rank_scale(model);
+    let mut basis: Vec<Vec<f64>> = Vec::new();
+    let (mut ind, mut dep) = (Vec::new(), Vec::new());
+    for &row in candidates {
+        let mut v: Vec<f64> = (0..n).map(|d| ws.phi_q[(row, d)] * scale[d]).collect();
+        let norm0 = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        for _ in 0..2 {
+            for b in &basis {
+                let c: f64 = v.iter().zip(b).map(|(x, y)| x * y).sum();
+                v.iter_mut().zip(b).for_each(|(x, y)| *x -= c * y);
+            }
+        }
+        let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if norm0 > 0.0 && norm > RANK_TOL * norm0 {
+            v.iter_mut().for_each(|x| *x /= norm);
+            basis.push(v);
+            ind.push(row);
+        } else {
+            dep.push(row);
+        }
+    }
+    (ind, dep)
+}
+
+/// The combination `Phi_dep = sum_r c_r Phi_r` of the independent rows that gives the
+/// dependent row `dep` (least squares): `(row, c_r)` for every row that takes part.
+pub fn dependency_coefficients(
+    model: &Model,
+    ws: &Workspace,
+    independent: &[usize],
+    dep: usize,
+) -> Vec<(usize, f64)> {
+    let n = model.dofs();
+    let k = independent.len();
+    if k == 0 {
+        return vec![];
+    }
+    let a = Mat::<f64>::from_fn(k, n, |r, d| ws.phi_q[(independent[r], d)]);
+    let v = Mat::<f64>::from_fn(n, 1, |d, _| ws.phi_q[(dep, d)]);
+    let aat = &a * a.transpose();
+    let av = &a * &v;
+    let Ok(llt) = aat.llt(faer::Side::Lower) else {
+        return vec![];
+    };
+    let c = faer::linalg::solvers::Solve::solve(&llt, av.as_ref());
+    let cmax = (0..k).map(|r| c[(r, 0)].abs()).fold(0.0, f64::max);
+    (0..k)
+        .filter(|&r| c[(r, 0)].abs() > 1e-9 * cmax.max(1e-300))
+        .map(|r| (independent[r], c[(r, 0)]))
+        .collect()
+}
+
+/// The independent rows that combine into dependent row `dep` (least squares in the
+/// mass-scaled metric): the joints owning them share the indeterminate reaction.
+pub fn dependency_partners(
+    model: &Model,
+    ws: &Workspace,
+    independent: &[usize],
+    dep: usize,
+) -> Vec<usize> {
+    dependency_coefficients(model, ws, independent, dep)
+        .into_iter()
+        .map(|(r, _)| r)
+        .collect()
+}

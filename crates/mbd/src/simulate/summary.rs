@@ -1,0 +1,81 @@
+//! What a run reports beside its rows: the latch events with their loads, and the run
+//! summary (`summary.json`, docs/scene-file.md).
+
+/// A discrete event of the run.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct Event {
+    pub time: f64,
+    pub kind: String,
+    pub joint: String,
+    /// Largest reaction force magnitude at that joint (or, for a joint of a group between
+    /// the same two bodies, the group's determinate total) over the following 0.1 s,
+    /// sampled on the integrator's own steps (dense output, [`PEAK_SAMPLES`] per step),
+    /// whatever the output step.
+    pub peak_reaction: f64,
+    /// The same for the reaction torque (with the locking torque of a kinematic latch).
+    #[serde(default)]
+    pub peak_torque: f64,
+    /// Spring latch: the largest latch torque `|k (theta - angle) + c theta_dot|` over the
+    /// window; 0 for a kinematic latch.
+    #[serde(default)]
+    pub peak_latch_torque: f64,
+    /// Spring latch: the largest angle past the latch angle, degrees.
+    #[serde(default)]
+    pub peak_overshoot_deg: f64,
+    /// Kinematic latch: the angular impulse of the plastic impact about the joint axis
+    /// (the lock row's multiplier impulse, torque x time).
+    #[serde(default)]
+    pub lock_impulse: f64,
+    /// Kinematic latch: kinetic energy lost in the plastic impact (added to
+    /// `energy.dissipated`).
+    #[serde(default)]
+    pub energy_lost: f64,
+    /// What the peaks refer to: the joint, or its group `J1+J2`.
+    #[serde(default)]
+    pub load_of: String,
+}
+
+/// Dense-output samples per integrator step in an event's watch window.
+pub const PEAK_SAMPLES: usize = 8;
+
+/// The run summary (`summary.json`).
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct Summary {
+    pub steps: usize,
+    pub rejected_steps: usize,
+    pub evaluations: usize,
+    /// Finite-difference Jacobians formed (sdirk2, esdirk4; each costs one evaluation per
+    /// position and velocity).
+    #[serde(default)]
+    pub jacobians: usize,
+    /// LU factorisations of the implicit integrators' iteration matrix (0 for dopri5).
+    #[serde(default)]
+    pub factorizations: usize,
+    pub wall_s: f64,
+    pub redundant_constraints: Vec<String>,
+    pub indeterminate_joints: Vec<String>,
+    /// The reaction components (`JOINT.fx` ... `.jtz`) the redundant equations leave
+    /// undetermined: reported NaN; the others of an indeterminate joint are numbers.
+    #[serde(default)]
+    pub indeterminate_components: Vec<String>,
+    /// The same at the end of the run (the mask is rebuilt when the rank changes or a
+    /// lock row becomes active, and world components follow the joint frames).
+    #[serde(default)]
+    pub indeterminate_components_final: Vec<String>,
+    /// Largest `abs(Phi)` over every equation (joints, drivers, locks in effect),
+    /// dependent ones left out of the solve included, at the output rows.
+    pub max_constraint_violation: f64,
+    pub events: Vec<Event>,
+    pub effects_wall_s: std::collections::BTreeMap<String, f64>,
+    pub integrator: String,
+    pub baumgarte: crate::model::Baumgarte,
+    pub energy_initial: f64,
+    pub energy_final: f64,
+    pub completed: bool,
+    pub end_time: f64,
+    /// Times at which the run-time rank check changed the set of independent equations,
+    /// with the new number of redundant ones.
+    pub rank_changes: Vec<(f64, usize)>,
+    /// Time of the last output row when the run was stopped early (Ctrl-C).
+    pub stopped_at: Option<f64>,
+}
