@@ -24,6 +24,16 @@ pub enum ModesError {
     Numeric(String),
 }
 
+impl From<modal::ModalError> for ModesError {
+    fn from(e: modal::ModalError) -> Self {
+        match e {
+            modal::ModalError::Io { path, source } => Self::Io { path, source },
+            modal::ModalError::File { path, message } => Self::ModalFile { path, message },
+            modal::ModalError::Encode(m) => Self::Numeric(format!("encoding the modal body: {m}")),
+        }
+    }
+}
+
 impl ModesError {
     pub(crate) fn input(context: impl Into<String>, message: impl Into<String>) -> Self {
         Self::Input {

@@ -18,32 +18,7 @@ use faer::sparse::linalg::matmul::sparse_dense_matmul;
 use faer::sparse::{SparseColMat, Triplet};
 use faer::{Accum, Mat, Par};
 
-/// The invariants of a body for `p` modes.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Invariants {
-    pub mass: f64,
-    pub first_moment: [f64; 3],
-    pub center_of_mass: [f64; 3],
-    /// About the body origin.
-    pub inertia_origin: [[f64; 3]; 3],
-    /// About the centre of mass.
-    pub inertia_cm: [[f64; 3]; 3],
-    /// `L_t[a] = integral rho Phi_a` (3 per mode).
-    pub participation: Vec<[f64; 3]>,
-    /// `L_r[a] = integral rho s x Phi_a` (+ rotary inertia), 3 per mode.
-    pub rotation_coupling: Vec<[f64; 3]>,
-    /// `P^{kl}_a`, layout `[a][k][l]`.
-    pub position_mode_moments: Vec<[[f64; 3]; 3]>,
-    /// `S^{kl}_ab`, layout `((k * 3 + l) * p + a) * p + b`.
-    pub mode_mode_moments: Vec<f64>,
-    pub modes: usize,
-}
-
-impl Invariants {
-    pub fn mode_mode(&self, k: usize, l: usize, a: usize, b: usize) -> f64 {
-        self.mode_mode_moments[((k * 3 + l) * self.modes + a) * self.modes + b]
-    }
-}
+pub use modal::Invariants;
 
 /// Computes the invariants. `m_all` is the mass on every nodal DOF (`6 * node + q`, no
 /// DOF eliminated), `nodes` the positions in the body frame, `phi` the modes on every

@@ -21,14 +21,7 @@ use faer::sparse::linalg::matmul::sparse_dense_matmul;
 use faer::sparse::SparseColMat;
 use faer::{Accum, Mat, Par, Side};
 
-/// Where a final vector comes from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Origin {
-    Normal,
-    Static,
-    Mixed,
-}
+pub use modal::Origin;
 
 /// The orthonormalised basis.
 pub struct Orthonormal {
