@@ -50,7 +50,7 @@
 //! - [`joint`]: constraint equations, Jacobians and gamma (Nikravesh);
 //! - [`force`]: gravity, TSDA, RSDA with torque tables, cables, latch springs, energies;
 //! - [`dae`]: the saddle-point solve (A9-A11) with Baumgarte stabilisation, redundancy;
-//! - [`integrate`]: Dormand-Prince 5(4) with dense output, SDIRK2 for stiff scenes;
+//! - [`integrate`]: Dormand-Prince 5(4) with dense output, SDIRK2 and ESDIRK4 for stiff scenes;
 //! - [`simulate`]: events (latches), output rows, reactions, the run summary.
 //!
 //! Examples (`cargo run -p flexmb-mbd --example NAME`):

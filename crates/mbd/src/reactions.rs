@@ -4,7 +4,7 @@
 //! equations leave undetermined.
 //!
 //! The reaction of the rows `R` of a joint on body i is `-sum_{r in R} Phi_q[r, i]^T
-//! lambda_r` (generalised force, DESIGN.md 4), turned into a force and a torque about the
+//! lambda_r` (generalised force; docs/theory.md section 8), turned into a force and a torque about the
 //! joint point in world axes.
 
 use crate::data::Workspace;

@@ -21,7 +21,9 @@ pub const ELEMENT_DOFS: usize = 24;
 /// A dense element matrix in row-major order.
 pub type ElementMatrix = [[f64; ELEMENT_DOFS]; ELEMENT_DOFS];
 
-/// Default drilling stiffness factor: the drilling penalty is `alpha * A66 * area`.
+/// Default drilling stiffness factor alpha: the drilling penalty is
+/// `alpha * max(A66, 1e-3 max(A11, A22)) * area / 4` (element::stiffness; the floor keeps
+/// it positive for laminates with a vanishing in-plane shear stiffness).
 pub const DEFAULT_DRILLING: f64 = 1e-3;
 
 /// Gauss points and weights of the 2x2 rule on [-1, 1]^2.

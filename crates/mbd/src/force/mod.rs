@@ -1,5 +1,7 @@
-//! Force elements. Each adds its generalised force to `ws.q` (per body: force in W on the
-//! centre of mass, torque in B) and returns the power its dampers dissipate.
+//! Force elements. Each adds its generalised force to `ws.q` (per body: force in W at the
+//! body origin, which is the centre of mass of a rigid body and the FE origin of a
+//! flexible one, torque in B; modal forces of a flexible body) and returns the power its
+//! dampers dissipate.
 
 use crate::data::Workspace;
 use crate::flexible::inertia;
