@@ -22,6 +22,7 @@ use crate::joint;
 use crate::kinematics::{l_matrix, rotation};
 use crate::model::Model;
 pub use crate::redundancy::{dependency_coefficients, dependency_partners, independent_rows};
+use crate::state::State;
 use faer::dyn_stack::MemStack;
 use faer::linalg::cholesky::llt;
 use faer::reborrow::*;
@@ -29,17 +30,24 @@ use faer::{Conj, Mat, Par};
 use nalgebra::{Vector3, Vector4};
 
 /// Fills phi, Phi_q and gamma for every row (joints, drivers, locks in effect).
-pub fn constraints(model: &Model, t: f64, y: &[f64], ws: &mut Workspace) {
+pub fn constraints(model: &Model, st: &State, t: f64, y: &[f64], ws: &mut Workspace) {
     ws.phi_q.fill(0.0);
     for j in &model.joints {
         joint::rows(model, j, t, y, ws);
     }
-    joint::lock_rows(model, y, ws);
+    joint::lock_rows(model, st, y, ws);
 }
 
 /// `y_dot = f(t, y)`: kinematics and accelerations. Returns false if the constraint
 /// solve broke down (singular Schur complement).
-pub fn derivative(model: &Model, t: f64, y: &[f64], dy: &mut [f64], ws: &mut Workspace) -> bool {
+pub fn derivative(
+    model: &Model,
+    st: &State,
+    t: f64,
+    y: &[f64],
+    dy: &mut [f64],
+    ws: &mut Workspace,
+) -> bool {
     let l = ws.layout;
     let nb = l.bodies;
     // Kinematics: r_dot = v, p_dot = 1/2 L^T w_B.
@@ -91,12 +99,12 @@ pub fn derivative(model: &Model, t: f64, y: &[f64], dy: &mut [f64], ws: &mut Wor
     }
     for (e, fe) in model.forces.iter().enumerate() {
         let t0 = ws.timing.then(std::time::Instant::now);
-        power_dissipated += force::apply(model, fe, y, ws);
+        power_dissipated += force::apply(model, fe, st, y, ws);
         if let Some(t0) = t0 {
             ws.effect_time[1 + e] += t0.elapsed().as_secs_f64();
         }
     }
-    power_dissipated += force::latch_springs(model, y, ws);
+    power_dissipated += force::latch_springs(model, st, y, ws);
     for (b, body) in model.bodies.iter().enumerate() {
         if body.flex.is_some() {
             continue;
@@ -129,7 +137,7 @@ pub fn derivative(model: &Model, t: f64, y: &[f64], dy: &mut [f64], ws: &mut Wor
     }
     dy[l.dissipated()] = power_dissipated;
     let t0 = ws.timing.then(std::time::Instant::now);
-    let ok = solve_accelerations(model, t, y, dy, ws);
+    let ok = solve_accelerations(model, st, t, y, dy, ws);
     if let Some(t0) = t0 {
         ws.constraint_time += t0.elapsed().as_secs_f64();
     }
@@ -139,6 +147,7 @@ pub fn derivative(model: &Model, t: f64, y: &[f64], dy: &mut [f64], ws: &mut Wor
 /// Accelerations and multipliers through the Schur complement on the active rows.
 fn solve_accelerations(
     model: &Model,
+    st: &State,
     t: f64,
     y: &[f64],
     dy: &mut [f64],
@@ -146,9 +155,9 @@ fn solve_accelerations(
 ) -> bool {
     let l = ws.layout;
     ws.lambda.iter_mut().for_each(|v| *v = 0.0);
-    let m = ws.n_active;
+    let m = st.n_active;
     if m > 0 {
-        constraints(model, t, y, ws);
+        constraints(model, st, t, y, ws);
         let baum = model.baumgarte;
         // Each row touches at most two bodies (`row_bodies`): M^-1 Phi_a^T, Phi_dot, the
         // Schur complement and Phi M^-1 Q are formed on those 6-column blocks only (the
@@ -157,13 +166,13 @@ fn solve_accelerations(
             model,
             &ws.phi_q,
             &ws.row_bodies,
-            &ws.active[..m],
+            &st.active[..m],
             &mut ws.flex,
             ws.minv_phit.as_mut(),
         );
         // The active rows' gradients as contiguous columns (phi_q is row-strided), on
         // their bodies' DOFs only: every product below is a dot of contiguous slices.
-        for (r, &row) in ws.active[..m].iter().enumerate() {
+        for (r, &row) in st.active[..m].iter().enumerate() {
             let br = ws.row_bodies[row];
             let col = ws.phi_rows.col_as_slice_mut(r);
             for &b in br.iter().filter(|&&b| b != usize::MAX) {
@@ -174,7 +183,7 @@ fn solve_accelerations(
             }
         }
         let v = &y[l.vel0()..];
-        for (r, &row) in ws.active[..m].iter().enumerate() {
+        for (r, &row) in st.active[..m].iter().enumerate() {
             let mut phidot = ws.phi_t[row];
             let mut pq = 0.0;
             let br = ws.row_bodies[row];
@@ -188,7 +197,7 @@ fn solve_accelerations(
                 }
             }
             // The Schur complement is symmetric: the lower triangle, mirrored.
-            for (c, &col) in ws.active[..=r].iter().enumerate() {
+            for (c, &col) in st.active[..=r].iter().enumerate() {
                 let bc = ws.row_bodies[col];
                 let xc = ws.minv_phit.col_as_slice(c);
                 let mut sum = 0.0;
@@ -215,19 +224,19 @@ fn solve_accelerations(
             }
             crate::dense::prepare_solve(&mut ws.schur_small[..m * m], m);
             crate::dense::solve_in_place(&ws.schur_small[..m * m], m, &mut ws.rhs_small[..m]);
-            for (r, &row) in ws.active[..m].iter().enumerate() {
+            for (r, &row) in st.active[..m].iter().enumerate() {
                 ws.lambda[row] = ws.rhs_small[r];
             }
-        } else if !solve_schur_faer(ws, m) {
+        } else if !solve_schur_faer(ws, st, m) {
             ws.failure = Some(format!(
                 "singular constraint Jacobian ({m} independent equations in use)"
             ));
             return false;
         }
     }
-    accelerations_from_multipliers(model, dy, ws);
+    accelerations_from_multipliers(model, st, dy, ws);
     if m > 0 {
-        refine_multipliers(model, dy, ws);
+        refine_multipliers(model, st, dy, ws);
     }
     true
 }
@@ -241,13 +250,13 @@ fn solve_accelerations(
 /// `v_dot -= M^-1 Phi_q^T dlambda`; it converges while `cond(S) eps < 1` (to J/(m L^2) of
 /// about 1e-15) and leaves `Phi_q v_dot = gamma_hat` to roundoff in the accelerations'
 /// own scale. A well-conditioned system already meets the test and costs one residual.
-fn refine_multipliers(model: &Model, dy: &mut [f64], ws: &mut Workspace) {
+fn refine_multipliers(model: &Model, st: &State, dy: &mut [f64], ws: &mut Workspace) {
     let vel0 = ws.layout.vel0();
-    let m = ws.n_active;
+    let m = st.n_active;
     for _ in 0..REFINEMENTS {
         let (mut worst, mut scale) = (0.0f64, 0.0f64);
         for r in 0..m {
-            let row = ws.active[r];
+            let row = st.active[r];
             let pr = ws.phi_rows.col_as_slice(r);
             let (mut s, mut size) = (0.0, ws.gamma_hat[r].abs());
             for &b in ws.row_bodies[row].iter().filter(|&&b| b != usize::MAX) {
@@ -267,7 +276,7 @@ fn refine_multipliers(model: &Model, dy: &mut [f64], ws: &mut Workspace) {
         }
         solve_with_schur_factor(ws, m);
         for r in 0..m {
-            let row = ws.active[r];
+            let row = st.active[r];
             let dl = ws.rhs_small[r];
             ws.lambda[row] += dl;
             let xr = ws.minv_phit.col_as_slice(r);
@@ -312,7 +321,7 @@ const SMALL_SCHUR: usize = 48;
 
 /// The Schur solve through faer (large m): from the column-major buffer into the faer
 /// matrix, factor, solve, multipliers.
-fn solve_schur_faer(ws: &mut Workspace, m: usize) -> bool {
+fn solve_schur_faer(ws: &mut Workspace, st: &State, m: usize) -> bool {
     for c in 0..m {
         for r in 0..m {
             ws.schur[(r, c)] = ws.schur_small[c * m + r];
@@ -341,7 +350,7 @@ fn solve_schur_faer(ws: &mut Workspace, m: usize) -> bool {
             Par::Seq,
             stack,
         );
-        for (r, &row) in ws.active[..m].iter().enumerate() {
+        for (r, &row) in st.active[..m].iter().enumerate() {
             ws.lambda[row] = ws.rhs[(r, 0)];
         }
     }
@@ -349,9 +358,9 @@ fn solve_schur_faer(ws: &mut Workspace, m: usize) -> bool {
 }
 
 /// `v_dot = M^-1 (Q - Phi_q^T lambda)` per body.
-fn accelerations_from_multipliers(model: &Model, dy: &mut [f64], ws: &mut Workspace) {
+fn accelerations_from_multipliers(model: &Model, st: &State, dy: &mut [f64], ws: &mut Workspace) {
     let l = ws.layout;
-    let m = ws.n_active;
+    let m = st.n_active;
     for (b, body) in model.bodies.iter().enumerate() {
         if let Some(fi) = body.flex {
             let fb = &model.flexible[fi];
@@ -361,7 +370,7 @@ fn accelerations_from_multipliers(model: &Model, dy: &mut [f64], ws: &mut Worksp
             let (rigid, modal) = model.body_dofs(b);
             for (i, d) in rigid.chain(modal).enumerate() {
                 let mut s = ws.q[d];
-                for &row in &ws.active[..m] {
+                for &row in &st.active[..m] {
                     s -= ws.phi_q[(row, d)] * ws.lambda[row];
                 }
                 fw.rhs[i] = s;
@@ -381,7 +390,7 @@ fn accelerations_from_multipliers(model: &Model, dy: &mut [f64], ws: &mut Worksp
         let mut f = [0.0; 6];
         for k in 0..6 {
             let mut s = ws.q[6 * b + k];
-            for &row in &ws.active[..m] {
+            for &row in &st.active[..m] {
                 s -= ws.phi_q[(row, 6 * b + k)] * ws.lambda[row];
             }
             f[k] = s;

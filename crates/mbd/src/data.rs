@@ -131,16 +131,9 @@ pub struct Workspace {
     pub gamma_hat: Vec<f64>,
     /// Multipliers of every row (zero for inactive or dependent rows).
     pub lambda: Vec<f64>,
-    /// Rows used in the solve (independent, active).
-    pub active: Vec<usize>,
-    pub n_active: usize,
-    /// Rows of kinematic latches in effect.
-    pub lock_on: Vec<bool>,
     /// The (at most two) bodies each row touches, `usize::MAX` for ground.
     pub row_bodies: Vec<[usize; 2]>,
     pub(crate) stack: MemBuffer,
-    /// Unwrapped joint angles from the last accepted step (RSDA, latches, output).
-    pub angle_ref: Vec<f64>,
     /// Accumulated wall time per force element and for the constraint solve.
     pub effect_time: Vec<f64>,
     pub constraint_time: f64,
@@ -192,12 +185,8 @@ impl Workspace {
             rhs_small: vec![0.0; rows],
             gamma_hat: vec![0.0; rows],
             lambda: vec![0.0; rows],
-            active: (0..rows).collect(),
-            n_active: model.rows,
-            lock_on: vec![false; model.latches.len()],
             row_bodies: row_bodies(model, rows),
             stack: MemBuffer::new(req),
-            angle_ref: vec![0.0; model.joints.len()],
             effect_time: vec![0.0; model.forces.len() + 2],
             constraint_time: 0.0,
             timing: false,

@@ -75,5 +75,6 @@ pub mod reactions;
 pub mod redundancy;
 pub mod scene;
 pub mod simulate;
+pub mod state;
 
 pub use error::{MbdError, Result};

@@ -10,6 +10,7 @@
 use crate::data::Workspace;
 use crate::model::{BodyRef, LatchKind, Model};
 use crate::redundancy;
+use crate::state::State;
 use nalgebra::{Matrix3, Vector3};
 
 /// Constraint row of latch `k` when it is a kinematic latch (after every joint row, in
@@ -29,16 +30,18 @@ pub fn lock_row(model: &Model, k: usize) -> Option<usize> {
 /// the joint's too (what holds a deployment spring after lock-up).
 pub fn reaction(
     model: &Model,
+    st: &State,
     j: usize,
     y: &[f64],
     ws: &Workspace,
 ) -> (Vector3<f64>, Vector3<f64>) {
-    reaction_for(model, j, y, ws, &ws.lambda)
+    reaction_for(model, st, j, y, ws, &ws.lambda)
 }
 
 /// [`reaction`] for the multipliers `lambda` (one per constraint row).
 pub fn reaction_for(
     model: &Model,
+    st: &State,
     j: usize,
     y: &[f64],
     ws: &Workspace,
@@ -50,7 +53,7 @@ pub fn reaction_for(
         .latches
         .iter()
         .enumerate()
-        .filter(|(k, latch)| latch.joint == j && ws.lock_on[*k])
+        .filter(|(k, latch)| latch.joint == j && st.lock_on[*k])
         .filter_map(|(k, _)| lock_row(model, k));
     let rows: Vec<usize> = (joint.row0..joint.row0 + joint.rows())
         .chain(locks)
@@ -84,6 +87,7 @@ pub fn reaction_for(
 /// body2, at its point, world axes.
 pub fn group_reaction(
     model: &Model,
+    st: &State,
     group: &[usize],
     y: &[f64],
     ws: &Workspace,
@@ -94,7 +98,7 @@ pub fn group_reaction(
     let (mut f, mut tq) = (Vector3::zeros(), Vector3::zeros());
     for &jn in group {
         let j = &model.joints[jn];
-        let (fj, tj) = reaction(model, jn, y, ws);
+        let (fj, tj) = reaction(model, st, jn, y, ws);
         // reaction() acts on body2 of joint jn; flip if its bodies run the other way.
         let sign = if j.m2.body == j0.m2.body { 1.0 } else { -1.0 };
         let (sj, _) = crate::joint::marker_state(model, &l, y, &j.m2);
@@ -109,13 +113,14 @@ pub fn group_reaction(
 /// (force, torque), world axes.
 pub fn event_load(
     model: &Model,
+    st: &State,
     j: usize,
     y: &[f64],
     ws: &Workspace,
 ) -> (Vector3<f64>, Vector3<f64>) {
     match model.joint_groups.iter().find(|g| g.contains(&j)) {
-        Some(g) => group_reaction(model, g, y, ws),
-        None => reaction(model, j, y, ws),
+        Some(g) => group_reaction(model, st, g, y, ws),
+        None => reaction(model, st, j, y, ws),
     }
 }
 
@@ -144,6 +149,7 @@ impl Indeterminacy {
     /// static modes pin down) is determinate.
     pub fn new(
         model: &Model,
+        st: &State,
         ws: &Workspace,
         y: &[f64],
         independent: &[usize],
@@ -171,7 +177,7 @@ impl Indeterminacy {
             let vals: Vec<[f64; 6]> = touched
                 .iter()
                 .map(|&jn| {
-                    let (f, t) = reaction_for(model, jn, y, ws, &lam);
+                    let (f, t) = reaction_for(model, st, jn, y, ws, &lam);
                     let r_wj = joint_frame(model, jn, y, ws);
                     let (fj, tj) = (r_wj.transpose() * f, r_wj.transpose() * t);
                     [fj[0], fj[1], fj[2], tj[0], tj[1], tj[2]]

@@ -31,6 +31,7 @@ static GLOBAL: Counting = Counting;
 
 struct Rhs<'a> {
     model: &'a mbd::model::Model,
+    state: &'a mbd::state::State,
     ws: &'a mut Workspace,
 }
 impl System for Rhs<'_> {
@@ -38,7 +39,7 @@ impl System for Rhs<'_> {
         self.ws.layout.len()
     }
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> bool {
-        dae::derivative(self.model, t, y, dy, self.ws)
+        dae::derivative(self.model, self.state, t, y, dy, self.ws)
     }
     fn second_order(&self) -> Option<(usize, usize)> {
         let l = &self.ws.layout;
@@ -111,7 +112,12 @@ fn count_step_allocations(model: &mbd::model::Model, init: &mbd::scene::InitialS
         ws.timing = true;
         let mut y = mbd::simulate::initial_vector(model, init, &ws);
         let n = y.len();
-        let mut sys = Rhs { model, ws: &mut ws };
+        let state = mbd::state::State::new(model);
+        let mut sys = Rhs {
+            model,
+            state: &state,
+            ws: &mut ws,
+        };
         let split = sys.second_order();
         let mut stepper: Box<dyn Stepper> = match integrator {
             "dopri5" => Box::new(Dopri5::new(n, 1e-8, 1e-10, 0.01)),

@@ -7,6 +7,7 @@ use crate::data::Workspace;
 use crate::flexible::inertia;
 use crate::joint::{for_each_dof, joint_angle, joint_angle_full, marker_state, MarkerGrad};
 use crate::model::{ForceElement, LatchKind, Marker, Model};
+use crate::state::State;
 use nalgebra::Vector3;
 
 /// Adds the generalised force of a world force `f_w` applied at a marker's point.
@@ -51,7 +52,7 @@ fn cable_line(
     (len, u.dot(&st.pd), u)
 }
 
-pub fn apply(model: &Model, fe: &ForceElement, y: &[f64], ws: &mut Workspace) -> f64 {
+pub fn apply(model: &Model, fe: &ForceElement, st: &State, y: &[f64], ws: &mut Workspace) -> f64 {
     match fe {
         ForceElement::Tsda {
             m1,
@@ -96,7 +97,7 @@ pub fn apply(model: &Model, fe: &ForceElement, y: &[f64], ws: &mut Workspace) ->
             ..
         } => {
             let j = &model.joints[*joint];
-            let reference = ws.angle_ref[*joint];
+            let reference = st.angle_ref[*joint];
             let (theta, rate, row, f) = joint_angle_full(model, j, y, ws, reference);
             let mut torque = -stiffness * (theta - angle0) - damping * rate;
             if let Some(tab) = table {
@@ -126,13 +127,13 @@ fn axis_torque(
 }
 
 /// Torques of spring latches that have locked; returns their damping power.
-pub fn latch_springs(model: &Model, y: &[f64], ws: &mut Workspace) -> f64 {
+pub fn latch_springs(model: &Model, st: &State, y: &[f64], ws: &mut Workspace) -> f64 {
     let mut power = 0.0;
     for (k, latch) in model.latches.iter().enumerate() {
         if let LatchKind::Spring { stiffness, damping } = latch.kind {
-            if ws.lock_on[k] {
+            if st.lock_on[k] {
                 let j = &model.joints[latch.joint];
-                let reference = ws.angle_ref[latch.joint];
+                let reference = st.angle_ref[latch.joint];
                 let (theta, rate, row, f) = joint_angle_full(model, j, y, ws, reference);
                 let torque = -stiffness * (theta - latch.angle) - damping * rate;
                 axis_torque(model, ws, j, &row, &f, torque);
@@ -144,7 +145,7 @@ pub fn latch_springs(model: &Model, y: &[f64], ws: &mut Workspace) -> f64 {
 }
 
 /// Potential energy of the springs, gravity and torque tables at state y.
-pub fn potential(model: &Model, y: &[f64], ws: &Workspace) -> f64 {
+pub fn potential(model: &Model, st: &State, y: &[f64], ws: &Workspace) -> f64 {
     let mut v = 0.0;
     let l = ws.layout;
     if let Some(g) = model.gravity {
@@ -200,7 +201,7 @@ pub fn potential(model: &Model, y: &[f64], ws: &Workspace) -> f64 {
                 ..
             } => {
                 let (theta, _) =
-                    joint_angle(model, &model.joints[*joint], y, ws, ws.angle_ref[*joint]);
+                    joint_angle(model, &model.joints[*joint], y, ws, st.angle_ref[*joint]);
                 v += 0.5 * stiffness * (theta - angle0).powi(2);
                 if let Some(tab) = table {
                     v -= tab.integral(theta);
@@ -210,13 +211,13 @@ pub fn potential(model: &Model, y: &[f64], ws: &Workspace) -> f64 {
     }
     for (k, latch) in model.latches.iter().enumerate() {
         if let LatchKind::Spring { stiffness, .. } = latch.kind {
-            if ws.lock_on[k] {
+            if st.lock_on[k] {
                 let (theta, _) = joint_angle(
                     model,
                     &model.joints[latch.joint],
                     y,
                     ws,
-                    ws.angle_ref[latch.joint],
+                    st.angle_ref[latch.joint],
                 );
                 v += 0.5 * stiffness * (theta - latch.angle).powi(2);
             }

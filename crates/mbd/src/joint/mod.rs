@@ -21,6 +21,7 @@ pub use primitives::{MarkerGrad, MarkerState, Row};
 
 use crate::data::Workspace;
 use crate::model::{Joint, JointKind, LatchKind, Model};
+use crate::state::State;
 
 /// The constraint rows of one joint, unscattered, from the two markers' states.
 pub fn joint_rows(
@@ -158,15 +159,15 @@ pub fn joint_angle(
 }
 
 /// Rows of kinematic latches that have locked: `theta - theta_lock = 0`.
-pub fn lock_rows(model: &Model, y: &[f64], ws: &mut Workspace) {
+pub fn lock_rows(model: &Model, st: &State, y: &[f64], ws: &mut Workspace) {
     let mut row = model.rows;
     for (k, latch) in model.latches.iter().enumerate() {
         if latch.kind != LatchKind::Kinematic {
             continue;
         }
-        if ws.lock_on[k] {
+        if st.lock_on[k] {
             let j = &model.joints[latch.joint];
-            let (theta, _, mut r, f) = joint_angle_full(model, j, y, ws, ws.angle_ref[latch.joint]);
+            let (theta, _, mut r, f) = joint_angle_full(model, j, y, ws, st.angle_ref[latch.joint]);
             r.phi = theta - latch.angle;
             scatter(model, ws, j, row, &r, (&f[0], &f[1]));
         }

@@ -12,6 +12,7 @@ use crate::integrate::Step;
 use crate::joint::joint_angle;
 use crate::model::{LatchKind, Model};
 use crate::reactions::{event_load, lock_row, Indeterminacy};
+use crate::state::State;
 
 /// The latch crossings in (t_prev, t1]: every latch not yet engaged whose angle passes
 /// its latch angle in its direction, located by bisection on the dense output (to 1e-13
@@ -19,6 +20,7 @@ use crate::reactions::{event_load, lock_row, Indeterminacy};
 #[allow(clippy::too_many_arguments)]
 pub(super) fn locate_crossings(
     model: &Model,
+    st: &State,
     ws: &Workspace,
     dense: &dyn Step,
     (t_prev, y_prev): (f64, &[f64]),
@@ -29,11 +31,11 @@ pub(super) fn locate_crossings(
     crossings.clear();
     let mut first: Option<(f64, usize)> = None;
     for (k, latch) in model.latches.iter().enumerate() {
-        if ws.lock_on[k] {
+        if st.lock_on[k] {
             continue;
         }
         let j = &model.joints[latch.joint];
-        let reference = ws.angle_ref[latch.joint];
+        let reference = st.angle_ref[latch.joint];
         let past = |y: &[f64]| joint_angle(model, j, y, ws, reference).0 - latch.angle;
         let (a0, a1) = (past(y_prev), past(y1));
         if a0 == 0.0 || a0.signum() == a1.signum() || !latch.direction.engages(a0) {
@@ -66,33 +68,34 @@ pub(super) fn locate_crossings(
 /// indeterminate components. The event's peaks start from the state after the impact.
 pub(super) fn engage(
     model: &Model,
+    st: &mut State,
     ws: &mut Workspace,
     y: &mut [f64],
     dy: &mut [f64],
     te: f64,
     k: usize,
 ) -> (Event, Option<Indeterminacy>) {
-    ws.lock_on[k] = true;
+    st.lock_on[k] = true;
     let latch = &model.latches[k];
     let (mut lock_impulse, mut energy_lost, mut mask) = (0.0, 0.0, None);
     if let Some(lock) = lock_row(model, k) {
-        dae::constraints(model, te, y, ws);
-        let mut cand: Vec<usize> = ws.active[..ws.n_active].to_vec();
+        dae::constraints(model, st, te, y, ws);
+        let mut cand: Vec<usize> = st.active[..st.n_active].to_vec();
         cand.push(lock);
         let (ind, _) = dae::independent_rows(model, ws, &cand);
-        ws.active[..ind.len()].copy_from_slice(&ind);
-        ws.n_active = ind.len();
+        st.active[..ind.len()].copy_from_slice(&ind);
+        st.n_active = ind.len();
         let ke0 = force::kinetic(model, y, ws);
-        let impulses = project_velocities(model, te, y, ws);
+        let impulses = project_velocities(model, st, te, y, ws);
         energy_lost = ke0 - force::kinetic(model, y, ws);
         y[ws.layout.dissipated()] += energy_lost;
-        lock_impulse = ws.active[..ws.n_active]
+        lock_impulse = st.active[..st.n_active]
             .iter()
             .position(|&r| r == lock)
             .map_or(0.0, |c| impulses[c].abs());
-        let all: Vec<usize> = (0..model.rows).chain(lock_rows_on(model, ws)).collect();
+        let all: Vec<usize> = (0..model.rows).chain(lock_rows_on(model, st)).collect();
         let (ind, dep) = dae::independent_rows(model, ws, &all);
-        mask = Some(Indeterminacy::new(model, ws, y, &ind, &dep));
+        mask = Some(Indeterminacy::new(model, st, ws, y, &ind, &dep));
     }
     let mut event = Event {
         time: te,
@@ -113,7 +116,7 @@ pub(super) fn engage(
         energy_lost,
         load_of: load_name(model, latch.joint),
     };
-    sample_peaks(model, te, y, ws, dy, k, &mut event);
+    sample_peaks(model, st, te, y, ws, dy, k, &mut event);
     (event, mask)
 }
 
@@ -122,6 +125,7 @@ pub(super) fn engage(
 #[allow(clippy::too_many_arguments)]
 pub(super) fn sample_step(
     model: &Model,
+    st: &State,
     ws: &mut Workspace,
     dense: &dyn Step,
     (t_prev, t_stop): (f64, f64),
@@ -136,7 +140,7 @@ pub(super) fn sample_step(
         for i in 1..=PEAK_SAMPLES {
             let s = t_prev + (end - t_prev) * i as f64 / PEAK_SAMPLES as f64;
             dense.interpolate(s, yi);
-            sample_peaks(model, s, yi, ws, dy, w.latch, &mut events[w.event]);
+            sample_peaks(model, st, s, yi, ws, dy, w.latch, &mut events[w.event]);
         }
     }
 }
@@ -160,6 +164,7 @@ fn load_name(model: &Model, j: usize) -> String {
 /// force and torque, and for a spring latch its torque and overshoot.
 fn sample_peaks(
     model: &Model,
+    st: &State,
     s: f64,
     y: &[f64],
     ws: &mut Workspace,
@@ -167,14 +172,14 @@ fn sample_peaks(
     latch: usize,
     event: &mut Event,
 ) {
-    dae::derivative(model, s, y, dy, ws); // multipliers at this state
+    dae::derivative(model, st, s, y, dy, ws); // multipliers at this state
     let l = &model.latches[latch];
-    let (f, tq) = event_load(model, l.joint, y, ws);
+    let (f, tq) = event_load(model, st, l.joint, y, ws);
     event.peak_reaction = event.peak_reaction.max(f.norm());
     event.peak_torque = event.peak_torque.max(tq.norm());
     if let LatchKind::Spring { stiffness, damping } = l.kind {
         let j = &model.joints[l.joint];
-        let (theta, rate) = joint_angle(model, j, y, ws, ws.angle_ref[l.joint]);
+        let (theta, rate) = joint_angle(model, j, y, ws, st.angle_ref[l.joint]);
         let torque = (stiffness * (theta - l.angle) + damping * rate).abs();
         event.peak_latch_torque = event.peak_latch_torque.max(torque);
         event.peak_overshoot_deg = event

@@ -23,6 +23,7 @@ use crate::joint::joint_angle;
 use crate::model::Model;
 use crate::reactions::{joint_frame, Indeterminacy};
 use crate::scene::InitialState;
+use crate::state::State;
 use crate::{MbdError, Result};
 use events::Watch;
 use nalgebra::{Matrix3, Vector4};
@@ -59,8 +60,11 @@ impl Settings {
     }
 }
 
+/// The ODE of one run for the integrator: the model and the discrete state are fixed over
+/// a step, the workspace is the evaluation's scratch.
 struct Sys<'a> {
     model: &'a Model,
+    state: &'a State,
     ws: &'a mut Workspace,
 }
 
@@ -69,7 +73,7 @@ impl System for Sys<'_> {
         self.ws.layout.len()
     }
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> bool {
-        dae::derivative(self.model, t, y, dy, self.ws)
+        dae::derivative(self.model, self.state, t, y, dy, self.ws)
     }
     /// y = (positions, velocities, dissipated energy): the positions' rates are the
     /// velocities through the Euler-parameter map, the dissipated energy a quadrature.
@@ -160,8 +164,14 @@ struct Start {
 
 /// Checks that the initial positions assemble every joint (1e-6 of the scene's size) and
 /// chooses the independent rows.
-fn start(model: &Model, init: &InitialState, ws: &mut Workspace, y: &[f64]) -> Result<Start> {
-    dae::constraints(model, 0.0, y, ws);
+fn start(
+    model: &Model,
+    st: &State,
+    init: &InitialState,
+    ws: &mut Workspace,
+    y: &[f64],
+) -> Result<Start> {
+    dae::constraints(model, st, 0.0, y, ws);
     let scale = init.r.iter().map(|r| r.norm()).fold(1.0, f64::max);
     for j in &model.joints {
         for r in j.row0..j.row0 + j.rows() {
@@ -182,7 +192,7 @@ fn start(model: &Model, init: &InitialState, ws: &mut Workspace, y: &[f64]) -> R
             format!("{} equation {}", j.name, r - j.row0)
         })
         .collect();
-    let indeterminacy = Indeterminacy::new(model, ws, y, &independent, &dependent);
+    let indeterminacy = Indeterminacy::new(model, st, ws, y, &independent, &dependent);
     Ok(Start {
         independent,
         redundant,
@@ -197,7 +207,13 @@ fn frames(model: &Model, y: &[f64], ws: &Workspace) -> Vec<Matrix3<f64>> {
         .collect()
 }
 
-fn integrator(model: &Model, settings: &Settings, ws: &mut Workspace, n: usize) -> Integrator {
+fn integrator(
+    model: &Model,
+    settings: &Settings,
+    state: &State,
+    ws: &mut Workspace,
+    n: usize,
+) -> Integrator {
     match settings.integrator.as_str() {
         name @ ("sdirk2" | "esdirk4") => Integrator::Sdirk(Sdirk::new(
             if name == "sdirk2" { &SDIRK2 } else { &ESDIRK4 },
@@ -206,7 +222,7 @@ fn integrator(model: &Model, settings: &Settings, ws: &mut Workspace, n: usize) 
             settings.rtol,
             settings.atol,
             settings.adaptive,
-            Sys { model, ws }.second_order(),
+            Sys { model, state, ws }.second_order(),
         )),
         _ => Integrator::Dopri(Dopri5::new(
             n,
@@ -258,28 +274,29 @@ fn new_summary(
 /// mask of indeterminate components is rebuilt; returns whether the rows changed.
 fn check_rank(
     model: &Model,
+    st: &mut State,
     t: f64,
     y: &[f64],
     ws: &mut Workspace,
     summary: &mut Summary,
     rec: &mut Recorder,
 ) -> bool {
-    dae::constraints(model, t, y, ws);
+    dae::constraints(model, st, t, y, ws);
     let mut cand: Vec<usize> = (0..model.rows).collect();
     cand.extend(
-        ws.active[..ws.n_active]
+        st.active[..st.n_active]
             .iter()
             .copied()
             .filter(|&r| r >= model.rows),
     );
     let (ind, dep) = dae::independent_rows(model, ws, &cand);
-    if ind[..] == ws.active[..ws.n_active] {
+    if ind[..] == st.active[..st.n_active] {
         return false;
     }
-    ws.active[..ind.len()].copy_from_slice(&ind);
-    ws.n_active = ind.len();
+    st.active[..ind.len()].copy_from_slice(&ind);
+    st.n_active = ind.len();
     summary.rank_changes.push((t, dep.len()));
-    rec.indeterminacy = Indeterminacy::new(model, ws, y, &ind, &dep);
+    rec.indeterminacy = Indeterminacy::new(model, st, ws, y, &ind, &dep);
     true
 }
 
@@ -361,6 +378,7 @@ pub fn run_until(
 struct Driver<'m> {
     model: &'m Model,
     settings: &'m Settings,
+    state: State,
     ws: Workspace,
     y: Vec<f64>,
     yi: Vec<f64>,
@@ -382,24 +400,26 @@ impl<'m> Driver<'m> {
     fn new(model: &'m Model, init: &InitialState, settings: &'m Settings) -> Result<Self> {
         let mut ws = Workspace::new(model);
         ws.timing = true;
+        let mut state = State::new(model);
         let y = initial_vector(model, init, &ws);
-        let start = start(model, init, &mut ws, &y)?;
+        let start = start(model, &state, init, &mut ws, &y)?;
         let components = start
             .indeterminacy
             .component_names(model, &frames(model, &y, &ws));
-        ws.active[..start.independent.len()].copy_from_slice(&start.independent);
-        ws.n_active = start.independent.len();
+        state.active[..start.independent.len()].copy_from_slice(&start.independent);
+        state.n_active = start.independent.len();
         for (k, j) in model.joints.iter().enumerate() {
             if j.kind.has_angle() {
-                ws.angle_ref[k] = joint_angle(model, j, &y, &ws, 0.0).0;
+                state.angle_ref[k] = joint_angle(model, j, &y, &ws, 0.0).0;
             }
         }
         let n = y.len();
-        let integ = integrator(model, settings, &mut ws, n);
+        let integ = integrator(model, settings, &state, &mut ws, n);
         let summary = new_summary(model, settings, &start, components);
         Ok(Self {
             model,
             settings,
+            state,
             ws,
             y,
             yi: vec![0.0; n],
@@ -424,8 +444,15 @@ impl<'m> Driver<'m> {
     /// Records the row of the state itself at t.
     fn record(&mut self, t: f64) {
         let (model, ws) = (self.model, &mut self.ws);
-        self.rec
-            .record(model, t, &self.y, ws, &mut self.dy, &mut self.summary);
+        self.rec.record(
+            model,
+            &self.state,
+            t,
+            &self.y,
+            ws,
+            &mut self.dy,
+            &mut self.summary,
+        );
     }
 
     /// One integrator step, the latch crossings in it (the earliest returned) and the
@@ -436,7 +463,11 @@ impl<'m> Driver<'m> {
         let ws = &mut self.ws;
         self.integ
             .step(
-                &mut Sys { model, ws },
+                &mut Sys {
+                    model,
+                    state: &self.state,
+                    ws,
+                },
                 t_prev,
                 &mut self.y,
                 self.settings.end_time,
@@ -450,6 +481,7 @@ impl<'m> Driver<'m> {
         let t1 = self.integ.dense().t1();
         let event = events::locate_crossings(
             model,
+            &self.state,
             &self.ws,
             self.integ.dense(),
             (t_prev, &self.y_prev),
@@ -459,6 +491,7 @@ impl<'m> Driver<'m> {
         );
         events::sample_step(
             model,
+            &self.state,
             &mut self.ws,
             self.integ.dense(),
             (t_prev, event.map_or(t1, |e| e.0)),
@@ -477,8 +510,15 @@ impl<'m> Driver<'m> {
             let to = self.out_time(self.next_out);
             self.integ.dense().interpolate(to, &mut self.yi);
             let (model, ws) = (self.model, &mut self.ws);
-            self.rec
-                .record(model, to, &self.yi, ws, &mut self.dy, &mut self.summary);
+            self.rec.record(
+                model,
+                &self.state,
+                to,
+                &self.yi,
+                ws,
+                &mut self.dy,
+                &mut self.summary,
+            );
             row(&self.rec.out)?;
             self.next_out += 1;
         }
@@ -497,8 +537,15 @@ impl<'m> Driver<'m> {
             if tk > te + tol {
                 continue;
             }
-            let (ev, mask) =
-                events::engage(self.model, &mut self.ws, &mut self.y, &mut self.dy, te, k);
+            let (ev, mask) = events::engage(
+                self.model,
+                &mut self.state,
+                &mut self.ws,
+                &mut self.y,
+                &mut self.dy,
+                te,
+                k,
+            );
             if let Some(mask) = mask {
                 self.rec.indeterminacy = mask;
             }
@@ -521,6 +568,7 @@ impl<'m> Driver<'m> {
             self.checked_out = self.next_out;
             if check_rank(
                 model,
+                &mut self.state,
                 self.t,
                 &self.y,
                 &mut self.ws,
@@ -531,14 +579,20 @@ impl<'m> Driver<'m> {
             }
         }
         if self.settings.projection {
-            projection::project_positions(model, self.t, &mut self.y, &mut self.ws);
-            let _ = projection::project_velocities(model, self.t, &mut self.y, &mut self.ws);
+            projection::project_positions(model, &self.state, self.t, &mut self.y, &mut self.ws);
+            let _ = projection::project_velocities(
+                model,
+                &self.state,
+                self.t,
+                &mut self.y,
+                &mut self.ws,
+            );
             self.integ.reset();
         }
         for (k, j) in model.joints.iter().enumerate() {
             if j.kind.has_angle() {
-                self.ws.angle_ref[k] =
-                    joint_angle(model, j, &self.y, &self.ws, self.ws.angle_ref[k]).0;
+                self.state.angle_ref[k] =
+                    joint_angle(model, j, &self.y, &self.ws, self.state.angle_ref[k]).0;
             }
         }
     }

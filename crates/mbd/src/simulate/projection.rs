@@ -5,26 +5,32 @@
 use crate::dae;
 use crate::data::Workspace;
 use crate::model::Model;
+use crate::state::State;
 use nalgebra::{Vector3, Vector4};
 
 /// `S = Phi_a M^-1 Phi_a^T` on the active rows and `M^-1 Phi_a^T` (zero-initialised, so
 /// every entry is defined), for the projections. Events and projections are rare: these
 /// small buffers may allocate.
-fn active_schur(model: &Model, y: &[f64], ws: &mut Workspace) -> (faer::Mat<f64>, faer::Mat<f64>) {
-    let (m, n) = (ws.n_active, model.dofs());
+fn active_schur(
+    model: &Model,
+    st: &State,
+    y: &[f64],
+    ws: &mut Workspace,
+) -> (faer::Mat<f64>, faer::Mat<f64>) {
+    let (m, n) = (st.n_active, model.dofs());
     let mut minv_phit = faer::Mat::<f64>::zeros(n, m);
     dae::update_flexible_mass(model, y, ws);
     dae::minv_phi_t(
         model,
         &ws.phi_q,
         &ws.row_bodies,
-        &ws.active[..m],
+        &st.active[..m],
         &mut ws.flex,
         minv_phit.as_mut(),
     );
     let s = faer::Mat::<f64>::from_fn(m, m, |r, c| {
         (0..n)
-            .map(|d| ws.phi_q[(ws.active[r], d)] * minv_phit[(d, c)])
+            .map(|d| ws.phi_q[(st.active[r], d)] * minv_phit[(d, c)])
             .sum()
     });
     (s, minv_phit)
@@ -34,21 +40,22 @@ fn active_schur(model: &Model, y: &[f64], ws: &mut Workspace) -> (faer::Mat<f64>
 /// (mass-weighted least change: a perfectly plastic impact when a lock engages).
 pub(super) fn project_velocities(
     model: &Model,
+    st: &State,
     t: f64,
     y: &mut [f64],
     ws: &mut Workspace,
 ) -> Vec<f64> {
-    dae::constraints(model, t, y, ws);
-    let m = ws.n_active;
+    dae::constraints(model, st, t, y, ws);
+    let m = st.n_active;
     if m == 0 {
         return Vec::new();
     }
     let v0 = ws.layout.vel0();
     let n = model.dofs();
-    let (s, minv_phit) = active_schur(model, y, ws);
+    let (s, minv_phit) = active_schur(model, st, y, ws);
     let rhs = faer::Mat::<f64>::from_fn(m, 1, |r, _| {
         (0..n)
-            .map(|d| ws.phi_q[(ws.active[r], d)] * y[v0 + d])
+            .map(|d| ws.phi_q[(st.active[r], d)] * y[v0 + d])
             .sum()
     });
     let Ok(f) = s.llt(faer::Side::Lower) else {
@@ -66,16 +73,22 @@ pub(super) fn project_velocities(
 /// Position projection onto the active constraints (two Gauss-Newton iterations in the
 /// mass metric): `dq = -M^-1 Phi_q^T S^-1 Phi`, applied as `dr` and a body-axes rotation
 /// `dpi` (`p <- p + 1/2 L(p)^T dpi`, renormalised).
-pub(super) fn project_positions(model: &Model, t: f64, y: &mut [f64], ws: &mut Workspace) {
+pub(super) fn project_positions(
+    model: &Model,
+    st: &State,
+    t: f64,
+    y: &mut [f64],
+    ws: &mut Workspace,
+) {
     let l = ws.layout;
     for _ in 0..2 {
-        dae::constraints(model, t, y, ws);
-        let m = ws.n_active;
+        dae::constraints(model, st, t, y, ws);
+        let m = st.n_active;
         if m == 0 {
             return;
         }
-        let (s, minv_phit) = active_schur(model, y, ws);
-        let rhs = faer::Mat::<f64>::from_fn(m, 1, |r, _| ws.phi[ws.active[r]]);
+        let (s, minv_phit) = active_schur(model, st, y, ws);
+        let rhs = faer::Mat::<f64>::from_fn(m, 1, |r, _| ws.phi[st.active[r]]);
         let Ok(f) = s.llt(faer::Side::Lower) else {
             return;
         };

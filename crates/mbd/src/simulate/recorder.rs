@@ -9,6 +9,7 @@ use crate::force;
 use crate::joint::joint_angle;
 use crate::model::{BodyRef, Model};
 use crate::reactions::{group_reaction, joint_frame, lock_row, reaction, Indeterminacy};
+use crate::state::State;
 use nalgebra::{Vector3, Vector4};
 
 /// The output row's column names.
@@ -102,26 +103,27 @@ impl Recorder {
     pub fn record(
         &mut self,
         model: &Model,
+        st: &State,
         t: f64,
         y: &[f64],
         ws: &mut Workspace,
         dy: &mut [f64],
         summary: &mut Summary,
     ) {
-        dae::derivative(model, t, y, dy, ws); // multipliers at this state
+        dae::derivative(model, st, t, y, dy, ws); // multipliers at this state
         let out = &mut self.out;
         out[0] = t;
         let mut k = bodies(model, y, ws, out, 1);
         k = flexible(model, y, ws, out, k);
-        k = joints(model, y, ws, &self.indeterminacy, out, k);
+        k = joints(model, st, y, ws, &self.indeterminacy, out, k);
         for g in &model.joint_groups {
-            let (f, tq) = group_reaction(model, g, y, ws);
+            let (f, tq) = group_reaction(model, st, g, y, ws);
             k = put_reaction(out, k, f, tq, &joint_frame(model, g[0], y, ws));
         }
-        let viol = violation(model, t, y, ws);
+        let viol = violation(model, st, t, y, ws);
         summary.max_constraint_violation = summary.max_constraint_violation.max(viol);
         out[k] = force::kinetic(model, y, ws);
-        out[k + 1] = force::potential(model, y, ws);
+        out[k + 1] = force::potential(model, st, y, ws);
         out[k + 2] = y[ws.layout.dissipated()];
         out[k + 3] = viol;
         let (pm, hm) = force::momentum(model, y, ws);
@@ -177,6 +179,7 @@ fn flexible(model: &Model, y: &[f64], ws: &Workspace, out: &mut [f64], mut k: us
 /// Per joint: its reaction (NaN where indeterminate) and its angle.
 fn joints(
     model: &Model,
+    st: &State,
     y: &[f64],
     ws: &Workspace,
     indeterminacy: &Indeterminacy,
@@ -184,7 +187,7 @@ fn joints(
     mut k: usize,
 ) -> usize {
     for (jn, j) in model.joints.iter().enumerate() {
-        let (f, tq) = reaction(model, jn, y, ws);
+        let (f, tq) = reaction(model, st, jn, y, ws);
         let r_wj = joint_frame(model, jn, y, ws);
         let first = k;
         k = put_reaction(out, k, f, tq, &r_wj);
@@ -195,7 +198,7 @@ fn joints(
             }
         }
         if j.kind.has_angle() {
-            out[k] = joint_angle(model, j, y, ws, ws.angle_ref[jn])
+            out[k] = joint_angle(model, j, y, ws, st.angle_ref[jn])
                 .0
                 .to_degrees();
             k += 1;
@@ -225,18 +228,18 @@ fn put_reaction(
 /// Rows of the kinematic latches that have locked.
 pub(super) fn lock_rows_on<'a>(
     model: &'a Model,
-    ws: &'a Workspace,
+    st: &'a State,
 ) -> impl Iterator<Item = usize> + 'a {
     (0..model.latches.len())
-        .filter(|&k| ws.lock_on[k])
+        .filter(|&k| st.lock_on[k])
         .filter_map(|k| lock_row(model, k))
 }
 
 /// `max abs(Phi)` over every joint equation and every lock in effect at (t, y).
-fn violation(model: &Model, t: f64, y: &[f64], ws: &mut Workspace) -> f64 {
-    dae::constraints(model, t, y, ws);
+fn violation(model: &Model, st: &State, t: f64, y: &[f64], ws: &mut Workspace) -> f64 {
+    dae::constraints(model, st, t, y, ws);
     (0..model.rows)
-        .chain(lock_rows_on(model, ws))
+        .chain(lock_rows_on(model, st))
         .map(|r| ws.phi[r].abs())
         .fold(0.0, f64::max)
 }
