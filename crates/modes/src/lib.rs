@@ -61,4 +61,4 @@ pub mod static_modes;
 pub use body_file::BodySpec;
 pub use error::{ModesError, Result};
 pub use modal_file::ModalBody;
-pub use reduce::{reduce, Reduction};
+pub use reduce::{reduce, reduce_model, Reduction};

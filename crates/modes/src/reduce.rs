@@ -41,184 +41,305 @@ fn file_bytes(path: &std::path::Path) -> Vec<u8> {
     std::fs::read(path).unwrap_or_default()
 }
 
-/// Runs the reduction of a body file.
+/// Runs the reduction of a body file: its FE model read from `spec.model`, and the
+/// content hash of both files recorded in the modal body.
 pub fn reduce(spec: &BodySpec) -> Result<Reduction> {
+    let model = fem::Model::from_file(&spec.model)?;
+    let mut r = reduce_model(&model, spec)?;
+    r.body.input_hash = fnv1a64(&[&file_bytes(&spec.source), &file_bytes(&spec.model)]);
+    Ok(r)
+}
+
+/// The reduction of a model given as a value, the stages in the order of the paper's
+/// Fig. 2 (DMAP's part): assembly and interfaces, one factorisation of `K_II`, normal
+/// modes, static modes, orthonormalisation, invariants. `spec.model` and `spec.source`
+/// only label messages and the file; the input hash is 0 (no files were read).
+pub fn reduce_model(model: &fem::Model, spec: &BodySpec) -> Result<Reduction> {
     let t_total = Instant::now();
     let ctx = spec.source.display().to_string();
     let mut timing = ReductionTiming::default();
-    let model = fem::Model::from_file(&spec.model)?;
     let t = Instant::now();
-    let (sys, all) = assemble_with_unconstrained(&model);
-    let space = BodySpace::new(&model, &sys, &spec.interfaces, &ctx)?;
-    let (kb, mb) = rayon::join(|| space.blocks(&space.k), || space.blocks(&space.m));
-    let ((k_ii, k_ib, k_bb), (m_ii, _, _)) = (kb?, mb?);
+    let stage = Assembled::new(model, spec, &ctx)?;
     timing.assembly = t.elapsed().as_secs_f64();
-
-    // Factor K_II once (sigma = 0) for the fixed-interface eigen solve and the static
-    // modes; free-interface normal modes alone do not need it (a body with no interface
-    // held is free, and its K_II singular).
     let t = Instant::now();
-    let nm = &spec.normal_modes;
-    let fixed_at_zero = nm.count > 0
-        && nm.interfaces == InterfaceCondition::Fixed
-        && nm.shift.unwrap_or(0.0) == 0.0;
-    let symbolic = SymbolicFactor::new(k_ii.as_ref())?;
-    let factor = if fixed_at_zero || spec.craig_bampton || !spec.cases.is_empty() {
-        Some(symbolic.llt(k_ii.as_ref(), Par::Seq).map_err(|e| {
-            ModesError::Numeric(format!(
-                "{ctx}: the interior stiffness K_II (interfaces held) is not positive definite ({e}); the body still has a mechanism with its interfaces fixed"
-            ))
-        })?)
-    } else {
-        None
-    };
+    let symbolic = SymbolicFactor::new(stage.k_ii.as_ref())?;
+    let factor = interior_factor(&stage, spec, &symbolic, &ctx)?;
     timing.factorization = t.elapsed().as_secs_f64();
-
-    // Normal modes.
     let t = Instant::now();
-    let mut basis_cols: Vec<Vec<f64>> = Vec::new();
-    let mut labels = Vec::new();
-    if nm.count > 0 {
-        let opts = EigenOptions {
-            modes: nm.count,
-            shift: nm.shift,
-            ..Default::default()
-        };
-        let sol = match (nm.interfaces, &factor) {
-            (InterfaceCondition::Fixed, Some(factor)) if fixed_at_zero => eigen::solve_with_factor(
-                &k_ii,
-                &m_ii,
+    let mut basis = Basis::default();
+    normal_modes(&stage, spec, &symbolic, factor.as_ref(), &ctx, &mut basis)?;
+    let normal_count = basis.cols.len();
+    timing.normal_modes = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let static_count = static_modes(&stage, spec, factor.as_ref(), &ctx, &mut basis)?;
+    timing.static_modes = t.elapsed().as_secs_f64();
+    if basis.cols.is_empty() {
+        return Err(ModesError::input(ctx, "no modes requested: give [normal_modes] count > 0, [[static_mode]] tables or craig_bampton = true"));
+    }
+    let t = Instant::now();
+    let reduced = final_basis(&stage.space, spec, basis, normal_count, &ctx)?;
+    timing.orthonormalization = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let body = modal_body(model, spec, &stage, &reduced);
+    timing.invariants = t.elapsed().as_secs_f64();
+    timing.total = t_total.elapsed().as_secs_f64();
+    Ok(Reduction {
+        body,
+        timing,
+        orthonormality_error: reduced.orthonormality_error,
+        k_offdiagonal: reduced.k_offdiagonal,
+        normal_count,
+        static_count,
+        free_dofs: stage.sys.dofs.free,
+    })
+}
+
+/// The assembled model, its unconstrained mass, the body's DOF space and its blocks.
+struct Assembled {
+    sys: fem::assembly::SystemMatrices,
+    all: fem::assembly::SystemMatrices,
+    space: BodySpace,
+    k_ii: faer::sparse::SparseColMat<usize, f64>,
+    m_ii: faer::sparse::SparseColMat<usize, f64>,
+    k_ib: Mat<f64>,
+    k_bb: Mat<f64>,
+}
+
+impl Assembled {
+    fn new(model: &fem::Model, spec: &BodySpec, ctx: &str) -> Result<Self> {
+        let (sys, all) = assemble_with_unconstrained(model);
+        let space = BodySpace::new(model, &sys, &spec.interfaces, ctx)?;
+        let (kb, mb) = rayon::join(|| space.blocks(&space.k), || space.blocks(&space.m));
+        let ((k_ii, k_ib, k_bb), (m_ii, _, _)) = (kb?, mb?);
+        Ok(Self {
+            sys,
+            all,
+            space,
+            k_ii,
+            m_ii,
+            k_ib,
+            k_bb,
+        })
+    }
+}
+
+/// Whether the fixed-interface eigen solve runs at sigma = 0 (and can reuse K_II's factor).
+fn fixed_at_zero(spec: &BodySpec) -> bool {
+    let nm = &spec.normal_modes;
+    nm.count > 0 && nm.interfaces == InterfaceCondition::Fixed && nm.shift.unwrap_or(0.0) == 0.0
+}
+
+/// `K_II` factored once (sigma = 0) for the fixed-interface eigen solve and the static
+/// modes; free-interface normal modes alone do not need it (a body with no interface
+/// held is free, and its K_II singular).
+fn interior_factor<'s>(
+    stage: &Assembled,
+    spec: &BodySpec,
+    symbolic: &'s SymbolicFactor,
+    ctx: &str,
+) -> Result<Option<fem::eigen::LltFactor<'s>>> {
+    if !fixed_at_zero(spec) && !spec.craig_bampton && spec.cases.is_empty() {
+        return Ok(None);
+    }
+    let factor = symbolic.llt(stage.k_ii.as_ref(), Par::Seq).map_err(|e| {
+        ModesError::Numeric(format!(
+            "{ctx}: the interior stiffness K_II (interfaces held) is not positive definite ({e}); the body still has a mechanism with its interfaces fixed"
+        ))
+    })?;
+    Ok(Some(factor))
+}
+
+/// The input vectors of the orthonormalisation (space DOFs), with their labels.
+#[derive(Default)]
+struct Basis {
+    cols: Vec<Vec<f64>>,
+    labels: Vec<String>,
+}
+
+/// `[normal_modes]`: fixed-interface (on K_II, reusing its factor at sigma 0) or
+/// free-interface modes, complete by the Sturm check.
+fn normal_modes(
+    stage: &Assembled,
+    spec: &BodySpec,
+    symbolic: &SymbolicFactor,
+    factor: Option<&fem::eigen::LltFactor<'_>>,
+    ctx: &str,
+    basis: &mut Basis,
+) -> Result<()> {
+    let nm = &spec.normal_modes;
+    if nm.count == 0 {
+        return Ok(());
+    }
+    let opts = EigenOptions {
+        modes: nm.count,
+        shift: nm.shift,
+        ..Default::default()
+    };
+    let space = &stage.space;
+    let sol = match (nm.interfaces, factor) {
+        (InterfaceCondition::Fixed, Some(factor)) if fixed_at_zero(spec) => {
+            eigen::solve_with_factor(
+                &stage.k_ii,
+                &stage.m_ii,
                 &opts,
-                &symbolic,
+                symbolic,
                 factor,
                 EigenTiming::default(),
-            )?,
-            (InterfaceCondition::Fixed, _) => eigen::solve(&k_ii, &m_ii, &opts)?,
-            (InterfaceCondition::Free, _) => eigen::solve(&space.k, &space.m, &opts)?,
-        };
-        if let Some(s) = sol.sturm {
-            if !s.ok {
-                return Err(ModesError::Numeric(format!(
-                    "{ctx}: normal modes incomplete (Sturm count {} below tau, {} returned)",
-                    s.below, s.returned
-                )));
-            }
+            )?
         }
-        for c in 0..sol.vectors.ncols() {
-            let mut v = vec![0.0; space.n];
-            match nm.interfaces {
-                InterfaceCondition::Fixed => {
-                    for (ki, &d) in space.i.iter().enumerate() {
-                        v[d] = sol.vectors[(ki, c)];
-                    }
-                }
-                InterfaceCondition::Free => {
-                    for d in 0..space.n {
-                        v[d] = sol.vectors[(d, c)];
-                    }
-                }
-            }
-            basis_cols.push(v);
-            labels.push(format!("normal {}", c + 1));
+        (InterfaceCondition::Fixed, _) => eigen::solve(&stage.k_ii, &stage.m_ii, &opts)?,
+        (InterfaceCondition::Free, _) => eigen::solve(&space.k, &space.m, &opts)?,
+    };
+    if let Some(s) = sol.sturm {
+        if !s.ok {
+            return Err(ModesError::Numeric(format!(
+                "{ctx}: normal modes incomplete (Sturm count {} below tau, {} returned)",
+                s.below, s.returned
+            )));
         }
     }
-    let normal_count = basis_cols.len();
-    timing.normal_modes = t.elapsed().as_secs_f64();
+    for c in 0..sol.vectors.ncols() {
+        let mut v = vec![0.0; space.n];
+        match nm.interfaces {
+            InterfaceCondition::Fixed => {
+                for (ki, &d) in space.i.iter().enumerate() {
+                    v[d] = sol.vectors[(ki, c)];
+                }
+            }
+            InterfaceCondition::Free => v.copy_from_slice(sol.vectors.col_as_slice(c)),
+        }
+        basis.cols.push(v);
+        basis.labels.push(format!("normal {}", c + 1));
+    }
+    Ok(())
+}
 
-    // Static modes.
-    let t = Instant::now();
-    let mut static_count = 0;
-    if (spec.craig_bampton || !spec.cases.is_empty()) && space.b.is_empty() {
+/// Craig-Bampton constraint modes and the `[[static_mode]]` cases; their count.
+fn static_modes(
+    stage: &Assembled,
+    spec: &BodySpec,
+    factor: Option<&fem::eigen::LltFactor<'_>>,
+    ctx: &str,
+    basis: &mut Basis,
+) -> Result<usize> {
+    let space = &stage.space;
+    if !spec.craig_bampton && spec.cases.is_empty() {
+        return Ok(0);
+    }
+    if space.b.is_empty() {
         // Still validate the cases: a "unit" on a held DOF is the likely mistake.
-        crate::static_modes::validate_cases(&space, &spec.cases, &ctx)?;
+        crate::static_modes::validate_cases(space, &spec.cases, ctx)?;
         return Err(ModesError::input(
             ctx,
             "static modes requested but every interface DOF is held by the model's [[fix]]",
         ));
     }
-    if !space.b.is_empty() && (spec.craig_bampton || !spec.cases.is_empty()) {
-        let factor = factor.as_ref().expect("K_II is factored for static modes");
-        let cond = Condensation::new(factor, &k_ib, &k_bb);
-        let mut modes = if spec.craig_bampton {
-            craig_bampton(&space, &cond)
+    let factor = factor.expect("K_II is factored for static modes");
+    let cond = Condensation::new(factor, &stage.k_ib, &stage.k_bb);
+    let mut modes = if spec.craig_bampton {
+        craig_bampton(space, &cond)
+    } else {
+        Vec::new()
+    };
+    modes.extend(solve_cases(space, &cond, factor, &spec.cases, ctx)?);
+    let count = modes.len();
+    for m in modes {
+        basis.labels.push(if m.inertia_relief {
+            format!("{} (inertia relief)", m.label)
         } else {
-            Vec::new()
-        };
-        modes.extend(solve_cases(&space, &cond, factor, &spec.cases, &ctx)?);
-        static_count = modes.len();
-        for m in modes {
-            labels.push(if m.inertia_relief {
-                format!("{} (inertia relief)", m.label)
-            } else {
-                m.label
-            });
-            basis_cols.push(m.vector);
-        }
+            m.label
+        });
+        basis.cols.push(m.vector);
     }
-    timing.static_modes = t.elapsed().as_secs_f64();
-    if basis_cols.is_empty() {
-        return Err(ModesError::input(ctx, "no modes requested: give [normal_modes] count > 0, [[static_mode]] tables or craig_bampton = true"));
+    Ok(count)
+}
+
+/// The final vectors and what the orthonormalisation says of them.
+struct Reduced {
+    vectors: Mat<f64>,
+    eigenvalues: Vec<f64>,
+    fractions: Vec<f64>,
+    origins: Vec<Origin>,
+    dropped: Vec<String>,
+    rigid_removed: usize,
+    orthonormality_error: f64,
+    k_offdiagonal: f64,
+}
+
+/// Orthonormalised (the DMAP step; whatever rigid-body motions the basis spans are
+/// removed, since the floating frame carries them), or, with `enabled = false`, the raw
+/// basis if it already is what `mbd` assumes.
+fn final_basis(
+    space: &BodySpace,
+    spec: &BodySpec,
+    basis: Basis,
+    normal_count: usize,
+    ctx: &str,
+) -> Result<Reduced> {
+    let p = basis.cols.len();
+    let vectors = Mat::<f64>::from_fn(space.n, p, |i, j| basis.cols[j][i]);
+    drop(basis.cols);
+    if spec.orthonormalize.enabled {
+        let o = orthonormalize(
+            &space.k,
+            &space.m,
+            &vectors,
+            normal_count,
+            &basis.labels,
+            spec.orthonormalize.dependence_tol,
+            &space.rigid_motions(),
+        )
+        .map_err(|e| ModesError::Numeric(format!("{ctx}: {e}")))?;
+        return Ok(Reduced {
+            vectors: o.vectors,
+            eigenvalues: o.eigenvalues,
+            fractions: o.normal_fraction,
+            origins: o.origin,
+            dropped: o.dropped,
+            rigid_removed: o.rigid_removed,
+            orthonormality_error: o.orthonormality_error,
+            k_offdiagonal: o.k_offdiagonal,
+        });
     }
-    let basis = Mat::<f64>::from_fn(space.n, basis_cols.len(), |i, j| basis_cols[j][i]);
-    drop(basis_cols);
+    // Raw basis: Rayleigh quotients as "eigenvalues", origin by position.
+    let (ortho, koff) = check(&space.k, &space.m, &vectors);
+    let lam: Vec<f64> = (0..p)
+        .map(|c| {
+            let col = Mat::<f64>::from_fn(space.n, 1, |i, _| vectors[(i, c)]);
+            let (kk, mm) = quad(space, &col);
+            kk / mm
+        })
+        .collect();
+    check_raw_basis(ctx, ortho, koff, &lam)?;
+    let normal = |c: usize| c < normal_count;
+    Ok(Reduced {
+        vectors,
+        eigenvalues: lam,
+        fractions: (0..p).map(|c| f64::from(u8::from(normal(c)))).collect(),
+        origins: (0..p)
+            .map(|c| {
+                if normal(c) {
+                    Origin::Normal
+                } else {
+                    Origin::Static
+                }
+            })
+            .collect(),
+        dropped: vec![],
+        rigid_removed: 0,
+        orthonormality_error: ortho,
+        k_offdiagonal: koff,
+    })
+}
 
-    // Orthonormalisation.
-    let t = Instant::now();
-    let (vectors, eigenvalues, fractions, origins, dropped, rigid_removed, ortho, koff) =
-        if spec.orthonormalize.enabled {
-            // Whatever rigid-body motions the basis spans (static modes of free interfaces,
-            // free-interface rigid modes) are removed: the floating frame carries them.
-            let o = orthonormalize(
-                &space.k,
-                &space.m,
-                &basis,
-                normal_count,
-                &labels,
-                spec.orthonormalize.dependence_tol,
-                &space.rigid_motions(),
-            )
-            .map_err(|e| ModesError::Numeric(format!("{ctx}: {e}")))?;
-            (
-                o.vectors,
-                o.eigenvalues,
-                o.normal_fraction,
-                o.origin,
-                o.dropped,
-                o.rigid_removed,
-                o.orthonormality_error,
-                o.k_offdiagonal,
-            )
-        } else {
-            // Raw basis: Rayleigh quotients as "eigenvalues", origin by position.
-            let (ortho, koff) = check(&space.k, &space.m, &basis);
-            let p = basis.ncols();
-            let mut lam = Vec::with_capacity(p);
-            for c in 0..p {
-                let col = Mat::<f64>::from_fn(space.n, 1, |i, _| basis[(i, c)]);
-                let (kk, mm) = quad(&space, &col);
-                lam.push(kk / mm);
-            }
-            check_raw_basis(&ctx, ortho, koff, &lam)?;
-            let origins = (0..p)
-                .map(|c| {
-                    if c < normal_count {
-                        Origin::Normal
-                    } else {
-                        Origin::Static
-                    }
-                })
-                .collect();
-            let fr = (0..p)
-                .map(|c| if c < normal_count { 1.0 } else { 0.0 })
-                .collect();
-            (basis, lam, fr, origins, vec![], 0, ortho, koff)
-        };
-    timing.orthonormalization = t.elapsed().as_secs_f64();
-
-    // Invariants on every nodal DOF, with the mass of the unconstrained model.
-    let t = Instant::now();
+/// The modal body: invariants on every nodal DOF with the unconstrained model's mass,
+/// mode records, interface rows, the mesh and its mode shapes.
+fn modal_body(model: &fem::Model, spec: &BodySpec, stage: &Assembled, r: &Reduced) -> ModalBody {
+    let (sys, space) = (&stage.sys, &stage.space);
+    let (vectors, eigenvalues) = (&r.vectors, &r.eigenvalues);
+    let (origins, fractions) = (&r.origins, &r.fractions);
     let p = vectors.ncols();
-    let on_model = space.to_model(&vectors);
+    let on_model = space.to_model(vectors);
     let n_all = 6 * model.mesh.nodes.len();
     let mut phi_all = Mat::<f64>::zeros(n_all, p);
     for (g, e) in sys.dofs.equation.iter().enumerate() {
@@ -228,9 +349,7 @@ pub fn reduce(spec: &BodySpec) -> Result<Reduction> {
             }
         }
     }
-    let inv = invariants(&all.m, &model.mesh.nodes, &phi_all);
-    timing.invariants = t.elapsed().as_secs_f64();
-
+    let inv = invariants(&stage.all.m, &model.mesh.nodes, &phi_all);
     let two_pi = 2.0 * std::f64::consts::PI;
     let modes: Vec<ModeRecord> = (0..p)
         .map(|c| {
@@ -286,37 +405,23 @@ pub fn reduce(spec: &BodySpec) -> Result<Reduction> {
             .collect(),
         shapes,
     };
-    // Content hash of the inputs: body file, model file, mesh file if any.
-    let body_bytes = file_bytes(&spec.source);
-    let model_bytes = file_bytes(&spec.model);
-    let input_hash = fnv1a64(&[&body_bytes, &model_bytes]);
-    let body = ModalBody {
+    ModalBody {
         units: model.units.clone(),
         source: format!(
             "body {} with model {}",
             spec.source.display(),
             spec.model.display()
         ),
-        input_hash,
+        input_hash: 0,
         producer: format!("flexmb-modes {}", env!("CARGO_PKG_VERSION")),
         modes,
         invariants: inv,
         interfaces,
         mesh,
-        dropped,
-        rigid_removed,
+        dropped: r.dropped.clone(),
+        rigid_removed: r.rigid_removed,
         stress_modes: None,
-    };
-    timing.total = t_total.elapsed().as_secs_f64();
-    Ok(Reduction {
-        body,
-        timing,
-        orthonormality_error: ortho,
-        k_offdiagonal: koff,
-        normal_count,
-        static_count,
-        free_dofs: sys.dofs.free,
-    })
+    }
 }
 
 /// Largest `|Phi^T M Phi - I|` and relative off-diagonal of `Phi^T K Phi` that a basis
