@@ -10,7 +10,7 @@
 pub mod inertia;
 
 use crate::{MbdError, Result};
-use modes::modal_file::ModalBody;
+use modal::ModalBody;
 use nalgebra::{Matrix3, Vector3};
 use std::sync::Arc;
 

@@ -116,7 +116,7 @@ pub(super) fn engage(
         energy_lost,
         load_of: load_name(model, latch.joint),
     };
-    sample_peaks(model, st, te, y, ws, dy, k, &mut event);
+    sample_peaks(model, st, (te, y), ws, dy, k, &mut event);
     (event, mask)
 }
 
@@ -140,7 +140,7 @@ pub(super) fn sample_step(
         for i in 1..=PEAK_SAMPLES {
             let s = t_prev + (end - t_prev) * i as f64 / PEAK_SAMPLES as f64;
             dense.interpolate(s, yi);
-            sample_peaks(model, st, s, yi, ws, dy, w.latch, &mut events[w.event]);
+            sample_peaks(model, st, (s, yi), ws, dy, w.latch, &mut events[w.event]);
         }
     }
 }
@@ -165,8 +165,7 @@ fn load_name(model: &Model, j: usize) -> String {
 fn sample_peaks(
     model: &Model,
     st: &State,
-    s: f64,
-    y: &[f64],
+    (s, y): (f64, &[f64]),
     ws: &mut Workspace,
     dy: &mut [f64],
     latch: usize,

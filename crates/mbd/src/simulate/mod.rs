@@ -447,8 +447,7 @@ impl<'m> Driver<'m> {
         self.rec.record(
             model,
             &self.state,
-            t,
-            &self.y,
+            (t, &self.y),
             ws,
             &mut self.dy,
             &mut self.summary,
@@ -513,8 +512,7 @@ impl<'m> Driver<'m> {
             self.rec.record(
                 model,
                 &self.state,
-                to,
-                &self.yi,
+                (to, &self.yi),
                 ws,
                 &mut self.dy,
                 &mut self.summary,

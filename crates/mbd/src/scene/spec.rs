@@ -1,0 +1,651 @@
+//! The scene's values, as the scene file spells them (docs/scene-file.md): the serde
+//! types of `SCENE.toml` and their constructors, so a scene can be built in Rust without
+//! TOML. Every constructor fills in the same defaults as the file reader; nothing is
+//! checked until [`Scene::build`].
+
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    #[serde(default = "default_units")]
+    pub units: String,
+    pub simulation: SimulationSpec,
+    #[serde(default)]
+    pub effects: EffectsSpec,
+    #[serde(default)]
+    pub body: Vec<BodySpec>,
+    #[serde(default)]
+    pub joint: Vec<JointSpec>,
+    #[serde(default)]
+    pub force: Vec<ForceSpec>,
+    #[serde(default)]
+    pub latch: Vec<LatchSpec>,
+    /// Folder that `modal` paths are relative to (the scene file's folder).
+    #[serde(skip)]
+    pub base_dir: PathBuf,
+}
+
+fn default_units() -> String {
+    "SI".into()
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationSpec {
+    pub end_time: f64,
+    pub output_step: f64,
+    #[serde(default = "default_integrator")]
+    pub integrator: String,
+    #[serde(default = "default_rtol")]
+    pub rtol: f64,
+    #[serde(default = "default_atol")]
+    pub atol: f64,
+    /// Largest step (dopri5) or the fixed step (sdirk2, esdirk4); default: the output
+    /// step.
+    pub max_step: Option<f64>,
+    /// Baumgarte alpha and beta (1/s); default [`default_baumgarte`](super::default_baumgarte)
+    /// for both.
+    pub baumgarte_alpha: Option<f64>,
+    pub baumgarte_beta: Option<f64>,
+    /// Project positions and velocities onto the constraints after every step.
+    #[serde(default)]
+    pub projection: bool,
+    /// sdirk2 and esdirk4: control the step by the embedded error estimate (rtol, atol), up to
+    /// `max_step`, instead of the fixed step `max_step`.
+    #[serde(default)]
+    pub adaptive: bool,
+}
+
+fn default_integrator() -> String {
+    "dopri5".into()
+}
+fn default_rtol() -> f64 {
+    1e-8
+}
+fn default_atol() -> f64 {
+    1e-10
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EffectsSpec {
+    pub gravity: Option<[f64; 3]>,
+    /// false: every flexible body moves as the rigid body of its mass properties.
+    pub flexibility: Option<bool>,
+    /// false: the inertia terms quadratic in the deformation are left out.
+    pub second_order_coupling: Option<bool>,
+}
+
+/// `modes = "all"` or a list of 1-based mode numbers.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum ModesSpec {
+    Named(String),
+    List(Vec<usize>),
+}
+
+/// One damping ratio for every mode or one per active mode.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum RatioSpec {
+    One(f64),
+    List(Vec<f64>),
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodySpec {
+    pub name: String,
+    #[serde(default = "default_kind")]
+    pub kind: String,
+    /// Rigid bodies: mass and inertia about the centre of mass (body axes).
+    pub mass: Option<f64>,
+    pub inertia: Option<Vec<f64>>,
+    /// Rigid: the centre of mass; flexible: where the FE model's origin goes (W).
+    pub position: [f64; 3],
+    pub orientation: Option<[f64; 4]>,
+    pub velocity: Option<[f64; 3]>,
+    pub angular_velocity: Option<[f64; 3]>,
+    /// Flexible bodies: the `.modal` file, relative to the scene file.
+    pub modal: Option<String>,
+    pub modes: Option<ModesSpec>,
+    pub damping_ratio: Option<RatioSpec>,
+    /// Initial modal coordinates and rates, one per active mode (default zero).
+    pub modal_coordinates: Option<Vec<f64>>,
+    pub modal_velocities: Option<Vec<f64>>,
+}
+
+fn default_kind() -> String {
+    "rigid".into()
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointSpec {
+    pub name: String,
+    pub kind: String,
+    pub body1: String,
+    pub body2: String,
+    /// Joint point (W, t = 0); optional when an interface gives it.
+    pub point: Option<[f64; 3]>,
+    /// Interface names on flexible bodies (the joint sits on that interface node).
+    pub interface1: Option<String>,
+    pub interface2: Option<String>,
+    #[serde(default = "default_axis")]
+    pub axis: [f64; 3],
+    /// Second axis (on body2) for universal joints.
+    pub axis2: Option<[f64; 3]>,
+    /// Prescribed motion `[a0, a1, a2]`: angle (deg) or displacement `a0 + a1 t + a2 t^2`.
+    pub driver: Option<[f64; 3]>,
+}
+
+fn default_axis() -> [f64; 3] {
+    [0.0, 0.0, 1.0]
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ForceSpec {
+    pub kind: String,
+    pub name: Option<String>,
+    pub joint: Option<String>,
+    pub body1: Option<String>,
+    pub body2: Option<String>,
+    pub body: Option<String>,
+    pub point1: Option<[f64; 3]>,
+    pub point2: Option<[f64; 3]>,
+    pub point: Option<[f64; 3]>,
+    /// Interfaces of flexible bodies carrying the points (tsda: 1 and 2; cable: one).
+    pub interface1: Option<String>,
+    pub interface2: Option<String>,
+    pub interface: Option<String>,
+    pub anchor: Option<[f64; 3]>,
+    #[serde(default)]
+    pub stiffness: f64,
+    #[serde(default)]
+    pub damping: f64,
+    pub free_length: Option<f64>,
+    #[serde(default)]
+    pub actuator: f64,
+    #[serde(default)]
+    pub angle0_deg: f64,
+    pub torque_table: Option<Vec<[f64; 2]>>,
+    pub ea: Option<f64>,
+    pub length: Option<f64>,
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LatchSpec {
+    pub joint: String,
+    pub angle_deg: f64,
+    #[serde(default = "default_latch")]
+    pub kind: String,
+    #[serde(default)]
+    pub stiffness: f64,
+    #[serde(default)]
+    pub damping: f64,
+    /// `"increasing"`, `"decreasing"` or `"both"`; default: the way from the initial pose
+    /// (angle 0) to `angle_deg`, `"both"` for 0.
+    #[serde(default)]
+    pub direction: Option<String>,
+}
+
+fn default_latch() -> String {
+    "spring".into()
+}
+
+impl Scene {
+    /// A scene with these simulation settings and nothing else: units `"SI"`, no effects
+    /// (no gravity; flexibility and second-order coupling on), no bodies, joints, forces
+    /// or latches, `modal` paths relative to the current folder (`base_dir` empty), as a
+    /// file with only `[simulation]` reads.
+    pub fn new(simulation: SimulationSpec) -> Self {
+        Self {
+            units: default_units(),
+            simulation,
+            effects: EffectsSpec::default(),
+            body: Vec::new(),
+            joint: Vec::new(),
+            force: Vec::new(),
+            latch: Vec::new(),
+            base_dir: PathBuf::new(),
+        }
+    }
+    /// Sets the units label (`units`).
+    pub fn units(mut self, units: impl Into<String>) -> Self {
+        self.units = units.into();
+        self
+    }
+    /// Sets the folder that the bodies' `modal` paths are relative to (`from_file` sets
+    /// the scene file's folder).
+    pub fn base_dir(mut self, dir: impl Into<PathBuf>) -> Self {
+        self.base_dir = dir.into();
+        self
+    }
+    /// Sets `[effects]` as a whole.
+    pub fn effects(mut self, effects: EffectsSpec) -> Self {
+        self.effects = effects;
+        self
+    }
+    /// Sets `effects.gravity` (world); the other effects are kept.
+    pub fn gravity(mut self, g: [f64; 3]) -> Self {
+        self.effects.gravity = Some(g);
+        self
+    }
+    /// Appends a `[[body]]`.
+    pub fn body(mut self, body: BodySpec) -> Self {
+        self.body.push(body);
+        self
+    }
+    /// Appends a `[[joint]]`.
+    pub fn joint(mut self, joint: JointSpec) -> Self {
+        self.joint.push(joint);
+        self
+    }
+    /// Appends a `[[force]]`.
+    pub fn force(mut self, force: ForceSpec) -> Self {
+        self.force.push(force);
+        self
+    }
+    /// Appends a `[[latch]]`.
+    pub fn latch(mut self, latch: LatchSpec) -> Self {
+        self.latch.push(latch);
+        self
+    }
+}
+
+impl SimulationSpec {
+    /// A run to `end_time` with a row every `output_step`: integrator `"dopri5"`,
+    /// `rtol = 1e-8`, `atol = 1e-10`, `max_step` the output step, Baumgarte
+    /// [`default_baumgarte`](super::default_baumgarte)`(end_time)`, no projection, not
+    /// adaptive.
+    pub fn new(end_time: f64, output_step: f64) -> Self {
+        Self {
+            end_time,
+            output_step,
+            integrator: default_integrator(),
+            rtol: default_rtol(),
+            atol: default_atol(),
+            max_step: None,
+            baumgarte_alpha: None,
+            baumgarte_beta: None,
+            projection: false,
+            adaptive: false,
+        }
+    }
+    /// Sets the integrator: `"dopri5"`, `"sdirk2"` or `"esdirk4"`.
+    pub fn integrator(mut self, name: impl Into<String>) -> Self {
+        self.integrator = name.into();
+        self
+    }
+    /// Sets `rtol` and `atol`.
+    pub fn tolerances(mut self, rtol: f64, atol: f64) -> Self {
+        self.rtol = rtol;
+        self.atol = atol;
+        self
+    }
+    /// Sets `max_step`: the largest dopri5 step, the sdirk2 / esdirk4 step.
+    pub fn max_step(mut self, h: f64) -> Self {
+        self.max_step = Some(h);
+        self
+    }
+    /// Sets the Baumgarte rates `alpha` and `beta` (1/s; 0 disables).
+    pub fn baumgarte(mut self, alpha: f64, beta: f64) -> Self {
+        self.baumgarte_alpha = Some(alpha);
+        self.baumgarte_beta = Some(beta);
+        self
+    }
+    /// Sets `projection` (onto the constraints after every step).
+    pub fn projection(mut self, on: bool) -> Self {
+        self.projection = on;
+        self
+    }
+    /// Sets `adaptive` (sdirk2, esdirk4: error-controlled step).
+    pub fn adaptive(mut self, on: bool) -> Self {
+        self.adaptive = on;
+        self
+    }
+}
+
+impl EffectsSpec {
+    /// Sets `gravity` (world).
+    pub fn gravity(mut self, g: [f64; 3]) -> Self {
+        self.gravity = Some(g);
+        self
+    }
+    /// Sets `flexibility` (`false`: flexible bodies move as rigid ones).
+    pub fn flexibility(mut self, on: bool) -> Self {
+        self.flexibility = Some(on);
+        self
+    }
+    /// Sets `second_order_coupling` (`false`: the inertia terms quadratic in the
+    /// deformation are left out).
+    pub fn second_order_coupling(mut self, on: bool) -> Self {
+        self.second_order_coupling = Some(on);
+        self
+    }
+}
+
+impl BodySpec {
+    fn named(name: impl Into<String>, kind: &str, position: [f64; 3]) -> Self {
+        Self {
+            name: name.into(),
+            kind: kind.into(),
+            mass: None,
+            inertia: None,
+            position,
+            orientation: None,
+            velocity: None,
+            angular_velocity: None,
+            modal: None,
+            modes: None,
+            damping_ratio: None,
+            modal_coordinates: None,
+            modal_velocities: None,
+        }
+    }
+    /// A rigid body (`kind = "rigid"`): `mass`, `inertia` about the centre of mass in body
+    /// axes (`[Ixx, Iyy, Izz]` or `[Ixx, Iyy, Izz, Ixy, Iyz, Izx]`), the centre of mass at
+    /// `position` (world); identity orientation, at rest.
+    pub fn rigid(
+        name: impl Into<String>,
+        mass: f64,
+        inertia: impl Into<Vec<f64>>,
+        position: [f64; 3],
+    ) -> Self {
+        Self {
+            mass: Some(mass),
+            inertia: Some(inertia.into()),
+            ..Self::named(name, "rigid", position)
+        }
+    }
+    /// A flexible body (`kind = "flexible"`) from the modal file `modal` (relative to the
+    /// scene's `base_dir`; stored as text, like the file's key), its FE origin at
+    /// `position` (world); identity orientation, at rest, every mode of the file, the
+    /// file's damping ratios, zero initial modal coordinates and rates.
+    pub fn flexible(name: impl Into<String>, modal: impl AsRef<Path>, position: [f64; 3]) -> Self {
+        Self {
+            modal: Some(modal.as_ref().to_string_lossy().into_owned()),
+            ..Self::named(name, "flexible", position)
+        }
+    }
+    /// Sets the orientation (Euler parameters `[e0, e1, e2, e3]`, normalised by `build`).
+    pub fn orientation(mut self, p: [f64; 4]) -> Self {
+        self.orientation = Some(p);
+        self
+    }
+    /// Sets the initial velocity (world; of the centre of mass, or of the FE origin).
+    pub fn velocity(mut self, v: [f64; 3]) -> Self {
+        self.velocity = Some(v);
+        self
+    }
+    /// Sets the initial angular velocity (world axes).
+    pub fn angular_velocity(mut self, w: [f64; 3]) -> Self {
+        self.angular_velocity = Some(w);
+        self
+    }
+    /// Flexible bodies: keeps only these modes of the file (1-based; empty: rigid).
+    pub fn modes(mut self, numbers: impl Into<Vec<usize>>) -> Self {
+        self.modes = Some(ModesSpec::List(numbers.into()));
+        self
+    }
+    /// Flexible bodies: one damping ratio for every active mode.
+    pub fn damping_ratio(mut self, zeta: f64) -> Self {
+        self.damping_ratio = Some(RatioSpec::One(zeta));
+        self
+    }
+    /// Flexible bodies: one damping ratio per active mode.
+    pub fn damping_ratios(mut self, zeta: impl Into<Vec<f64>>) -> Self {
+        self.damping_ratio = Some(RatioSpec::List(zeta.into()));
+        self
+    }
+    /// Flexible bodies: the initial modal coordinates, one per active mode.
+    pub fn modal_coordinates(mut self, eta: impl Into<Vec<f64>>) -> Self {
+        self.modal_coordinates = Some(eta.into());
+        self
+    }
+    /// Flexible bodies: the initial modal rates, one per active mode.
+    pub fn modal_velocities(mut self, eta_dot: impl Into<Vec<f64>>) -> Self {
+        self.modal_velocities = Some(eta_dot.into());
+        self
+    }
+}
+
+impl JointSpec {
+    /// A joint of `kind` (`"revolute"`, `"cylindrical"`, `"translational"`,
+    /// `"spherical"`, `"universal"`, `"fixed"`) between `body1` and `body2` (a body's
+    /// name or `"ground"`): axis `[0, 0, 1]`, no point (give [`point`](Self::point) or an
+    /// interface), no interfaces, no second axis, no driver.
+    pub fn new(
+        name: impl Into<String>,
+        kind: impl Into<String>,
+        body1: impl Into<String>,
+        body2: impl Into<String>,
+    ) -> Self {
+        Self {
+            name: name.into(),
+            kind: kind.into(),
+            body1: body1.into(),
+            body2: body2.into(),
+            point: None,
+            interface1: None,
+            interface2: None,
+            axis: default_axis(),
+            axis2: None,
+            driver: None,
+        }
+    }
+    /// Sets the joint point (world, t = 0).
+    pub fn point(mut self, p: [f64; 3]) -> Self {
+        self.point = Some(p);
+        self
+    }
+    /// Sets the joint axis (world, t = 0).
+    pub fn axis(mut self, a: [f64; 3]) -> Self {
+        self.axis = a;
+        self
+    }
+    /// Sets the second axis of a universal joint (on body2, perpendicular to the axis).
+    pub fn axis2(mut self, a: [f64; 3]) -> Self {
+        self.axis2 = Some(a);
+        self
+    }
+    /// Puts the joint on an interface of body1 (a flexible body).
+    pub fn interface1(mut self, name: impl Into<String>) -> Self {
+        self.interface1 = Some(name.into());
+        self
+    }
+    /// Puts the joint on an interface of body2 (a flexible body).
+    pub fn interface2(mut self, name: impl Into<String>) -> Self {
+        self.interface2 = Some(name.into());
+        self
+    }
+    /// Puts the joint on interfaces of both bodies; `None` leaves that side on the point.
+    pub fn interfaces(mut self, on1: Option<&str>, on2: Option<&str>) -> Self {
+        self.interface1 = on1.map(str::to_string);
+        self.interface2 = on2.map(str::to_string);
+        self
+    }
+    /// Prescribes the motion `a0 + a1 t + a2 t^2`: the angle in degrees (revolute) or the
+    /// displacement (translational).
+    pub fn driver(mut self, a: [f64; 3]) -> Self {
+        self.driver = Some(a);
+        self
+    }
+}
+
+impl ForceSpec {
+    fn of_kind(kind: &str) -> Self {
+        Self {
+            kind: kind.into(),
+            name: None,
+            joint: None,
+            body1: None,
+            body2: None,
+            body: None,
+            point1: None,
+            point2: None,
+            point: None,
+            interface1: None,
+            interface2: None,
+            interface: None,
+            anchor: None,
+            stiffness: 0.0,
+            damping: 0.0,
+            free_length: None,
+            actuator: 0.0,
+            angle0_deg: 0.0,
+            torque_table: None,
+            ea: None,
+            length: None,
+        }
+    }
+    /// A rotational spring-damper on the angle of `joint` (revolute or cylindrical):
+    /// torque `-stiffness (theta - angle0) - damping theta_dot`; `angle0` 0, no torque
+    /// table, named `"rsdaN"` (N its index among the forces).
+    pub fn rsda(joint: impl Into<String>, stiffness: f64, damping: f64) -> Self {
+        Self {
+            joint: Some(joint.into()),
+            stiffness,
+            damping,
+            ..Self::of_kind("rsda")
+        }
+    }
+    /// A translational spring-damper between `body1` and `body2` (a name or `"ground"`):
+    /// give its ends with [`point1`](Self::point1) / [`interface1`](Self::interface1) and
+    /// [`point2`](Self::point2) / [`interface2`](Self::interface2); free length the
+    /// initial distance, no actuator force, named `"tsdaN"`.
+    pub fn tsda(
+        body1: impl Into<String>,
+        body2: impl Into<String>,
+        stiffness: f64,
+        damping: f64,
+    ) -> Self {
+        Self {
+            body1: Some(body1.into()),
+            body2: Some(body2.into()),
+            stiffness,
+            damping,
+            ..Self::of_kind("tsda")
+        }
+    }
+    /// A tension-only cable from the world point `anchor` to `body` with axial stiffness
+    /// `ea` (E A): give its end with [`point`](Self::point) or
+    /// [`interface`](Self::interface); rest length the initial distance, no damping,
+    /// named `"cableN"`.
+    pub fn cable(body: impl Into<String>, anchor: [f64; 3], ea: f64) -> Self {
+        Self {
+            body: Some(body.into()),
+            anchor: Some(anchor),
+            ea: Some(ea),
+            ..Self::of_kind("cable")
+        }
+    }
+    /// Names the element (default: its kind and index, `"tsda0"`).
+    pub fn name(mut self, name: impl Into<String>) -> Self {
+        self.name = Some(name.into());
+        self
+    }
+    /// Sets the stiffness.
+    pub fn stiffness(mut self, k: f64) -> Self {
+        self.stiffness = k;
+        self
+    }
+    /// Sets the damping.
+    pub fn damping(mut self, c: f64) -> Self {
+        self.damping = c;
+        self
+    }
+    /// rsda: the angle (deg) at which the spring is relaxed.
+    pub fn angle0_deg(mut self, angle: f64) -> Self {
+        self.angle0_deg = angle;
+        self
+    }
+    /// rsda: a torque table `[angle_deg, torque]`, angles increasing.
+    pub fn torque_table(mut self, rows: impl Into<Vec<[f64; 2]>>) -> Self {
+        self.torque_table = Some(rows.into());
+        self
+    }
+    /// tsda: the first end's point (world, t = 0).
+    pub fn point1(mut self, p: [f64; 3]) -> Self {
+        self.point1 = Some(p);
+        self
+    }
+    /// tsda: the second end's point (world, t = 0).
+    pub fn point2(mut self, p: [f64; 3]) -> Self {
+        self.point2 = Some(p);
+        self
+    }
+    /// tsda: the first end on an interface of `body1` (a flexible body).
+    pub fn interface1(mut self, name: impl Into<String>) -> Self {
+        self.interface1 = Some(name.into());
+        self
+    }
+    /// tsda: the second end on an interface of `body2` (a flexible body).
+    pub fn interface2(mut self, name: impl Into<String>) -> Self {
+        self.interface2 = Some(name.into());
+        self
+    }
+    /// tsda: the free length (default: the initial distance).
+    pub fn free_length(mut self, l: f64) -> Self {
+        self.free_length = Some(l);
+        self
+    }
+    /// tsda: a constant actuator force (subtracted from the tension).
+    pub fn actuator(mut self, f: f64) -> Self {
+        self.actuator = f;
+        self
+    }
+    /// cable: the body end's point (world, t = 0).
+    pub fn point(mut self, p: [f64; 3]) -> Self {
+        self.point = Some(p);
+        self
+    }
+    /// cable: the body end on an interface (a flexible body).
+    pub fn interface(mut self, name: impl Into<String>) -> Self {
+        self.interface = Some(name.into());
+        self
+    }
+    /// cable: the rest length (default: the initial distance).
+    pub fn length(mut self, l: f64) -> Self {
+        self.length = Some(l);
+        self
+    }
+}
+
+impl LatchSpec {
+    fn of_kind(kind: &str, joint: impl Into<String>, angle_deg: f64) -> Self {
+        Self {
+            joint: joint.into(),
+            angle_deg,
+            kind: kind.into(),
+            stiffness: 0.0,
+            damping: 0.0,
+            direction: None,
+        }
+    }
+    /// A spring latch (`kind = "spring"`) on the angle of `joint`: at `angle_deg` it locks
+    /// with the torque `-stiffness (theta - angle) - damping theta_dot`; direction: the
+    /// way from 0 to `angle_deg` (`"both"` for 0).
+    pub fn spring(joint: impl Into<String>, angle_deg: f64, stiffness: f64, damping: f64) -> Self {
+        Self {
+            stiffness,
+            damping,
+            ..Self::of_kind("spring", joint, angle_deg)
+        }
+    }
+    /// A kinematic latch (`kind = "kinematic"`) on the angle of `joint`: at `angle_deg` a
+    /// constraint holds the angle (plastic impact); direction as for
+    /// [`spring`](Self::spring).
+    pub fn kinematic(joint: impl Into<String>, angle_deg: f64) -> Self {
+        Self::of_kind("kinematic", joint, angle_deg)
+    }
+    /// Sets the direction: `"increasing"`, `"decreasing"` or `"both"`.
+    pub fn direction(mut self, direction: impl Into<String>) -> Self {
+        self.direction = Some(direction.into());
+        self
+    }
+}
