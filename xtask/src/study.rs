@@ -541,7 +541,7 @@ fn coupling(dir: &Path, quick: bool) -> AnyResult<String> {
 /// pair's total reaction (X, Z, RX, RZ on its panel) and of the main-body yaw against the
 /// largest set with the full static set, and the run time.
 fn modes_study(dir: &Path, quick: bool) -> AnyResult<String> {
-    use crate::pipeline::{modes_below, pair_on_panel, rel_diff, run_scene, yaw, Cache};
+    use crate::pipeline::{modes_below, pair_on_panel, rel_diff, yaw};
     use crate::satellite::{self, Config, Implicit, Kind, PanelUse};
     let cfg = Config::load(
         &Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/satellite/satellite.toml"),
@@ -588,7 +588,7 @@ fn modes_study(dir: &Path, quick: bool) -> AnyResult<String> {
                 .join(" ")
         }
     };
-    let mut cache = Cache::default();
+    let mut ws = procedure::Workspace::new(&work).map_err(|e| e.to_string())?;
     let mut runs = Vec::new();
     for (n, comps) in &sets {
         let tag = format!("n{n}_{}", label(comps).replace(' ', ""));
@@ -619,15 +619,15 @@ fn modes_study(dir: &Path, quick: bool) -> AnyResult<String> {
             tip_x: root("R3"),
         };
         let t = Instant::now();
-        let run = run_scene(
-            &work,
-            &format!("orbit_{tag}"),
-            &satellite::scene(&cfg, Kind::Orbit, &use_, end_time),
-            None,
-            "study modes",
-            &[modal],
-            &mut cache,
-        )?;
+        let job = procedure::Job {
+            name: format!("orbit_{tag}"),
+            text: satellite::scene(&cfg, Kind::Orbit, &use_, end_time),
+            series: None,
+            deps: vec![modal],
+        };
+        let run = ws
+            .run_scene(&job, "study modes")
+            .map_err(|e| e.to_string())?;
         runs.push((*n, label(comps), kept, run, t.elapsed().as_secs_f64()));
     }
     let reference = &runs.last().unwrap().3;
