@@ -224,8 +224,7 @@ impl Builder<'_> {
             return Ok(f.clone());
         }
         let f = Arc::new(
-            modal::codec::read(&path)
-                .map_err(|e| bad(&format!("{ctx}.modal"), e.to_string()))?,
+            modal::codec::read(&path).map_err(|e| bad(&format!("{ctx}.modal"), e.to_string()))?,
         );
         self.files.insert(path, f.clone());
         Ok(f)
