@@ -52,64 +52,71 @@ pub fn orthonormalize(
     rigid: &Mat<f64>,
 ) -> Result<Orthonormal> {
     let (n, p) = (basis.nrows(), basis.ncols());
-    let par = Par::rayon(0);
     // K Phi and M Phi concurrently (two memory-bound passes over the same pattern).
     let (kb, mb) = rayon::join(
-        || {
-            let mut kb = Mat::<f64>::zeros(n, p);
-            sparse_dense_matmul(
-                kb.as_mut(),
-                Accum::Replace,
-                k.as_ref(),
-                basis.as_ref(),
-                1.0,
-                Par::Seq,
-            );
-            kb
-        },
-        || {
-            let mut mb = Mat::<f64>::zeros(n, p);
-            sparse_dense_matmul(
-                mb.as_mut(),
-                Accum::Replace,
-                m.as_ref(),
-                basis.as_ref(),
-                1.0,
-                Par::Seq,
-            );
-            mb
-        },
+        || sparse_product(k, basis.as_ref()),
+        || sparse_product(m, basis.as_ref()),
     );
-    let mut kr = Mat::<f64>::zeros(p, p);
-    let mut mr = Mat::<f64>::zeros(p, p);
-    matmul(
-        kr.as_mut(),
-        Accum::Replace,
-        basis.transpose(),
-        kb.as_ref(),
-        1.0,
-        par,
-    );
-    matmul(
-        mr.as_mut(),
-        Accum::Replace,
-        basis.transpose(),
-        mb.as_ref(),
-        1.0,
-        par,
-    );
+    let mut kr = product(basis.transpose(), kb.as_ref());
+    let mut mr = product(basis.transpose(), mb.as_ref());
     symmetrize(&mut kr);
     symmetrize(&mut mr);
-    // Scale to unit mass diagonal so the dependence test is scale-free.
+    let (w, dropped) = independent_directions(&mr, labels, dependence_tol);
+    let mut kq = congruence(kr.as_ref(), w.as_ref());
+    symmetrize(&mut kq);
+    // Split off the rigid-body combinations, then diagonalise K on the rest.
+    let split = split_rigid(k, m, basis, &mb, &w, rigid);
+    let mut ke = congruence(kq.as_ref(), split.elastic.as_ref());
+    symmetrize(&mut ke);
+    let (lam, u) = eigen(&ke);
+    let mut order: Vec<usize> = (0..ke.nrows()).collect();
+    order.sort_by(|&a, &b| lam[a].total_cmp(&lam[b]));
+    let eigenvalues: Vec<f64> = order.iter().map(|&i| lam[i]).collect();
+    check_elastic(&eigenvalues, labels)?;
+    let we = split.elastic_in(&w);
+    let u_sorted = Mat::<f64>::from_fn(we.ncols(), order.len(), |i, j| u[(i, order[j])]);
+    let x = product(we.as_ref(), u_sorted.as_ref());
+    let mut vectors = Mat::<f64>::zeros(n, order.len());
+    matmul(
+        vectors.as_mut(),
+        Accum::Replace,
+        basis.as_ref(),
+        x.as_ref(),
+        1.0,
+        Par::rayon(0),
+    );
+    let (normal_fraction, origin) = origins(&x, &mr, n_normal, p);
+    // Check through the reduced matrices: Phi^T M Phi = x^T Mr x (no extra pass over the
+    // sparse matrices; the tests also check against the assembled K and M).
+    let orthonormality_error = max_identity_error(&congruence(mr.as_ref(), x.as_ref()));
+    let k_offdiagonal = max_offdiagonal(&congruence(kr.as_ref(), x.as_ref()));
+    Ok(Orthonormal {
+        vectors,
+        eigenvalues,
+        normal_fraction,
+        origin,
+        dropped,
+        rigid_removed: split.rigid,
+        orthonormality_error,
+        k_offdiagonal,
+    })
+}
+
+/// The mass Gram matrix `Mr`, scaled to unit diagonal (so the test is scale-free), is
+/// diagonalised: directions with an eigenvalue below `dependence_tol` are nearly
+/// dependent combinations and are dropped, each named by the input vector that dominates
+/// it. Returns `W` (p x q, `W^T Mr W = I`) and the dropped labels.
+fn independent_directions(
+    mr: &Mat<f64>,
+    labels: &[String],
+    dependence_tol: f64,
+) -> (Mat<f64>, Vec<String>) {
+    let p = mr.nrows();
     let d: Vec<f64> = (0..p)
         .map(|i| 1.0 / mr[(i, i)].abs().max(f64::MIN_POSITIVE).sqrt())
         .collect();
     let ms = Mat::<f64>::from_fn(p, p, |i, j| mr[(i, j)] * d[i] * d[j]);
-    let gram = ms
-        .self_adjoint_eigen(Side::Lower)
-        .expect("dense symmetric eigen");
-    let gvals = gram.S().column_vector();
-    let gvecs = gram.U();
+    let (gvals, gvecs) = eigen(&ms);
     let mut dropped = Vec::new();
     let mut keep = Vec::new();
     for c in 0..p {
@@ -122,83 +129,40 @@ pub fn orthonormalize(
             keep.push(c);
         }
     }
-    // W: p x q, W^T Mr W = I (in the scaled coordinates, undone with d).
-    let q = keep.len();
-    let w = Mat::<f64>::from_fn(p, q, |i, j| {
+    // In the scaled coordinates, undone with d.
+    let w = Mat::<f64>::from_fn(p, keep.len(), |i, j| {
         d[i] * gvecs[(i, keep[j])] / gvals[keep[j]].sqrt()
     });
-    let mut kq = congruence(kr.as_ref(), w.as_ref());
-    symmetrize(&mut kq);
-    // Split off the rigid-body combinations, then diagonalise K on the rest.
-    let split = split_rigid(k, m, basis, &mb, &w, rigid);
-    let rigid_removed = split.rigid;
-    let mut ke = congruence(kq.as_ref(), split.elastic.as_ref());
-    symmetrize(&mut ke);
-    let stiff = ke
-        .self_adjoint_eigen(Side::Lower)
-        .expect("dense symmetric eigen");
-    let lam = stiff.S().column_vector();
-    let mut elastic: Vec<usize> = (0..ke.nrows()).collect();
-    elastic.sort_by(|&a, &b| lam[a].total_cmp(&lam[b]));
-    check_elastic(&elastic.iter().map(|&i| lam[i]).collect::<Vec<_>>(), labels)?;
-    let mut x = Mat::<f64>::zeros(p, elastic.len());
-    let we = split.elastic_in(&w);
-    matmul(
-        x.as_mut(),
-        Accum::Replace,
-        we.as_ref(),
-        Mat::<f64>::from_fn(we.ncols(), elastic.len(), |i, j| stiff.U()[(i, elastic[j])]).as_ref(),
-        1.0,
-        par,
-    );
-    let mut vectors = Mat::<f64>::zeros(n, elastic.len());
-    matmul(
-        vectors.as_mut(),
-        Accum::Replace,
-        basis.as_ref(),
-        x.as_ref(),
-        1.0,
-        par,
-    );
-    // Origin: mass share of the normal-mode part of each combination.
-    let mut normal_fraction = Vec::with_capacity(elastic.len());
-    let mut origin = Vec::with_capacity(elastic.len());
-    for c in 0..elastic.len() {
-        let part = |lo: usize, hi: usize| -> f64 {
-            let mut s = 0.0;
-            for a in lo..hi {
-                for b in lo..hi {
-                    s += x[(a, c)] * mr[(a, b)] * x[(b, c)];
+    (w, dropped)
+}
+
+/// Per final vector (combination `x` of the inputs, the first `n_normal` normal modes):
+/// the mass share of its normal-mode part, and its origin (normal above 99%, static
+/// below 1%, mixed between).
+fn origins(x: &Mat<f64>, mr: &Mat<f64>, n_normal: usize, p: usize) -> (Vec<f64>, Vec<Origin>) {
+    (0..x.ncols())
+        .map(|c| {
+            let part = |lo: usize, hi: usize| -> f64 {
+                let mut s = 0.0;
+                for a in lo..hi {
+                    for b in lo..hi {
+                        s += x[(a, c)] * mr[(a, b)] * x[(b, c)];
+                    }
                 }
-            }
-            s
-        };
-        let (sn, ss) = (part(0, n_normal), part(n_normal, p));
-        let frac = sn / (sn + ss).max(f64::MIN_POSITIVE);
-        normal_fraction.push(frac);
-        origin.push(if frac > 0.99 {
-            Origin::Normal
-        } else if frac < 0.01 {
-            Origin::Static
-        } else {
-            Origin::Mixed
-        });
-    }
-    let eigenvalues: Vec<f64> = elastic.iter().map(|&i| lam[i]).collect();
-    // Check through the reduced matrices: Phi^T M Phi = x^T Mr x (no extra pass over the
-    // sparse matrices; the tests also check against the assembled K and M).
-    let orthonormality_error = max_identity_error(&congruence(mr.as_ref(), x.as_ref()));
-    let k_offdiagonal = max_offdiagonal(&congruence(kr.as_ref(), x.as_ref()));
-    Ok(Orthonormal {
-        vectors,
-        eigenvalues,
-        normal_fraction,
-        origin,
-        dropped,
-        rigid_removed,
-        orthonormality_error,
-        k_offdiagonal,
-    })
+                s
+            };
+            let (sn, ss) = (part(0, n_normal), part(n_normal, p));
+            let frac = sn / (sn + ss).max(f64::MIN_POSITIVE);
+            let origin = if frac > 0.99 {
+                Origin::Normal
+            } else if frac < 0.01 {
+                Origin::Static
+            } else {
+                Origin::Mixed
+            };
+            (frac, origin)
+        })
+        .unzip()
 }
 
 /// Cosine deficit below which a direction of the basis is geometrically a rigid-body
