@@ -8,6 +8,7 @@ mod eigen_cmd;
 mod modes_cmd;
 mod pipeline;
 mod plot;
+mod procedure_cmd;
 mod satellite;
 mod simulate_cmd;
 mod static_cmd;
@@ -42,6 +43,8 @@ enum Command {
     Static(static_cmd::StaticArgs),
     /// The main job: mesh -> modes -> (simulation, as the crates grow) -> report.
     Pipeline(pipeline::PipelineArgs),
+    /// The paper's Fig. 2 procedure on the structure of a procedure file (docs/procedure-file.md).
+    Procedure(procedure_cmd::ProcedureArgs),
     /// Studies of what accuracy costs in time: tables and PNG plots.
     Study(study::StudyArgs),
     /// Benchmarks with tables (eigen: flexmb vs scipy/ARPACK on the same matrices).
@@ -57,6 +60,7 @@ fn main() {
         Command::Static(a) => static_cmd::run(a),
         Command::Simulate(a) => simulate_cmd::run_simulate(a),
         Command::Pipeline(a) => pipeline::run(a),
+        Command::Procedure(a) => procedure_cmd::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Study(a) => study::run(a),
     };

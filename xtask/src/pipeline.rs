@@ -72,7 +72,7 @@ pub(crate) fn pair_on_panel(run: &Run, wing: &str, fold: usize) -> Vec<[f64; 6]>
 
 /// The VTK series of the deformed flexible bodies, written from a run's rows into
 /// `DIR/deployment.pvd` and its `.vtu` files.
-struct VtkWriter;
+pub(crate) struct VtkWriter;
 
 struct VtkSink(crate::vtk_series::VtkSeries);
 
@@ -124,7 +124,7 @@ impl Observer for Progress<'_> {
 }
 
 /// `panel_modes.json` and `.csv` (the `eigen --json` contract) and `vtk/modes.pvd`.
-fn write_panel_modes(out: &Path, m: &PanelModes) -> AnyResult<()> {
+pub(crate) fn write_panel_modes(out: &Path, m: &PanelModes) -> AnyResult<()> {
     write_text(
         &out.join("panel_modes.json"),
         &serde_json::to_string_pretty(&m.report)?,
@@ -306,7 +306,17 @@ fn md_selection(c: &Ctx) -> String {
         ));
     }
     md.push_str(&format!("\nThreshold: {:.0}% of the largest force ({:.3e} lbf) or moment ({:.3e} lbf in) peak. Chosen components: {}.\n\nLoad cases (the paper's Table 1 form; 1 = unit, 0 = fixed, free; interfaces not listed are fixed):\n\n| case | interface | X | Y | Z | RX | RY | RZ |\n|---|---|---|---|---|---|---|---|\n", sel.threshold * 100.0, ranking.force_max, ranking.moment_max, sel.chosen.iter().map(|&c| COMPONENTS[c]).collect::<Vec<_>>().join(", ")));
-    for (k, case) in sel.cases.iter().enumerate() {
+    md.push_str(&md_load_cases(&sel.cases));
+    let hinge_determinate = &c.r.convergence.joint_determinate;
+    md.push_str(&format!("\nThe `[[static_mode]]` tables are in `panel_static.body.toml`, the modal file `panel_static.modal`. In the floating frame the rigid-body motions these cases span (a unit at all four nodes is a translation) are removed by the orthonormalisation: {} cases leave {} static modes beside the {} normal ones; the stiffest reaches {:.0} Hz.\n\nThese runs (stages 6 and 7) use `integrator = \"sdirk2\"` with `adaptive = true` (rtol {:e}, atol {:e}, max_step {} s; `[pipeline] static_*`): the static modes are too stiff for the explicit method (about 1e5 steps per simulated second), and the L-stable implicit method damps what its step does not resolve. With them the hinge equations of each panel are no longer redundant in {}: each hinge's reaction in those components is determinate, not only its pair's. The components without a static mode stay indeterminate (NaN in `results.csv`, listed in `summary.json`).\n\n", sel.cases.len(), sb.kept, c.r.normal, sb.max_hz, implicit.rtol, implicit.atol, implicit.max_step, if hinge_determinate.is_empty() { "no component".to_string() } else { hinge_determinate.join(", ") }));
+    md
+}
+
+/// The rows of the Table-1 load-case table (1 = unit, 0 = fixed, free), one per case and
+/// interface.
+pub(crate) fn md_load_cases(cases: &[procedure::LoadCase]) -> String {
+    let mut md = String::new();
+    for (k, case) in cases.iter().enumerate() {
         for (i, (itf, row)) in case.rows.iter().enumerate() {
             let cells: Vec<&str> = row
                 .iter()
@@ -327,8 +337,6 @@ fn md_selection(c: &Ctx) -> String {
             ));
         }
     }
-    let hinge_determinate = &c.r.convergence.joint_determinate;
-    md.push_str(&format!("\nThe `[[static_mode]]` tables are in `panel_static.body.toml`, the modal file `panel_static.modal`. In the floating frame the rigid-body motions these cases span (a unit at all four nodes is a translation) are removed by the orthonormalisation: {} cases leave {} static modes beside the {} normal ones; the stiffest reaches {:.0} Hz.\n\nThese runs (stages 6 and 7) use `integrator = \"sdirk2\"` with `adaptive = true` (rtol {:e}, atol {:e}, max_step {} s; `[pipeline] static_*`): the static modes are too stiff for the explicit method (about 1e5 steps per simulated second), and the L-stable implicit method damps what its step does not resolve. With them the hinge equations of each panel are no longer redundant in {}: each hinge's reaction in those components is determinate, not only its pair's. The components without a static mode stay indeterminate (NaN in `results.csv`, listed in `summary.json`).\n\n", sel.cases.len(), sb.kept, c.r.normal, sb.max_hz, implicit.rtol, implicit.atol, implicit.max_step, if hinge_determinate.is_empty() { "no component".to_string() } else { hinge_determinate.join(", ") }));
     md
 }
 

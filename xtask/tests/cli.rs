@@ -1352,3 +1352,116 @@ fn flexible_pendulum_from_the_fixtures_with_vtk_series() {
     let first = std::fs::read_to_string(vtk.join("step_00000.vtu")).unwrap();
     assert!(first.contains("NumberOfPoints=\"55\"") && first.contains("Name=\"deformation\""));
 }
+
+/// `cargo xtask procedure` on the hinged antenna boom of `fixtures/boom` (the structure
+/// of crates/procedure/tests/boom.rs as a procedure file), checked against facts of the
+/// structure, not of the code: two coaxial revolutes on one rigid body are 2 x 5
+/// equations of rank 5 (5 redundant); the boom, its hub and its hinges are symmetric
+/// about the plane y = 0.2 between the hinges, so the pair's total force along the hinge
+/// line (Y) vanishes and is never chosen, and its resultant acts on that plane, so the
+/// moments of the total about the first hinge (y = 0.1) are 0.1 m times the forces
+/// (RX = 0.1 Z, RZ = 0.1 X); the hub floats free without gravity, so the total linear and
+/// angular momentum stay at their initial zero; one latch fires; a rerun is all cache.
+#[test]
+fn procedure_file_runs_the_hinged_boom_through_the_papers_procedure() {
+    let dir = temp_dir("procedure-boom");
+    let file = root().join("fixtures/boom/boom.procedure.toml");
+    let out = xtask()
+        .args(["procedure", file.to_str().unwrap(), "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(
+        report.contains("5 redundant constraint equations: h1 equation"),
+        "{report}"
+    );
+    let chosen = chosen_components(&report);
+    assert!(!chosen.contains(&"Y".to_string()), "{chosen:?}");
+    assert!(chosen.contains(&"X".to_string()) && chosen.contains(&"Z".to_string()));
+    // The peak row of the pair on the boom: X Y Z RX RY RZ.
+    let line = report
+        .lines()
+        .find(|l| l.starts_with("| h0+h1 | boom |"))
+        .expect("the ranking row");
+    let pk: Vec<f64> = line
+        .split('|')
+        .skip(3)
+        .filter_map(|c| c.trim().parse().ok())
+        .collect();
+    assert_eq!(pk.len(), 6, "{line}");
+    assert!(pk[1] < 1e-6 * pk[0], "Y force by symmetry: {pk:?}");
+    assert!(
+        (pk[3] - 0.1 * pk[2]).abs() < 1e-3 * pk[3],
+        "RX = 0.1 Z: {pk:?}"
+    );
+    assert!(
+        (pk[5] - 0.1 * pk[0]).abs() < 1e-3 * pk[5],
+        "RZ = 0.1 X: {pk:?}"
+    );
+    // The chosen components are the Table-1 cases: two per component (one per hinge).
+    let cases = report
+        .lines()
+        .filter(|l| {
+            let c: Vec<&str> = l.split('|').map(str::trim).collect();
+            c.len() == 10 && c[1].parse::<usize>().is_ok() && c[2].starts_with('R')
+        })
+        .count();
+    assert_eq!(cases, 2 * chosen.len(), "{report}");
+    // Momentum of the free-floating system, from the final flexible run.
+    let csv = std::fs::read_to_string(dir.join("runs/deploy_final/results.csv")).unwrap();
+    let mut lines = csv.lines();
+    let cols: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let col = |n: &str| cols.iter().position(|c| *c == n).unwrap();
+    let norm =
+        |r: &[f64], names: [&str; 3]| names.iter().map(|n| r[col(n)].powi(2)).sum::<f64>().sqrt();
+    let max = |f: &dyn Fn(&[f64]) -> f64| rows.iter().map(|r| f(r)).fold(0.0, f64::max);
+    // The hub's own angular momentum (isotropic inertia 1 kg m^2) and the boom's linear
+    // momentum (5.4 kg) set the scales the totals must cancel to.
+    let hub_h = max(&|r| norm(r, ["hub.wx", "hub.wy", "hub.wz"]));
+    let boom_p = max(&|r| 5.4 * norm(r, ["boom.vx", "boom.vy", "boom.vz"]));
+    let h = max(&|r| norm(r, ["momentum.hx", "momentum.hy", "momentum.hz"]));
+    let p = max(&|r| norm(r, ["momentum.px", "momentum.py", "momentum.pz"]));
+    assert!(hub_h > 0.1 && boom_p > 0.1, "{hub_h} {boom_p}");
+    assert!(h < 1e-3 * hub_h, "angular momentum {h} vs hub {hub_h}");
+    assert!(p < 1e-3 * boom_p, "linear momentum {p} vs boom {boom_p}");
+    let s = summary_of(&dir, "deploy_final");
+    let events = s["events"].as_array().unwrap();
+    assert_eq!(events.len(), 1);
+    assert_eq!(events[0]["joint"], "h0");
+    // A rerun recomputes nothing.
+    let again = xtask()
+        .args(["procedure", file.to_str().unwrap(), "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(again.status.success());
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(report.contains(", 0 recomputed."), "{report}");
+    // An unknown key is an error naming the file and the key.
+    let bad = dir.join("bad.procedure.toml");
+    let text = std::fs::read_to_string(&file)
+        .unwrap()
+        .replace("static_threshold = 0.1", "static_treshold = 0.1");
+    std::fs::write(&bad, text).unwrap();
+    let out = xtask()
+        .args(["procedure", bad.to_str().unwrap(), "--out"])
+        .arg(dir.join("bad"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad.procedure.toml") && err.contains("static_treshold"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

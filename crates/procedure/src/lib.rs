@@ -14,10 +14,12 @@
 //! | 5. final model and runs | [`steps::final_runs`] | [`FinalRuns`] |
 //!
 //! [`steps::run`] composes them into a [`Report`]; rendering it (markdown, plots, VTK) is
-//! the caller's (`cargo xtask pipeline`). Every reduction and simulation goes through a
+//! the caller's (`cargo xtask pipeline`, `cargo xtask procedure`). [`file`] reads the same
+//! values from a procedure file (docs/procedure-file.md). Every reduction and simulation goes through a
 //! [`Workspace`]: one folder with a content-hash cache of reductions and runs.
 
 pub mod cases;
+pub mod file;
 pub mod reactions;
 pub mod run;
 pub mod spec;
@@ -25,6 +27,7 @@ pub mod steps;
 pub mod workspace;
 
 pub use cases::{body_file, table1_cases, LoadCase, COMPONENTS};
+pub use file::{FileScenes, ProcedureFile};
 pub use run::Run;
 pub use spec::{
     Case, Edge, FinalCase, FlexUse, FlexibleModel, Implicit, Interface, Monitor, Procedure,

@@ -3,10 +3,10 @@
 //! TOML. Every constructor fills in the same defaults as the file reader; nothing is
 //! checked until [`Scene::build`].
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scene {
     #[serde(default = "default_units")]
@@ -31,7 +31,7 @@ fn default_units() -> String {
     "SI".into()
 }
 
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SimulationSpec {
     pub end_time: f64,
@@ -68,7 +68,7 @@ fn default_atol() -> f64 {
     1e-10
 }
 
-#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct EffectsSpec {
     pub gravity: Option<[f64; 3]>,
@@ -79,7 +79,7 @@ pub struct EffectsSpec {
 }
 
 /// `modes = "all"` or a list of 1-based mode numbers.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(untagged)]
 pub enum ModesSpec {
     Named(String),
@@ -87,14 +87,14 @@ pub enum ModesSpec {
 }
 
 /// One damping ratio for every mode or one per active mode.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(untagged)]
 pub enum RatioSpec {
     One(f64),
     List(Vec<f64>),
 }
 
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct BodySpec {
     pub name: String,
@@ -121,7 +121,7 @@ fn default_kind() -> String {
     "rigid".into()
 }
 
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct JointSpec {
     pub name: String,
@@ -145,7 +145,7 @@ fn default_axis() -> [f64; 3] {
     [0.0, 0.0, 1.0]
 }
 
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ForceSpec {
     pub kind: String,
@@ -176,7 +176,7 @@ pub struct ForceSpec {
     pub length: Option<f64>,
 }
 
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct LatchSpec {
     pub joint: String,
