@@ -1,6 +1,7 @@
 //! `cargo xtask`: the flexmb command line. Every command writes its outputs atomically;
 //! with `--json` stdout carries one JSON object and nothing else (logs go to stderr).
 
+mod analytic;
 mod bench;
 mod bench_flex;
 mod bench_kernels;

@@ -59,7 +59,7 @@ fn mesh(dir: &Path, quick: bool) -> AnyResult<String> {
     let (e, nu, rho, h) = (7.0e10f64, 0.3f64, 2700.0f64, 0.01f64);
     let d = e * h.powi(3) / (12.0 * (1.0 - nu * nu));
     let s = 5.0 / 6.0 * e / (2.0 * (1.0 + nu)) * h;
-    let exact = fem::analytic::navier_mindlin(
+    let exact = crate::analytic::navier_mindlin(
         1.0,
         1.0,
         [d, nu * d, d, (1.0 - nu) / 2.0 * d],

@@ -42,7 +42,6 @@
 //!   plate above against Kirchhoff theory, for a mesh given on the command line.
 
 pub mod analysis;
-pub mod analytic;
 pub mod assembly;
 pub mod eigen;
 pub mod element;
