@@ -2,11 +2,12 @@
 //! velocities v (per body: `r_dot` in W, `w_B`),
 //!
 //! ```text
-//! [ M  Phi_q^T ] [ v_dot  ]   [ Q                                  ]
+//! [ M  Phi_q^T ] [ v_dot  ]   [ tau                                ]
 //! [ Phi_q   0  ] [ lambda ] = [ gamma - 2 alpha Phi_dot - beta^2 Phi ]
 //! ```
 //!
-//! with `M = diag(m I, J_B)` for a rigid body and Q the applied forces plus the
+//! with `M = diag(m I, J_B)` for a rigid body and `tau` (the paper's Q; `Workspace::tau`)
+//! the applied forces plus the
 //! gyroscopic torque `-w_B x J_B w_B`; a flexible body adds its modal rates and brings
 //! its own dense `M(eta)` block and quadratic-velocity forces ([`crate::flexible`]).
 //! M is block diagonal by body, so the system is solved through the Schur
@@ -67,13 +68,13 @@ pub fn derivative(
         dy[e..e + n].copy_from_slice(&y[ed..ed + n]);
     }
     // Applied forces (only the effects in the model) and gyroscopic torques.
-    ws.q.iter_mut().for_each(|v| *v = 0.0);
+    ws.tau.iter_mut().for_each(|v| *v = 0.0);
     let mut power_dissipated = 0.0;
     if let Some(g) = model.gravity {
         let t0 = ws.timing.then(std::time::Instant::now);
         for (b, body) in model.bodies.iter().enumerate() {
             for k in 0..3 {
-                ws.q[6 * b + k] += body.mass * g[k];
+                ws.tau[6 * b + k] += body.mass * g[k];
             }
             if let Some(f) = body.flex {
                 let fb = &model.flexible[f];
@@ -86,10 +87,10 @@ pub fn derivative(
                     eta,
                     &(a.transpose() * g),
                     &mut q_w,
-                    &mut ws.q[c0..c0 + fb.modes()],
+                    &mut ws.tau[c0..c0 + fb.modes()],
                 );
                 for k in 0..3 {
-                    ws.q[6 * b + 3 + k] += q_w[k];
+                    ws.tau[6 * b + 3 + k] += q_w[k];
                 }
             }
         }
@@ -112,7 +113,7 @@ pub fn derivative(
         let w = Vector3::new(y[l.w(b)], y[l.w(b) + 1], y[l.w(b) + 2]);
         let gyro = -w.cross(&(body.inertia_b * w));
         for k in 0..3 {
-            ws.q[6 * b + 3 + k] += gyro[k];
+            ws.tau[6 * b + 3 + k] += gyro[k];
         }
     }
     if !model.flexible.is_empty() {
@@ -193,7 +194,7 @@ fn solve_accelerations(
                 let (rigid, modal) = model.body_dofs(b);
                 for range in [rigid, modal] {
                     phidot += dot(&pr[range.clone()], &v[range.clone()]);
-                    pq += dot(&xr[range.clone()], &ws.q[range]);
+                    pq += dot(&xr[range.clone()], &ws.tau[range]);
                 }
             }
             // The Schur complement is symmetric: the lower triangle, mirrored.
@@ -369,7 +370,7 @@ fn accelerations_from_multipliers(model: &Model, st: &State, dy: &mut [f64], ws:
             let a = fw.rotation;
             let (rigid, modal) = model.body_dofs(b);
             for (i, d) in rigid.chain(modal).enumerate() {
-                let mut s = ws.q[d];
+                let mut s = ws.tau[d];
                 for &row in &st.active[..m] {
                     s -= ws.phi_q[(row, d)] * ws.lambda[row];
                 }
@@ -389,7 +390,7 @@ fn accelerations_from_multipliers(model: &Model, st: &State, dy: &mut [f64], ws:
         }
         let mut f = [0.0; 6];
         for k in 0..6 {
-            let mut s = ws.q[6 * b + k];
+            let mut s = ws.tau[6 * b + k];
             for &row in &st.active[..m] {
                 s -= ws.phi_q[(row, 6 * b + k)] * ws.lambda[row];
             }
@@ -483,7 +484,7 @@ pub fn update_flexible_mass(model: &Model, y: &[f64], ws: &mut Workspace) -> boo
     ok
 }
 
-/// The flexible bodies' quadratic-velocity, elastic and damping forces into `ws.q`, and
+/// The flexible bodies' quadratic-velocity, elastic and damping forces into `ws.tau`, and
 /// their factored mass matrices; returns the modal damping power, `None` if a mass
 /// matrix is not positive definite.
 fn flexible_terms(model: &Model, y: &[f64], ws: &mut Workspace) -> Option<f64> {
@@ -497,7 +498,7 @@ fn flexible_terms(model: &Model, y: &[f64], ws: &mut Workspace) -> Option<f64> {
         let w = Vector3::new(y[l.w(b)], y[l.w(b) + 1], y[l.w(b) + 2]);
         let (mut q_r, mut q_w) = (Vector3::zeros(), Vector3::zeros());
         let c0 = 6 * nb + fb.eta0;
-        let q_eta = &mut ws.q[c0..c0 + fb.modes()];
+        let q_eta = &mut ws.tau[c0..c0 + fb.modes()];
         let fw = &mut ws.flex[fi];
         fw.prepare(fb, eta, Some(eta_dot));
         fw.rotation = a;
@@ -520,8 +521,8 @@ fn flexible_terms(model: &Model, y: &[f64], ws: &mut Workspace) -> Option<f64> {
         }
         let q_r = a * q_r;
         for k in 0..3 {
-            ws.q[6 * b + k] += q_r[k];
-            ws.q[6 * b + 3 + k] += q_w[k];
+            ws.tau[6 * b + k] += q_r[k];
+            ws.tau[6 * b + 3 + k] += q_w[k];
         }
         if !ws.flex[fi].factor(fb, eta) {
             return None;

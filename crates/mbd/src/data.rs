@@ -115,8 +115,9 @@ pub struct Workspace {
     pub gamma: Vec<f64>,
     /// Phi_q, rows x 6 nb.
     pub phi_q: Mat<f64>,
-    /// Generalised applied force, 6 nb.
-    pub q: Vec<f64>,
+    /// Generalised applied force `tau` (the paper's Q of A9; `q` is the coordinates
+    /// there): per body the force in W and the torque in B, then every modal force.
+    pub tau: Vec<f64>,
     /// M^-1 Phi_q^T on the active rows.
     pub minv_phit: Mat<f64>,
     /// The active rows of `phi_q` as columns (n x rows), on their bodies' DOFs.
@@ -176,7 +177,7 @@ impl Workspace {
             phi_t: vec![0.0; rows],
             gamma: vec![0.0; rows],
             phi_q: Mat::zeros(rows, n),
-            q: vec![0.0; n],
+            tau: vec![0.0; n],
             minv_phit: Mat::zeros(n, rows),
             phi_rows: Mat::zeros(n, rows),
             schur: Mat::zeros(rows, rows),

@@ -1,4 +1,4 @@
-//! Force elements. Each adds its generalised force to `ws.q` (per body: force in W at the
+//! Force elements. Each adds its generalised force to `ws.tau` (per body: force in W at the
 //! body origin, which is the centre of mass of a rigid body and the FE origin of a
 //! flexible one, torque in B; modal forces of a flexible body) and returns the power its
 //! dampers dissipate.
@@ -17,8 +17,8 @@ fn add_point_force(model: &Model, ws: &mut Workspace, y: &[f64], m: &Marker, f_w
         dp: *f_w,
         ..Default::default()
     };
-    let q = &mut ws.q;
-    for_each_dof(model, m, &frame, &g, 1.0, |c, v| q[c] += v);
+    let tau = &mut ws.tau;
+    for_each_dof(model, m, &frame, &g, 1.0, |c, v| tau[c] += v);
 }
 
 /// Length, rate and unit vector of the line from marker point 1 to point 2.
@@ -121,9 +121,9 @@ fn axis_torque(
     f: &[crate::joint::MarkerFrame; 2],
     torque: f64,
 ) {
-    let q = &mut ws.q;
-    for_each_dof(model, &j.m1, &f[0], &row.g1, torque, |c, v| q[c] += v);
-    for_each_dof(model, &j.m2, &f[1], &row.g2, torque, |c, v| q[c] += v);
+    let tau = &mut ws.tau;
+    for_each_dof(model, &j.m1, &f[0], &row.g1, torque, |c, v| tau[c] += v);
+    for_each_dof(model, &j.m2, &f[1], &row.g2, torque, |c, v| tau[c] += v);
 }
 
 /// Torques of spring latches that have locked; returns their damping power.
