@@ -29,15 +29,17 @@ pub enum BodyRef {
     Body(usize),
 }
 
-/// A point and frame on a body: `s_b` from the body origin, `frame_b` columns x, y, z
+/// A point and frame on a body: `s0_b` from the body origin, `frame_b` columns x, y, z
 /// of the joint frame J in body axes (`R_BJ`), both in the undeformed body. On a
 /// flexible body a marker at an interface (`interface = Some(k)`, the k-th interface of
 /// the body's [`crate::flexible::FlexibleBody`]) moves with the interface node:
-/// `s = s_b + Phi_t eta`, axes `f = f_b + (Phi_r eta) x f_b` (DESIGN.md 5).
+/// `s_b = s0_b + Phi_t eta` (the deformed point, `MarkerFrame::s_b`), axes
+/// `f = f_b + (Phi_r eta) x f_b` (docs/theory.md section 7).
 #[derive(Clone, Copy, Debug)]
 pub struct Marker {
     pub body: BodyRef,
-    pub s_b: Vector3<f64>,
+    /// The undeformed point (the `0` tells it from the deformed `MarkerFrame::s_b`).
+    pub s0_b: Vector3<f64>,
     pub frame_b: Matrix3<f64>,
     pub interface: Option<usize>,
 }

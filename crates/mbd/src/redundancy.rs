@@ -31,7 +31,7 @@ fn rank_scale(model: &Model) -> Vec<f64> {
     for j in &model.joints {
         for m in [&j.m1, &j.m2] {
             if let BodyRef::Body(b) = m.body {
-                lever[b] = lever[b].max(m.s_b.norm());
+                lever[b] = lever[b].max(m.s0_b.norm());
             }
         }
     }

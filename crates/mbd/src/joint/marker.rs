@@ -27,6 +27,7 @@ use nalgebra::{Matrix3, Vector3};
 #[derive(Clone, Copy, Debug)]
 pub struct MarkerFrame {
     pub a: Matrix3<f64>,
+    /// The point now, body axes: `s0_b + Phi_t eta` on a flexible interface.
     pub s_b: Vector3<f64>,
     pub axes_b: [Vector3<f64>; 3],
 }
@@ -45,7 +46,7 @@ pub fn marker_state(
         m.frame_b.column(1).into_owned(),
         m.frame_b.column(2).into_owned(),
     ];
-    let (mut s, mut sd) = (m.s_b, Vector3::zeros());
+    let (mut s, mut sd) = (m.s0_b, Vector3::zeros());
     let (mut f, mut fd) = (f0, [Vector3::zeros(); 3]);
     if let (Some(k), BodyRef::Body(b)) = (m.interface, m.body) {
         let fb = &model.flexible[model.bodies[b]

@@ -39,7 +39,7 @@ impl Builder<'_> {
         match b {
             BodyRef::Ground => Marker {
                 body: b,
-                s_b: p_w,
+                s0_b: p_w,
                 frame_b: frame_w,
                 interface: None,
             },
@@ -47,7 +47,7 @@ impl Builder<'_> {
                 let a = rotation(&self.init.p[i]);
                 Marker {
                     body: b,
-                    s_b: a.transpose() * (p_w - self.init.r[i]),
+                    s0_b: a.transpose() * (p_w - self.init.r[i]),
                     frame_b: a.transpose() * frame_w,
                     interface: None,
                 }
@@ -90,7 +90,7 @@ impl Builder<'_> {
             }
             let m = Marker {
                 body: b,
-                s_b: s0,
+                s0_b: s0,
                 frame_b: a.transpose() * frame_w,
                 interface: Some(k),
             };
