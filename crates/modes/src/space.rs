@@ -59,187 +59,12 @@ impl BodySpace {
         context: &str,
     ) -> Result<Self> {
         let dofs: &DofMap = &sys.dofs;
-        let nf = dofs.free;
-        // Resolve interfaces.
-        let mut dependent = vec![usize::MAX; nf]; // model free DOF -> spider index
-        let mut resolved = Vec::new();
-        let mut spiders = Vec::new(); // interfaces with a new node (rigid or average)
-        let mut averages: Vec<(usize, AverageSpider)> = Vec::new();
-        let mut avg_dep: Vec<Option<(usize, usize)>> = vec![None; nf];
-        for (k, s) in specs.iter().enumerate() {
-            let c = format!("{context}: interface[{k}] \"{}\"", s.name);
-            let nodes = model.mesh.node_set(&s.nodes, &c)?.to_vec();
-            if nodes.is_empty() {
-                return Err(ModesError::input(
-                    c,
-                    format!("node set \"{}\" is empty", s.nodes),
-                ));
-            }
-            if nodes.len() == 1 && s.spider != Some(Spider::Average) {
-                let n = nodes[0];
-                let d = [0, 1, 2, 3, 4, 5].map(|q| dofs.equation[6 * n + q]);
-                resolved.push(ResolvedInterface {
-                    name: s.name.clone(),
-                    position: model.mesh.nodes[n],
-                    node: Some(n),
-                    spider: None,
-                    members: nodes,
-                    dofs: d,
-                });
-                continue;
-            }
-            match s.spider {
-                None => {
-                    return Err(ModesError::input(
-                        c,
-                        format!(
-                            "node set \"{}\" has {} nodes: give spider = \"rigid\" or \"average\"",
-                            s.nodes,
-                            nodes.len()
-                        ),
-                    ))
-                }
-                Some(Spider::Average) => {
-                    let avg = average_spider(model, dofs, &nodes, &c)?;
-                    for (k, &e) in avg.dependent.iter().enumerate() {
-                        if dependent[e] != usize::MAX || avg_dep[e].is_some() {
-                            return Err(ModesError::input(
-                                c.clone(),
-                                "a member node belongs to two spiders",
-                            ));
-                        }
-                        avg_dep[e] = Some((averages.len(), k));
-                    }
-                    spiders.push(resolved.len());
-                    resolved.push(ResolvedInterface {
-                        name: s.name.clone(),
-                        position: avg.centroid,
-                        node: None,
-                        spider: Some(Spider::Average),
-                        members: nodes,
-                        dofs: [None; 6],
-                    });
-                    averages.push((resolved.len() - 1, avg));
-                    continue;
-                }
-                Some(Spider::Rigid) => {}
-            }
-            let mut centroid = [0.0; 3];
-            for &n in &nodes {
-                for q in 0..3 {
-                    centroid[q] += model.mesh.nodes[n][q] / nodes.len() as f64;
-                }
-            }
-            for &n in &nodes {
-                for q in 0..6 {
-                    match dofs.equation[6 * n + q] {
-                        None => {
-                            return Err(ModesError::input(
-                                c.clone(),
-                                format!("member node {n} has DOF {} held by the model's [[fix]]; a rigid spider needs free member nodes", q + 1),
-                            ))
-                        }
-                        Some(e) => {
-                            if dependent[e] != usize::MAX || avg_dep[e].is_some() {
-                                return Err(ModesError::input(c.clone(), format!("member node {n} belongs to two spiders")));
-                            }
-                            dependent[e] = resolved.len();
-                        }
-                    }
-                }
-            }
-            spiders.push(resolved.len());
-            resolved.push(ResolvedInterface {
-                name: s.name.clone(),
-                position: centroid,
-                node: None,
-                spider: Some(Spider::Rigid),
-                members: nodes,
-                dofs: [None; 6],
-            });
-        }
-        // Number the space: independent model DOFs, then the spiders' interface nodes.
-        let mut index = vec![usize::MAX; nf];
-        let mut n = 0;
-        for e in 0..nf {
-            if dependent[e] == usize::MAX && avg_dep[e].is_none() {
-                index[e] = n;
-                n += 1;
-            }
-        }
-        // Single-node interfaces were resolved to model equations; the space renumbers
-        // them once spider members are gone.
-        for itf in resolved.iter_mut().filter(|i| i.spider.is_none()) {
-            for d in itf.dofs.iter_mut().flatten() {
-                if index[*d] == usize::MAX {
-                    return Err(ModesError::input(
-                        format!("{context}: interface \"{}\"", itf.name),
-                        "its node is also a member of a spider; give it its own node",
-                    ));
-                }
-                *d = index[*d];
-            }
-        }
-        for &r in &spiders {
-            resolved[r].dofs = [0, 1, 2, 3, 4, 5].map(|q| Some(n + q));
-            n += 6;
-        }
-        // Model node of each free DOF, to find r_j.
-        let mut node_of = vec![(0usize, 0usize); nf];
-        for (g, e) in dofs.equation.iter().enumerate() {
-            if let Some(e) = e {
-                node_of[*e] = (g / 6, g % 6);
-            }
-        }
-        let mut sites = vec![([0.0; 3], 0usize); n];
-        for e in 0..nf {
-            if index[e] != usize::MAX {
-                let (node, q) = node_of[e];
-                sites[index[e]] = (model.mesh.nodes[node], q);
-            }
-        }
-        for &r in &spiders {
-            for q in 0..6 {
-                sites[resolved[r].dofs[q].unwrap()] = (resolved[r].position, q);
-            }
-        }
-        let mut t_rows: Vec<Vec<(usize, f64)>> = Vec::with_capacity(nf);
-        for e in 0..nf {
-            if let Some((a, k)) = avg_dep[e] {
-                // u_d = Gd^-1 (u_ref - G_o u_o): the reference node and the other members.
-                let (r, avg) = &averages[a];
-                let m0 = resolved[*r].dofs[0].unwrap();
-                let mut row: Vec<(usize, f64)> =
-                    (0..6).map(|j| (m0 + j, avg.gd_inv[k][j])).collect();
-                for (o, col) in &avg.others {
-                    row.push((index[*o], col[k]));
-                }
-                t_rows.push(row.into_iter().filter(|&(_, v)| v != 0.0).collect());
-                continue;
-            }
-            if dependent[e] == usize::MAX {
-                t_rows.push(vec![(index[e], 1.0)]);
-                continue;
-            }
-            let itf = &resolved[dependent[e]];
-            let m0 = itf.dofs[0].unwrap();
-            let (node, q) = node_of[e];
-            let x = model.mesh.nodes[node];
-            let r = [
-                x[0] - itf.position[0],
-                x[1] - itf.position[1],
-                x[2] - itf.position[2],
-            ];
-            // u_j = u_m + theta_m x r; theta_j = theta_m.
-            let row = match q {
-                0 => vec![(m0, 1.0), (m0 + 4, r[2]), (m0 + 5, -r[1])],
-                1 => vec![(m0 + 1, 1.0), (m0 + 5, r[0]), (m0 + 3, -r[2])],
-                2 => vec![(m0 + 2, 1.0), (m0 + 3, r[1]), (m0 + 4, -r[0])],
-                _ => vec![(m0 + q, 1.0)],
-            };
-            t_rows.push(row.into_iter().filter(|&(_, v)| v != 0.0).collect());
-        }
-        let (k, m) = if spiders.is_empty() && averages.is_empty() {
+        let mut r = Resolution::new(model, dofs, specs, context)?;
+        let (index, n) = r.number(context)?;
+        let node_of = node_of(dofs);
+        let sites = r.sites(model, &index, &node_of, n);
+        let t_rows = r.t_rows(model, &index, &node_of);
+        let (k, m) = if r.spiders.is_empty() && r.averages.is_empty() {
             (sys.k.clone(), sys.m.clone()) // T = I
         } else {
             (
@@ -247,35 +72,13 @@ impl BodySpace {
                 transform(&sys.m, &t_rows, n)?,
             )
         };
-        let mut b = Vec::new();
-        for itf in &resolved {
-            for d in itf.dofs.iter().flatten() {
-                b.push(*d);
-            }
-        }
-        let mut part = vec![Ok(usize::MAX); n];
-        for (kb, &d) in b.iter().enumerate() {
-            if part[d] != Ok(usize::MAX) {
-                return Err(ModesError::input(
-                    context,
-                    "two interfaces share a node; give each interface its own node",
-                ));
-            }
-            part[d] = Err(kb);
-        }
-        let mut i = Vec::with_capacity(n - b.len());
-        for d in 0..n {
-            if part[d] == Ok(usize::MAX) {
-                part[d] = Ok(i.len());
-                i.push(d);
-            }
-        }
+        let (b, i, part) = partition(&r.interfaces, n, context)?;
         Ok(Self {
             n,
             t_rows,
             k,
             m,
-            interfaces: resolved,
+            interfaces: r.interfaces,
             b,
             i,
             part,
@@ -340,6 +143,291 @@ impl BodySpace {
         let keep: Vec<Option<usize>> = self.part.iter().map(|p| p.ok()).collect();
         Ok((fem::assembly::restrict(a, &keep, ni), ib, bb))
     }
+}
+
+/// The interfaces resolved on the model's free DOFs, and which DOFs spiders make
+/// dependent.
+struct Resolution {
+    interfaces: Vec<ResolvedInterface>,
+    /// Model free DOF -> the rigid spider it is a member of (`usize::MAX`: none).
+    dependent: Vec<usize>,
+    /// Interfaces with a new node (rigid or average spiders).
+    spiders: Vec<usize>,
+    averages: Vec<(usize, AverageSpider)>,
+    /// Model free DOF -> (average spider, its row) for the DOFs an average spider fixes.
+    avg_dep: Vec<Option<(usize, usize)>>,
+}
+
+impl Resolution {
+    /// Resolves every interface: a single node, a rigid spider (RBE2-like) or an
+    /// averaging spider (RBE3-like).
+    fn new(model: &Model, dofs: &DofMap, specs: &[InterfaceSpec], context: &str) -> Result<Self> {
+        let nf = dofs.free;
+        let mut r = Self {
+            interfaces: Vec::new(),
+            dependent: vec![usize::MAX; nf],
+            spiders: Vec::new(),
+            averages: Vec::new(),
+            avg_dep: vec![None; nf],
+        };
+        for (k, s) in specs.iter().enumerate() {
+            let c = format!("{context}: interface[{k}] \"{}\"", s.name);
+            let nodes = model.mesh.node_set(&s.nodes, &c)?.to_vec();
+            if nodes.is_empty() {
+                return Err(ModesError::input(
+                    c,
+                    format!("node set \"{}\" is empty", s.nodes),
+                ));
+            }
+            if nodes.len() == 1 && s.spider != Some(Spider::Average) {
+                let n = nodes[0];
+                r.interfaces.push(ResolvedInterface {
+                    name: s.name.clone(),
+                    position: model.mesh.nodes[n],
+                    node: Some(n),
+                    spider: None,
+                    members: nodes,
+                    dofs: [0, 1, 2, 3, 4, 5].map(|q| dofs.equation[6 * n + q]),
+                });
+                continue;
+            }
+            match s.spider {
+                None => {
+                    return Err(ModesError::input(
+                        c,
+                        format!(
+                            "node set \"{}\" has {} nodes: give spider = \"rigid\" or \"average\"",
+                            s.nodes,
+                            nodes.len()
+                        ),
+                    ))
+                }
+                Some(Spider::Average) => r.add_average(model, dofs, &s.name, nodes, &c)?,
+                Some(Spider::Rigid) => r.add_rigid(model, dofs, &s.name, nodes, &c)?,
+            }
+        }
+        Ok(r)
+    }
+
+    fn taken(&self, e: usize) -> bool {
+        self.dependent[e] != usize::MAX || self.avg_dep[e].is_some()
+    }
+
+    fn add_average(
+        &mut self,
+        model: &Model,
+        dofs: &DofMap,
+        name: &str,
+        nodes: Vec<usize>,
+        c: &str,
+    ) -> Result<()> {
+        let avg = average_spider(model, dofs, &nodes, c)?;
+        for (k, &e) in avg.dependent.iter().enumerate() {
+            if self.taken(e) {
+                return Err(ModesError::input(c, "a member node belongs to two spiders"));
+            }
+            self.avg_dep[e] = Some((self.averages.len(), k));
+        }
+        self.spiders.push(self.interfaces.len());
+        self.interfaces.push(ResolvedInterface {
+            name: name.to_string(),
+            position: avg.centroid,
+            node: None,
+            spider: Some(Spider::Average),
+            members: nodes,
+            dofs: [None; 6],
+        });
+        self.averages.push((self.interfaces.len() - 1, avg));
+        Ok(())
+    }
+
+    fn add_rigid(
+        &mut self,
+        model: &Model,
+        dofs: &DofMap,
+        name: &str,
+        nodes: Vec<usize>,
+        c: &str,
+    ) -> Result<()> {
+        let mut centroid = [0.0; 3];
+        for &n in &nodes {
+            for q in 0..3 {
+                centroid[q] += model.mesh.nodes[n][q] / nodes.len() as f64;
+            }
+        }
+        for &n in &nodes {
+            for q in 0..6 {
+                let Some(e) = dofs.equation[6 * n + q] else {
+                    return Err(ModesError::input(
+                        c,
+                        format!("member node {n} has DOF {} held by the model's [[fix]]; a rigid spider needs free member nodes", q + 1),
+                    ));
+                };
+                if self.taken(e) {
+                    return Err(ModesError::input(
+                        c,
+                        format!("member node {n} belongs to two spiders"),
+                    ));
+                }
+                self.dependent[e] = self.interfaces.len();
+            }
+        }
+        self.spiders.push(self.interfaces.len());
+        self.interfaces.push(ResolvedInterface {
+            name: name.to_string(),
+            position: centroid,
+            node: None,
+            spider: Some(Spider::Rigid),
+            members: nodes,
+            dofs: [None; 6],
+        });
+        Ok(())
+    }
+
+    /// Numbers the space: the independent model DOFs, then six DOFs per spider node;
+    /// single-node interfaces, resolved to model equations, are renumbered. Returns the
+    /// model-DOF -> space-DOF index (`usize::MAX`: dependent) and the space size.
+    fn number(&mut self, context: &str) -> Result<(Vec<usize>, usize)> {
+        let nf = self.dependent.len();
+        let mut index = vec![usize::MAX; nf];
+        let mut n = 0;
+        for e in 0..nf {
+            if !self.taken(e) {
+                index[e] = n;
+                n += 1;
+            }
+        }
+        for itf in self.interfaces.iter_mut().filter(|i| i.spider.is_none()) {
+            for d in itf.dofs.iter_mut().flatten() {
+                if index[*d] == usize::MAX {
+                    return Err(ModesError::input(
+                        format!("{context}: interface \"{}\"", itf.name),
+                        "its node is also a member of a spider; give it its own node",
+                    ));
+                }
+                *d = index[*d];
+            }
+        }
+        for &r in &self.spiders {
+            self.interfaces[r].dofs = [0, 1, 2, 3, 4, 5].map(|q| Some(n + q));
+            n += 6;
+        }
+        Ok((index, n))
+    }
+
+    /// For each space DOF: the point it moves (model coordinates) and its component.
+    fn sites(
+        &self,
+        model: &Model,
+        index: &[usize],
+        node_of: &[(usize, usize)],
+        n: usize,
+    ) -> Vec<([f64; 3], usize)> {
+        let mut sites = vec![([0.0; 3], 0usize); n];
+        for (e, &d) in index.iter().enumerate() {
+            if d != usize::MAX {
+                let (node, q) = node_of[e];
+                sites[d] = (model.mesh.nodes[node], q);
+            }
+        }
+        for &r in &self.spiders {
+            for q in 0..6 {
+                sites[self.interfaces[r].dofs[q].unwrap()] = (self.interfaces[r].position, q);
+            }
+        }
+        sites
+    }
+
+    /// Every model free DOF in space DOFs (`u_model = T u_space`): itself, a rigid
+    /// spider member `u_j = u_m + theta_m x r_j`, `theta_j = theta_m`, or an averaging
+    /// spider's dependent DOF `u_d = Gd^-1 (u_ref - G_o u_o)`.
+    fn t_rows(
+        &self,
+        model: &Model,
+        index: &[usize],
+        node_of: &[(usize, usize)],
+    ) -> Vec<Vec<(usize, f64)>> {
+        (0..index.len())
+            .map(|e| {
+                let row = if let Some((a, k)) = self.avg_dep[e] {
+                    let (r, avg) = &self.averages[a];
+                    let m0 = self.interfaces[*r].dofs[0].unwrap();
+                    let mut row: Vec<(usize, f64)> =
+                        (0..6).map(|j| (m0 + j, avg.gd_inv[k][j])).collect();
+                    for (o, col) in &avg.others {
+                        row.push((index[*o], col[k]));
+                    }
+                    row
+                } else if self.dependent[e] == usize::MAX {
+                    vec![(index[e], 1.0)]
+                } else {
+                    let itf = &self.interfaces[self.dependent[e]];
+                    let m0 = itf.dofs[0].unwrap();
+                    let (node, q) = node_of[e];
+                    let x = model.mesh.nodes[node];
+                    let r = [
+                        x[0] - itf.position[0],
+                        x[1] - itf.position[1],
+                        x[2] - itf.position[2],
+                    ];
+                    match q {
+                        0 => vec![(m0, 1.0), (m0 + 4, r[2]), (m0 + 5, -r[1])],
+                        1 => vec![(m0 + 1, 1.0), (m0 + 5, r[0]), (m0 + 3, -r[2])],
+                        2 => vec![(m0 + 2, 1.0), (m0 + 3, r[1]), (m0 + 4, -r[0])],
+                        _ => vec![(m0 + q, 1.0)],
+                    }
+                };
+                row.into_iter().filter(|&(_, v)| v != 0.0).collect()
+            })
+            .collect()
+    }
+}
+
+/// Model node and component of each free DOF.
+fn node_of(dofs: &DofMap) -> Vec<(usize, usize)> {
+    let mut node_of = vec![(0usize, 0usize); dofs.free];
+    for (g, e) in dofs.equation.iter().enumerate() {
+        if let Some(e) = e {
+            node_of[*e] = (g / 6, g % 6);
+        }
+    }
+    node_of
+}
+
+/// The interface DOFs B (in interface order) and the interior DOFs I, with each space
+/// DOF's place: `Ok(index in I)` or `Err(index in B)`.
+#[allow(clippy::type_complexity)]
+fn partition(
+    interfaces: &[ResolvedInterface],
+    n: usize,
+    context: &str,
+) -> Result<(
+    Vec<usize>,
+    Vec<usize>,
+    Vec<std::result::Result<usize, usize>>,
+)> {
+    let b: Vec<usize> = interfaces
+        .iter()
+        .flat_map(|itf| itf.dofs.iter().flatten().copied())
+        .collect();
+    let mut part = vec![Ok(usize::MAX); n];
+    for (kb, &d) in b.iter().enumerate() {
+        if part[d] != Ok(usize::MAX) {
+            return Err(ModesError::input(
+                context,
+                "two interfaces share a node; give each interface its own node",
+            ));
+        }
+        part[d] = Err(kb);
+    }
+    let mut i = Vec::with_capacity(n - b.len());
+    for d in 0..n {
+        if part[d] == Ok(usize::MAX) {
+            part[d] = Ok(i.len());
+            i.push(d);
+        }
+    }
+    Ok((b, i, part))
 }
 
 /// `T^T A T` by expanding triplets; duplicates are summed.
