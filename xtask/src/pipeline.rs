@@ -20,7 +20,8 @@ use crate::plot::{lines, loglog, Series};
 use crate::satellite::{self, Config, COMPONENTS};
 use crate::util::{write_text, AnyResult};
 use clap::Args;
-use fem::io::vtk;
+use flexmb_cli::procedure_cmd::{md_load_cases, write_panel_modes};
+use flexmb_cli::vtk_series::VtkWriter;
 use indicatif::{ProgressBar, ProgressStyle};
 use procedure::reactions::{component, joint_on_body, peak};
 use procedure::steps::{Observer, PanelModes, Report, STAGES};
@@ -70,40 +71,6 @@ pub(crate) fn pair_on_panel(run: &Run, wing: &str, fold: usize) -> Vec<[f64; 6]>
     joint_on_body(run, &g, &format!("panel{fold}_{wing}"))
 }
 
-/// The VTK series of the deformed flexible bodies, written from a run's rows into
-/// `DIR/deployment.pvd` and its `.vtu` files.
-pub(crate) struct VtkWriter;
-
-struct VtkSink(crate::vtk_series::VtkSeries);
-
-impl procedure::RowWriter for VtkWriter {
-    fn outputs(&self, dir: &Path) -> Vec<PathBuf> {
-        vec![dir.join("deployment.pvd")]
-    }
-    fn open(
-        &self,
-        model: &mbd::model::Model,
-        cols: &[String],
-        dir: &Path,
-    ) -> procedure::Result<Option<Box<dyn procedure::RowSink>>> {
-        if model.flexible.is_empty() {
-            return Ok(None);
-        }
-        let s = crate::vtk_series::VtkSeries::new(model, cols, dir).map_err(|e| e.to_string())?;
-        Ok(Some(Box::new(VtkSink(s))))
-    }
-}
-
-impl procedure::RowSink for VtkSink {
-    fn row(&mut self, model: &mbd::model::Model, row: &[f64]) -> procedure::Result<()> {
-        Ok(self.0.write_row(model, row).map_err(|e| e.to_string())?)
-    }
-    fn finish(&mut self) -> procedure::Result<()> {
-        self.0.finish().map_err(|e| e.to_string())?;
-        Ok(())
-    }
-}
-
 /// The progress bar, and the FE modes written as soon as they are known.
 struct Progress<'a> {
     bar: ProgressBar,
@@ -121,35 +88,6 @@ impl Observer for Progress<'_> {
         write_panel_modes(self.out, m).map_err(|e| e.to_string())?;
         Ok(())
     }
-}
-
-/// `panel_modes.json` and `.csv` (the `eigen --json` contract) and `vtk/modes.pvd`.
-pub(crate) fn write_panel_modes(out: &Path, m: &PanelModes) -> AnyResult<()> {
-    write_text(
-        &out.join("panel_modes.json"),
-        &serde_json::to_string_pretty(&m.report)?,
-    )?;
-    write_text(&out.join("panel_modes.csv"), &m.report.to_csv())?;
-    let r = &m.analysis;
-    let mut entries = Vec::new();
-    for c in 0..r.solution.vectors.ncols().min(10) {
-        let col: Vec<f64> = (0..r.solution.vectors.nrows())
-            .map(|i| r.solution.vectors[(i, c)])
-            .collect();
-        let full = r.system.dofs.expand(&col);
-        let name = format!("mode_{:03}.vtu", c + 1);
-        vtk::write_vtu(
-            &out.join("vtk").join(&name),
-            &m.model.mesh,
-            &[vtk::NodalField {
-                name: "mode".into(),
-                values: &full,
-            }],
-        )?;
-        entries.push(((c + 1) as f64, name));
-    }
-    vtk::write_pvd(&out.join("vtk/modes.pvd"), &entries)?;
-    Ok(())
 }
 
 pub fn run(a: PipelineArgs) -> AnyResult<()> {
@@ -309,34 +247,6 @@ fn md_selection(c: &Ctx) -> String {
     md.push_str(&md_load_cases(&sel.cases));
     let hinge_determinate = &c.r.convergence.joint_determinate;
     md.push_str(&format!("\nThe `[[static_mode]]` tables are in `panel_static.body.toml`, the modal file `panel_static.modal`. In the floating frame the rigid-body motions these cases span (a unit at all four nodes is a translation) are removed by the orthonormalisation: {} cases leave {} static modes beside the {} normal ones; the stiffest reaches {:.0} Hz.\n\nThese runs (stages 6 and 7) use `integrator = \"sdirk2\"` with `adaptive = true` (rtol {:e}, atol {:e}, max_step {} s; `[pipeline] static_*`): the static modes are too stiff for the explicit method (about 1e5 steps per simulated second), and the L-stable implicit method damps what its step does not resolve. With them the hinge equations of each panel are no longer redundant in {}: each hinge's reaction in those components is determinate, not only its pair's. The components without a static mode stay indeterminate (NaN in `results.csv`, listed in `summary.json`).\n\n", sel.cases.len(), sb.kept, c.r.normal, sb.max_hz, implicit.rtol, implicit.atol, implicit.max_step, if hinge_determinate.is_empty() { "no component".to_string() } else { hinge_determinate.join(", ") }));
-    md
-}
-
-/// The rows of the Table-1 load-case table (1 = unit, 0 = fixed, free), one per case and
-/// interface.
-pub(crate) fn md_load_cases(cases: &[procedure::LoadCase]) -> String {
-    let mut md = String::new();
-    for (k, case) in cases.iter().enumerate() {
-        for (i, (itf, row)) in case.rows.iter().enumerate() {
-            let cells: Vec<&str> = row
-                .iter()
-                .map(|x| match *x {
-                    "unit" => "1",
-                    "fixed" => "0",
-                    _ => "free",
-                })
-                .collect();
-            md.push_str(&format!(
-                "| {} | {itf} | {} |\n",
-                if i == 0 {
-                    (k + 1).to_string()
-                } else {
-                    String::new()
-                },
-                cells.join(" | ")
-            ));
-        }
-    }
     md
 }
 

@@ -1,4 +1,4 @@
-//! `cargo xtask eigen`: the modal analysis contract (see docs/eigen-output.md).
+//! `flexmb eigen` (= `cargo xtask eigen`): the modal analysis contract (see docs/eigen-output.md).
 
 use crate::util::{peak_rss_mib, write_text, AnyResult};
 use clap::Args;

@@ -1,5 +1,5 @@
-//! `cargo xtask modes BODY.toml --out FILE.modal` and `cargo xtask inspect FILE.modal`
-//! (contract in docs/body-file.md and docs/modal-file.md).
+//! `flexmb modes BODY.toml --out FILE.modal` and `flexmb inspect FILE.modal` (= `cargo
+//! xtask modes`, `cargo xtask inspect`; contract in docs/body-file.md and docs/modal-file.md).
 
 use crate::util::{peak_rss_mib, AnyResult};
 use clap::Args;

@@ -1,12 +1,15 @@
-//! `cargo xtask procedure PROC.toml [--out DIR]`: the paper's Fig. 2 procedure on the
-//! structure of a procedure file (docs/procedure-file.md): `procedure::file` reads it
-//! into the typed `Procedure` and the generic `FileScenes`, `procedure::steps::run` runs
-//! every step into `DIR` (the reductions, `runs/NAME/`, the cache), and this file renders
-//! the `Report` as `DIR/report.md` (the satellite's own renderer is `pipeline.rs`).
+//! `flexmb procedure PROC.toml [--out DIR]` (= `cargo xtask procedure`): the paper's
+//! Fig. 2 procedure on the structure of a procedure file (docs/procedure-file.md):
+//! `procedure::file` reads it into the typed `Procedure` and the generic `FileScenes`,
+//! `procedure::steps::run` runs every step into `DIR` (the reductions, `runs/NAME/`, the
+//! cache), and this file renders the `Report` as `DIR/report.md`. The satellite's own
+//! renderer is `xtask/src/pipeline.rs`, which shares [`write_panel_modes`],
+//! [`md_load_cases`] and [`VtkWriter`] with this one.
 
-use crate::pipeline::{md_load_cases, write_panel_modes, VtkWriter};
 use crate::util::{write_text, AnyResult};
+use crate::vtk_series::VtkWriter;
 use clap::Args;
+use fem::io::vtk;
 use procedure::reactions::{component, joint_on_body, peak, yaw};
 use procedure::steps::{Observer, PanelModes, Report, STAGES};
 use procedure::{ProcedureFile, Run, COMPONENTS};
@@ -236,6 +239,63 @@ fn md_finals(pf: &ProcedureFile, r: &Report) -> String {
             "| {:.4} | {} | {:.4e} |\n",
             e.time, e.joint, e.peak_reaction
         ));
+    }
+    md
+}
+
+/// `panel_modes.json` and `.csv` (the `eigen --json` contract) and `vtk/modes.pvd`.
+pub fn write_panel_modes(out: &Path, m: &PanelModes) -> AnyResult<()> {
+    write_text(
+        &out.join("panel_modes.json"),
+        &serde_json::to_string_pretty(&m.report)?,
+    )?;
+    write_text(&out.join("panel_modes.csv"), &m.report.to_csv())?;
+    let r = &m.analysis;
+    let mut entries = Vec::new();
+    for c in 0..r.solution.vectors.ncols().min(10) {
+        let col: Vec<f64> = (0..r.solution.vectors.nrows())
+            .map(|i| r.solution.vectors[(i, c)])
+            .collect();
+        let full = r.system.dofs.expand(&col);
+        let name = format!("mode_{:03}.vtu", c + 1);
+        vtk::write_vtu(
+            &out.join("vtk").join(&name),
+            &m.model.mesh,
+            &[vtk::NodalField {
+                name: "mode".into(),
+                values: &full,
+            }],
+        )?;
+        entries.push(((c + 1) as f64, name));
+    }
+    vtk::write_pvd(&out.join("vtk/modes.pvd"), &entries)?;
+    Ok(())
+}
+
+/// The rows of the Table-1 load-case table (1 = unit, 0 = fixed, free), one per case and
+/// interface.
+pub fn md_load_cases(cases: &[procedure::LoadCase]) -> String {
+    let mut md = String::new();
+    for (k, case) in cases.iter().enumerate() {
+        for (i, (itf, row)) in case.rows.iter().enumerate() {
+            let cells: Vec<&str> = row
+                .iter()
+                .map(|x| match *x {
+                    "unit" => "1",
+                    "fixed" => "0",
+                    _ => "free",
+                })
+                .collect();
+            md.push_str(&format!(
+                "| {} | {itf} | {} |\n",
+                if i == 0 {
+                    (k + 1).to_string()
+                } else {
+                    String::new()
+                },
+                cells.join(" | ")
+            ));
+        }
     }
     md
 }

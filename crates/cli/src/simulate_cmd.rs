@@ -1,4 +1,5 @@
-//! `cargo xtask simulate SCENE.toml --out DIR [--json]` (contract: docs/scene-file.md).
+//! `flexmb simulate SCENE.toml --out DIR [--json]` (= `cargo xtask simulate`; contract:
+//! docs/scene-file.md).
 
 use crate::util::{write_text, AnyResult};
 use clap::Args;

@@ -1,4 +1,5 @@
-//! `cargo xtask static`: K u = f with the model's [[load]] and [[pressure]] tables.
+//! `flexmb static` (= `cargo xtask static`): K u = f with the model's `[[load]]` and
+//! `[[pressure]]` tables.
 
 use crate::util::AnyResult;
 use clap::Args;

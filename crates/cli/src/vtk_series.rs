@@ -111,10 +111,49 @@ impl VtkSeries {
         self.entries.len()
     }
 
+    /// No mesh written yet.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
     /// Writes the `.pvd` index of the steps so far.
     pub fn finish(&self) -> AnyResult<PathBuf> {
         let path = self.dir.join("deployment.pvd");
         vtk::write_pvd(&path, &self.entries)?;
         Ok(path)
+    }
+}
+
+/// The VTK series of the deformed flexible bodies, written from a run's rows into
+/// `DIR/deployment.pvd` and its `.vtu` files.
+pub struct VtkWriter;
+
+struct VtkSink(VtkSeries);
+
+impl procedure::RowWriter for VtkWriter {
+    fn outputs(&self, dir: &Path) -> Vec<PathBuf> {
+        vec![dir.join("deployment.pvd")]
+    }
+    fn open(
+        &self,
+        model: &mbd::model::Model,
+        cols: &[String],
+        dir: &Path,
+    ) -> procedure::Result<Option<Box<dyn procedure::RowSink>>> {
+        if model.flexible.is_empty() {
+            return Ok(None);
+        }
+        let s = VtkSeries::new(model, cols, dir).map_err(|e| e.to_string())?;
+        Ok(Some(Box::new(VtkSink(s))))
+    }
+}
+
+impl procedure::RowSink for VtkSink {
+    fn row(&mut self, model: &mbd::model::Model, row: &[f64]) -> procedure::Result<()> {
+        Ok(self.0.write_row(model, row).map_err(|e| e.to_string())?)
+    }
+    fn finish(&mut self) -> procedure::Result<()> {
+        self.0.finish().map_err(|e| e.to_string())?;
+        Ok(())
     }
 }
