@@ -2,12 +2,13 @@
 //! with `--json` stdout carries one JSON object and nothing else (logs go to stderr).
 //! The user commands (eigen, modes, inspect, simulate, static, procedure) are
 //! `flexmb_cli`'s, the same code as the `flexmb` binary's (`crates/cli`); the satellite
-//! pipeline and the developer tasks (study, bench) are here.
+//! pipeline and the developer tasks (study, bench, fuzz-scenes) are here.
 
 mod analytic;
 mod bench;
 mod bench_flex;
 mod bench_kernels;
+mod fuzz_scenes;
 mod pipeline;
 mod plot;
 mod satellite;
@@ -40,6 +41,8 @@ enum Command {
     Study(study::StudyArgs),
     /// Benchmarks with tables (eigen: flexmb vs scipy/ARPACK on the same matrices).
     Bench(bench::BenchArgs),
+    /// Random scenes of every kind against the invariants (docs/scene-fuzzing.md).
+    FuzzScenes(fuzz_scenes::FuzzScenesArgs),
 }
 
 fn main() {
@@ -49,6 +52,7 @@ fn main() {
         Command::Pipeline(a) => pipeline::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Study(a) => study::run(a),
+        Command::FuzzScenes(a) => fuzz_scenes::run(a),
     };
     flexmb_cli::exit_on_error(result);
 }
