@@ -20,7 +20,7 @@ use crate::plot::{lines, loglog, Series};
 use crate::satellite::{self, Config, COMPONENTS};
 use crate::util::{write_text, AnyResult};
 use clap::Args;
-use flexmb_cli::procedure_cmd::{md_load_cases, write_panel_modes};
+use flexmb_cli::procedure_cmd::{md_load_cases, md_stage_times, write_panel_modes};
 use flexmb_cli::vtk_series::VtkWriter;
 use indicatif::{ProgressBar, ProgressStyle};
 use procedure::reactions::{component, joint_on_body, peak};
@@ -144,27 +144,20 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
     md.push_str(&md_finals(&c));
     plots(out, &c)?;
     md.push_str("\nPlots: `reaction_x.png`, `reaction_y.png`, `reaction_torque.png` (first hinge pair, rigid vs flexible), `yaw.png`, `hinge_angles.png` (with latch events), `cables.png` (12 m vs 18 m), `convergence.png`. VTK: `vtk/deployment/deployment.pvd` (the flexible orbit run, every tenth output row) and `vtk/modes.pvd` (panel modes). Every run's scene, results.csv and summary.json: `runs/`.\n\n");
-    let mut stages = report.stages.clone();
-    stages.push(procedure::StageTime {
-        name: STAGES[7],
-        seconds: t.elapsed().as_secs_f64(),
-    });
-    md.push_str("## Stage times\n\n| stage | s |\n|---|---:|\n");
-    for s in &stages {
-        md.push_str(&format!("| {} | {:.2} |\n", s.name, s.seconds));
-    }
-    md.push_str(&format!(
-        "| total | {:.2} |\n",
-        t_total.elapsed().as_secs_f64()
+    let report_s = t.elapsed().as_secs_f64();
+    md.push_str(&md_stage_times(
+        &report,
+        report_s,
+        t_total.elapsed().as_secs_f64(),
     ));
     let cache = report.cache;
-    md.push_str(&format!("\nCache: {} of {} reductions and runs reused (content hash of their inputs; their outputs checked by hash), {} recomputed.\n", cache.hits, cache.hits + cache.misses, cache.misses));
     write_text(&out.join("report.md"), &md)?;
     progress.bar.inc(1);
     progress.bar.finish_and_clear();
-    for s in &stages {
+    for s in &report.stages {
         eprintln!("{:<28} {:8.2} s", s.name, s.seconds);
     }
+    eprintln!("{:<28} {:8.2} s", STAGES[7], report_s);
     eprintln!(
         "first panel modes: {}",
         report

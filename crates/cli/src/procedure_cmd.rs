@@ -75,21 +75,12 @@ pub fn run(a: ProcedureArgs) -> AnyResult<()> {
     md.push_str(&md_convergence(&report));
     md.push_str(&md_finals(&pf, &report));
     md.push_str("\nVTK: `vtk/deployment/deployment.pvd` (the final primary run, every tenth output row) and `vtk/modes.pvd` (FE modes). Every run's scene, results.csv and summary.json: `runs/`.\n\n");
-    let mut stages = report.stages.clone();
-    stages.push(procedure::StageTime {
-        name: STAGES[7],
-        seconds: t.elapsed().as_secs_f64(),
-    });
-    md.push_str("## Stage times\n\n| stage | s |\n|---|---:|\n");
-    for s in &stages {
-        md.push_str(&format!("| {} | {:.2} |\n", s.name, s.seconds));
-    }
-    md.push_str(&format!(
-        "| total | {:.2} |\n",
-        t_total.elapsed().as_secs_f64()
+    md.push_str(&md_stage_times(
+        &report,
+        t.elapsed().as_secs_f64(),
+        t_total.elapsed().as_secs_f64(),
     ));
     let cache = report.cache;
-    md.push_str(&format!("\nCache: {} of {} reductions and runs reused (content hash of their inputs; their outputs checked by hash), {} recomputed.\n", cache.hits, cache.hits + cache.misses, cache.misses));
     write_text(&out.join("report.md"), &md)?;
     eprintln!("cache: {} reused, {} recomputed", cache.hits, cache.misses);
     eprintln!(
@@ -297,5 +288,25 @@ pub fn md_load_cases(cases: &[procedure::LoadCase]) -> String {
             ));
         }
     }
+    md
+}
+
+/// The report's stage-time table (with the rendering stage, `report_s`, and the whole
+/// run's `total_s`) and its cache line; the pipeline's report shares it.
+pub fn md_stage_times(report: &Report, report_s: f64, total_s: f64) -> String {
+    let mut md = String::from("## Stage times\n\n| stage | s |\n|---|---:|\n");
+    for s in report
+        .stages
+        .iter()
+        .chain(std::iter::once(&procedure::StageTime {
+            name: STAGES[7],
+            seconds: report_s,
+        }))
+    {
+        md.push_str(&format!("| {} | {:.2} |\n", s.name, s.seconds));
+    }
+    md.push_str(&format!("| total | {total_s:.2} |\n"));
+    let cache = report.cache;
+    md.push_str(&format!("\nCache: {} of {} reductions and runs reused (content hash of their inputs; their outputs checked by hash), {} recomputed.\n", cache.hits, cache.hits + cache.misses, cache.misses));
     md
 }

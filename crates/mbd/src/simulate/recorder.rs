@@ -234,9 +234,13 @@ pub(super) fn lock_rows_on<'a>(
         .filter_map(|k| lock_row(model, k))
 }
 
-/// `max abs(Phi)` over every joint equation and every lock in effect at (t, y).
+/// `max abs(Phi)` over every joint equation and every lock in effect at (t, y). The
+/// evaluation just made at this state filled `phi` for every row when any row is in
+/// the solve; only a scene with none needs its own pass.
 fn violation(model: &Model, st: &State, t: f64, y: &[f64], ws: &mut Workspace) -> f64 {
-    dae::constraints(model, st, t, y, ws);
+    if st.n_active == 0 {
+        dae::constraints(model, st, t, y, ws);
+    }
     (0..model.rows)
         .chain(lock_rows_on(model, st))
         .map(|r| ws.phi[r].abs())
