@@ -10,6 +10,8 @@ mod bench_flex;
 mod bench_kernels;
 mod fold;
 mod fuzz_scenes;
+mod paper;
+mod paper_md;
 mod pipeline;
 mod plot;
 mod satellite;

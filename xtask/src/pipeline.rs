@@ -10,7 +10,10 @@
 //!    over the run; those above the threshold get constraint modes (the paper's Table 1);
 //! 6. the convergence test on the number of normal modes (with the chosen static modes);
 //! 7. the final runs: orbit and ground test (two cable lengths), rigid and flexible;
-//! 8. `report.md` with tables and PNG plots, and a VTK series of the deployment.
+//! 8. the runs of the paper's figures (`paper.rs`): its 2 + 4 mode set, the ground test
+//!    with friction and the friction study;
+//! 9. `report.md` with tables and PNG plots (section 8: the paper figure by figure), and
+//!    a VTK series of the deployment.
 
 //!
 //! The computation is the `procedure` crate's (`procedure::steps::run` on the satellite
@@ -130,6 +133,8 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
         &mut progress,
     )
     .map_err(|e| e.to_string())?;
+    progress.bar.set_message(crate::paper::STAGE);
+    let extra = crate::paper::runs(&mut ws, &cfg, &proc_, &scenes, &report)?;
     let t = Instant::now();
     let c = Ctx {
         config_path: &config_path,
@@ -142,21 +147,35 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
     md.push_str(&md_selection(&c));
     md.push_str(&md_convergence(&c));
     md.push_str(&md_finals(&c));
+    let paper = crate::paper::Paper {
+        cfg: &cfg,
+        p: &proc_,
+        r: &report,
+        x: &extra,
+    };
+    md.push_str(&crate::paper::markdown(&paper));
     plots(out, &c)?;
+    crate::paper::plots(out, &paper)?;
     md.push_str("\nPlots: `reaction_x.png`, `reaction_y.png`, `reaction_torque.png` (first hinge pair, rigid vs flexible), `yaw.png`, `hinge_angles.png` (with latch events), `cables.png` (12 m vs 18 m), `convergence.png`. VTK: `vtk/deployment/deployment.pvd` (the flexible orbit run, every tenth output row) and `vtk/modes.pvd` (panel modes). Every run's scene, results.csv and summary.json: `runs/`.\n\n");
     let report_s = t.elapsed().as_secs_f64();
     md.push_str(&md_stage_times(
         &report,
+        &[procedure::StageTime {
+            name: crate::paper::STAGE,
+            seconds: extra.seconds,
+        }],
+        ws.cache,
         report_s,
         t_total.elapsed().as_secs_f64(),
     ));
-    let cache = report.cache;
+    let cache = ws.cache;
     write_text(&out.join("report.md"), &md)?;
     progress.bar.inc(1);
     progress.bar.finish_and_clear();
     for s in &report.stages {
         eprintln!("{:<28} {:8.2} s", s.name, s.seconds);
     }
+    eprintln!("{:<28} {:8.2} s", crate::paper::STAGE, extra.seconds);
     eprintln!("{:<28} {:8.2} s", STAGES[7], report_s);
     eprintln!(
         "first panel modes: {}",

@@ -207,3 +207,64 @@ pub fn lines(
     }
     write_png(path, &rgb)
 }
+
+/// A shell mode shape seen from its normal: each element filled by the mean of `w` (the
+/// normal displacement, one value per node) at its corners, blue (negative) through
+/// white to red (positive), over the mesh's (x, y); one panel per entry of `shapes`
+/// (title, w), side by side.
+pub fn mode_shapes(
+    path: &Path,
+    nodes: &[[f64; 3]],
+    elements: &[[usize; 4]],
+    shapes: &[(String, Vec<f64>)],
+) -> AnyResult<()> {
+    register_font();
+    if shapes.is_empty() || nodes.is_empty() {
+        return Err(format!("{}: nothing to plot", path.display()).into());
+    }
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for p in nodes {
+        (x0, x1, y0, y1) = (x0.min(p[0]), x1.max(p[0]), y0.min(p[1]), y1.max(p[1]));
+    }
+    let mut rgb = vec![0u8; (WIDTH * HEIGHT * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (WIDTH, HEIGHT)).into_drawing_area();
+        root.fill(&WHITE)?;
+        for (area, (title, w)) in root.split_evenly((1, shapes.len())).iter().zip(shapes) {
+            let scale = w.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
+            let mut chart = ChartBuilder::on(area)
+                .caption(title, ("sans-serif", 20))
+                .margin(15)
+                .x_label_area_size(35)
+                .y_label_area_size(45)
+                .build_cartesian_2d(x0..x1.max(x0 + 1e-12), y0..y1.max(y0 + 1e-12))?;
+            chart.configure_mesh().disable_mesh().draw()?;
+            chart.draw_series(elements.iter().map(|e| {
+                let corners: Vec<usize> = if e[2] == e[3] {
+                    e[..3].to_vec()
+                } else {
+                    e.to_vec()
+                };
+                let mean = corners.iter().map(|&n| w[n]).sum::<f64>() / corners.len() as f64;
+                let pts: Vec<(f64, f64)> = corners
+                    .iter()
+                    .map(|&n| (nodes[n][0], nodes[n][1]))
+                    .collect();
+                Polygon::new(pts, diverging(mean / scale).filled())
+            }))?;
+        }
+        root.present()?;
+    }
+    write_png(path, &rgb)
+}
+
+/// Blue (-1) through white (0) to red (+1).
+fn diverging(s: f64) -> RGBColor {
+    let s = s.clamp(-1.0, 1.0);
+    let fade = |v: f64| (255.0 * (1.0 - v.abs())) as u8;
+    if s >= 0.0 {
+        RGBColor(255, fade(s), fade(s))
+    } else {
+        RGBColor(fade(s), fade(s), 255)
+    }
+}

@@ -81,6 +81,48 @@ pub struct GroundTest {
     pub cable_lengths: Vec<f64>,
     pub cable_ea: f64,
     pub cable_damping: f64,
+    /// The turntable under the main body (absent: the fixture holds the main body fixed).
+    #[serde(default)]
+    pub turntable: Option<Turntable>,
+    /// Hinge friction for the friction comparison and study (absent: neither is run).
+    #[serde(default)]
+    pub hinge_friction: Option<HingeFriction>,
+}
+
+/// The ground test's turntable (the paper's Figs. 10 and 12 show the main body turning):
+/// a platter on a thrust bearing, revolute about the vertical axis, carrying the main
+/// body; its bearing friction is a `friction` force element on that joint.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Turntable {
+    /// The platter's mass (lbf s^2/in) and its moment of inertia about the vertical axis
+    /// (lbf in s^2; a disk: half of it about the horizontal axes).
+    pub mass: f64,
+    pub inertia: f64,
+    /// The bearing's friction coefficient and mean radius (in): the friction torque is
+    /// `mu r_b |F_axial| + mu r_b |F_radial|` (force::friction).
+    pub mu: f64,
+    pub bearing_radius: f64,
+}
+
+/// Coulomb friction in every hinge of the ground test (cylindrical joints: the friction
+/// circle of `r omega` and the sliding speed), from the hinge's own reaction.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HingeFriction {
+    /// The coefficient of the comparison run, and the hinge pin's radius (in).
+    pub mu: f64,
+    pub pin_radius: f64,
+    /// The coefficients of the study (rigid panels, the first cable length).
+    pub study_mu: Vec<f64>,
+    /// The regularisation speed (in/s) of the hinges' and the turntable's friction
+    /// (`stiction_velocity`, default 0.01): the smaller, the stiffer the sticking phases.
+    #[serde(default = "default_stiction_velocity")]
+    pub stiction_velocity: f64,
+}
+
+fn default_stiction_velocity() -> f64 {
+    0.01
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -98,6 +140,13 @@ pub struct PipelineSettings {
     pub static_threshold: f64,
     pub convergence_modes: Vec<usize>,
     pub convergence_tolerance: f64,
+    /// Which comparison picks the set: "max" (transients included), "smooth" (latch
+    /// transients cut out, vibration averaged over `convergence_window` s) or "peak"
+    /// (`procedure::criteria`).
+    #[serde(default = "default_criterion")]
+    pub convergence_criterion: String,
+    #[serde(default = "default_window")]
+    pub convergence_window: f64,
     pub frequency_cutoff: f64,
     /// The runs with static modes (stages 6 and 7): sdirk2 with error control.
     #[serde(default = "default_static_rtol")]
@@ -108,6 +157,12 @@ pub struct PipelineSettings {
     pub static_max_step: f64,
 }
 
+fn default_criterion() -> String {
+    "max".into()
+}
+fn default_window() -> f64 {
+    procedure::file::DEFAULT_CONVERGENCE_WINDOW
+}
 fn default_static_rtol() -> f64 {
     1e-4
 }
@@ -119,6 +174,14 @@ fn default_static_max_step() -> f64 {
 }
 
 pub use procedure::Implicit;
+
+impl PipelineSettings {
+    /// The convergence criterion (checked by `Config::load`).
+    pub fn criterion(&self) -> procedure::Criterion {
+        procedure::Criterion::parse(&self.convergence_criterion)
+            .unwrap_or(procedure::Criterion::Max)
+    }
+}
 
 /// Gravity, in/s^2.
 pub const G: f64 = 386.09;
@@ -176,7 +239,42 @@ impl Config {
                 ),
             );
         }
+        if procedure::Criterion::parse(&c.pipeline.convergence_criterion).is_none() {
+            return bad(
+                "pipeline.convergence_criterion",
+                "\"max\", \"smooth\" or \"peak\"",
+            );
+        }
+        if !(c.pipeline.convergence_window > 0.0) {
+            return bad("pipeline.convergence_window", "positive seconds");
+        }
+        c.check_ground_test()
+            .map_err(|m| format!("{}: {m}", path.display()))?;
         Ok(c)
+    }
+
+    /// The turntable's and the hinge friction's values in range.
+    fn check_ground_test(&self) -> Result<(), String> {
+        if let Some(t) = &self.ground_test.turntable {
+            if !(t.mass > 0.0 && t.inertia > 0.0) {
+                return Err("ground_test.turntable: mass and inertia must be positive".into());
+            }
+            if !(t.mu >= 0.0 && t.bearing_radius > 0.0) {
+                return Err("ground_test.turntable: mu >= 0 and bearing_radius > 0".into());
+            }
+        }
+        if let Some(f) = &self.ground_test.hinge_friction {
+            if !(f.mu >= 0.0 && f.pin_radius > 0.0) {
+                return Err("ground_test.hinge_friction: mu >= 0 and pin_radius > 0".into());
+            }
+            if !(f.stiction_velocity > 0.0) {
+                return Err("ground_test.hinge_friction.stiction_velocity: positive".into());
+            }
+            if f.study_mu.is_empty() || f.study_mu.iter().any(|m| !(*m >= 0.0)) {
+                return Err("ground_test.hinge_friction.study_mu: coefficients >= 0".into());
+            }
+        }
+        Ok(())
     }
 }
 
@@ -185,8 +283,14 @@ impl Config {
 pub enum Kind {
     /// Free-floating, no gravity, revolute hinges.
     Orbit,
-    /// Main body fixed, gravity, cylindrical hinges, bodies hung on cables of this length.
-    Ground { cable_length: f64 },
+    /// The main body on the turntable (or fixed without one), gravity, cylindrical
+    /// hinges, bodies hung on cables of this length. `friction: None`: frictionless (the
+    /// paper's model); `Some(mu)`: Coulomb friction `mu` in every hinge
+    /// (`[ground_test.hinge_friction]`) and in the turntable's bearing.
+    Ground {
+        cable_length: f64,
+        friction: Option<f64>,
+    },
 }
 
 /// How the panels enter a scene.
@@ -300,15 +404,78 @@ pub fn scene(c: &Config, kind: Kind, p: &PanelUse, end_time: f64) -> mbd::scene:
         j.to_vec(),
         [0.0; 3],
     ));
-    if ground {
-        s = s.joint(JointSpec::new("fixture", "fixed", "ground", "main").point([0.0; 3]));
+    if let Kind::Ground { friction, .. } = kind {
+        s = fixture(s, c, friction.is_some());
     }
     for (name, side) in [("a", 1.0f64), ("b", -1.0f64)] {
         let w = Wing::new(c, p, name, side);
         s = wing_bodies(s, c, p, &w);
         s = wing_hinges(s, c, ground, &w);
-        if let Kind::Ground { cable_length } = kind {
+        if let Kind::Ground {
+            cable_length,
+            friction,
+        } = kind
+        {
             s = wing_cables(s, c, p, &w, cable_length);
+            if let Some(mu) = friction {
+                s = hinge_friction(s, c, &w, mu);
+            }
+        }
+    }
+    s
+}
+
+/// The ground test's fixture: the turntable (a platter on a revolute joint about the
+/// vertical through the main body's centre, the main body fixed on it, with `friction`
+/// the bearing's on that joint) or, without one, a fixed joint.
+fn fixture(s: mbd::scene::Scene, c: &Config, friction: bool) -> mbd::scene::Scene {
+    let v_eps = c
+        .ground_test
+        .hinge_friction
+        .as_ref()
+        .map_or(default_stiction_velocity(), |f| f.stiction_velocity);
+    let Some(t) = &c.ground_test.turntable else {
+        return s.joint(JointSpec::new("fixture", "fixed", "ground", "main").point([0.0; 3]));
+    };
+    let mut s = s
+        .body(BodySpec::rigid(
+            "turntable",
+            t.mass,
+            vec![t.inertia / 2.0, t.inertia / 2.0, t.inertia],
+            [0.0; 3],
+        ))
+        .joint(
+            JointSpec::new("turntable", "revolute", "ground", "turntable")
+                .point([0.0; 3])
+                .axis([0.0, 0.0, 1.0]),
+        )
+        .joint(JointSpec::new("fixture", "fixed", "turntable", "main").point([0.0; 3]));
+    if friction && t.mu > 0.0 {
+        s = s.force(
+            ForceSpec::friction("turntable", t.mu)
+                .name("friction_turntable")
+                .radius(t.bearing_radius)
+                .bearing_radius(t.bearing_radius)
+                .stiction_velocity(v_eps),
+        );
+    }
+    s
+}
+
+/// Coulomb friction `mu` in each of a wing's hinges (none for `mu = 0`).
+fn hinge_friction(mut s: mbd::scene::Scene, c: &Config, w: &Wing, mu: f64) -> mbd::scene::Scene {
+    let Some(f) = c.ground_test.hinge_friction.as_ref().filter(|_| mu > 0.0) else {
+        return s;
+    };
+    for k in 0..3 {
+        for h in 0..2 {
+            let name = hinge_name(w.name, k, h);
+            s = s.force(
+                ForceSpec::friction(name.clone(), mu)
+                    .name(format!("friction_{name}"))
+                    .radius(f.pin_radius)
+                    .stiction_velocity(f.stiction_velocity),
+            );
         }
     }
     s
@@ -551,6 +718,8 @@ pub fn procedure(
             static_threshold: c.pipeline.static_threshold,
             convergence_modes: c.pipeline.convergence_modes.clone(),
             convergence_tolerance: c.pipeline.convergence_tolerance,
+            convergence_criterion: c.pipeline.criterion(),
+            convergence_window: c.pipeline.convergence_window,
             frequency_cutoff: c.pipeline.frequency_cutoff,
             implicit: Implicit {
                 rtol: c.pipeline.static_rtol,
@@ -575,10 +744,19 @@ impl procedure::Scenes for Scenes<'_> {
             procedure::Case::Primary => Kind::Orbit,
             procedure::Case::Final(k) => Kind::Ground {
                 cable_length: self.config.ground_test.cable_lengths[k],
+                friction: None,
             },
         };
+        scene(self.config, kind, &PanelUse::of(f), self.end_time)
+    }
+}
+
+impl PanelUse {
+    /// The panels as the procedure's `f` gives them (the hinge lines from the body's R1
+    /// and R3 interface nodes).
+    pub fn of(f: &procedure::FlexUse) -> Self {
         let x = |name: &str| f.body.interface(name).map_or(f64::NAN, |i| i.position[0]);
-        let p = PanelUse {
+        Self {
             modal: f.modal.clone(),
             modes: f.modes.clone(),
             flexible: f.flexible,
@@ -586,7 +764,6 @@ impl procedure::Scenes for Scenes<'_> {
             mass: f.body.invariants.mass,
             root_x: x("R1"),
             tip_x: x("R3"),
-        };
-        scene(self.config, kind, &p, self.end_time)
+        }
     }
 }

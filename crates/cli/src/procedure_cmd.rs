@@ -77,6 +77,8 @@ pub fn run(a: ProcedureArgs) -> AnyResult<()> {
     md.push_str("\nVTK: `vtk/deployment/deployment.pvd` (the final primary run, every tenth output row) and `vtk/modes.pvd` (FE modes). Every run's scene, results.csv and summary.json: `runs/`.\n\n");
     md.push_str(&md_stage_times(
         &report,
+        &[],
+        report.cache,
         t.elapsed().as_secs_f64(),
         t_total.elapsed().as_secs_f64(),
     ));
@@ -277,20 +279,29 @@ pub fn md_load_cases(cases: &[procedure::LoadCase]) -> String {
 
 /// The report's stage-time table (with the rendering stage, `report_s`, and the whole
 /// run's `total_s`) and its cache line; the pipeline's report shares it.
-pub fn md_stage_times(report: &Report, report_s: f64, total_s: f64) -> String {
+/// The stage-time table: the procedure's stages, the caller's `extra` stages, the report,
+/// the total, and the workspace's `cache` counts.
+pub fn md_stage_times(
+    report: &Report,
+    extra: &[procedure::StageTime],
+    cache: procedure::Cache,
+    report_s: f64,
+    total_s: f64,
+) -> String {
     let mut md = String::from("## Stage times\n\n| stage | s |\n|---|---:|\n");
+    let last = procedure::StageTime {
+        name: STAGES[7],
+        seconds: report_s,
+    };
     for s in report
         .stages
         .iter()
-        .chain(std::iter::once(&procedure::StageTime {
-            name: STAGES[7],
-            seconds: report_s,
-        }))
+        .chain(extra)
+        .chain(std::iter::once(&last))
     {
         md.push_str(&format!("| {} | {:.2} |\n", s.name, s.seconds));
     }
     md.push_str(&format!("| total | {total_s:.2} |\n"));
-    let cache = report.cache;
     md.push_str(&format!("\nCache: {} of {} reductions and runs reused (content hash of their inputs; their outputs checked by hash), {} recomputed.\n", cache.hits, cache.hits + cache.misses, cache.misses));
     md
 }

@@ -8,7 +8,7 @@ use crate::spec::{
     Case, Edge, FinalCase, FlexUse, FlexibleModel, Implicit, Interface, Monitor, Procedure,
     ReactionGroup, Scenes, Thresholds,
 };
-use crate::Result;
+use crate::{Criterion, Result};
 use mbd::scene::{ModesSpec, Scene};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -130,6 +130,10 @@ struct ThresholdSpec {
     convergence_modes: Vec<usize>,
     #[serde(default = "default_convergence_tolerance")]
     convergence_tolerance: f64,
+    #[serde(default = "default_convergence_criterion")]
+    convergence_criterion: String,
+    #[serde(default = "default_convergence_window")]
+    convergence_window: f64,
     #[serde(default = "default_cutoff")]
     frequency_cutoff: f64,
     #[serde(default)]
@@ -142,6 +146,14 @@ fn default_static_threshold() -> f64 {
 fn default_convergence_tolerance() -> f64 {
     0.05
 }
+fn default_convergence_criterion() -> String {
+    "max".into()
+}
+/// Seconds: two periods of a 10 Hz latch oscillation.
+pub const DEFAULT_CONVERGENCE_WINDOW: f64 = 0.2;
+fn default_convergence_window() -> f64 {
+    DEFAULT_CONVERGENCE_WINDOW
+}
 fn default_cutoff() -> f64 {
     f64::INFINITY
 }
@@ -152,6 +164,8 @@ impl Default for ThresholdSpec {
             static_threshold: default_static_threshold(),
             convergence_modes: Vec::new(),
             convergence_tolerance: default_convergence_tolerance(),
+            convergence_criterion: default_convergence_criterion(),
+            convergence_window: default_convergence_window(),
             frequency_cutoff: default_cutoff(),
             implicit: ImplicitSpec::default(),
         }
@@ -385,6 +399,18 @@ fn check_thresholds(cx: &Ctx, th: &ThresholdSpec, normal_modes: usize) -> Result
     if !(th.convergence_tolerance > 0.0) {
         return Err(cx.bad("thresholds.convergence_tolerance", "positive".into()));
     }
+    if Criterion::parse(&th.convergence_criterion).is_none() {
+        return Err(cx.bad(
+            "thresholds.convergence_criterion",
+            format!(
+                "\"max\", \"smooth\" or \"peak\", not \"{}\"",
+                th.convergence_criterion
+            ),
+        ));
+    }
+    if !(th.convergence_window > 0.0) {
+        return Err(cx.bad("thresholds.convergence_window", "positive seconds".into()));
+    }
     Ok(())
 }
 
@@ -456,6 +482,10 @@ fn thresholds(th: &ThresholdSpec) -> Thresholds {
         static_threshold: th.static_threshold,
         convergence_modes: th.convergence_modes.clone(),
         convergence_tolerance: th.convergence_tolerance,
+        // Checked in `check_thresholds`.
+        convergence_criterion: Criterion::parse(&th.convergence_criterion)
+            .unwrap_or(Criterion::Max),
+        convergence_window: th.convergence_window,
         frequency_cutoff: th.frequency_cutoff,
         implicit: Implicit {
             rtol: th.implicit.rtol,

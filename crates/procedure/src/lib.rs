@@ -19,6 +19,7 @@
 //! [`Workspace`]: one folder with a content-hash cache of reductions and runs.
 
 pub mod cases;
+pub mod criteria;
 pub mod file;
 pub mod reactions;
 pub mod run;
@@ -27,6 +28,7 @@ pub mod steps;
 pub mod workspace;
 
 pub use cases::{body_file, table1_cases, LoadCase, COMPONENTS};
+pub use criteria::Criterion;
 pub use file::{FileScenes, ProcedureFile};
 pub use run::Run;
 pub use spec::{
@@ -34,8 +36,8 @@ pub use spec::{
     ReactionGroup, Scenes, Thresholds,
 };
 pub use steps::{
-    Convergence, ConvergenceRow, FinalRuns, GroundPair, NormalRun, PanelModes, Ranking, Redundancy,
-    Report, RigidRun, Selection, StageTime, StaticBody, STAGES,
+    Convergence, ConvergenceRow, Errors, FinalRuns, GroundPair, NormalRun, PanelModes, Ranking,
+    Redundancy, Report, RigidRun, Selection, StageTime, StaticBody, STAGES,
 };
 pub use workspace::{Cache, Job, RowSink, RowWriter, Workspace};
 

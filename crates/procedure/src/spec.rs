@@ -3,6 +3,7 @@
 //! convergence test, the thresholds and tolerances, and the [`Scenes`] that place the
 //! bodies (the structure itself).
 
+pub use crate::criteria::Criterion;
 use std::path::PathBuf;
 
 /// An interface of the flexible component: a node set of its FE model tied to one
@@ -74,6 +75,11 @@ pub struct Thresholds {
     /// The smallest set within this relative error of the largest in every monitored
     /// quantity is picked.
     pub convergence_tolerance: f64,
+    /// Which comparison decides the pick (the others are reported beside it).
+    pub convergence_criterion: Criterion,
+    /// Seconds: the smooth criterion's averaging window (and the transient it cuts out
+    /// after each latch event spans 1.5 of it).
+    pub convergence_window: f64,
     /// Hz: modes above it are left out of the (explicit) normal-modes run.
     pub frequency_cutoff: f64,
     /// The runs with static modes.

@@ -2,7 +2,8 @@
 //! composition into a [`Report`] (docs/theory.md section 11, docs/pipeline.md).
 
 use crate::cases::{body_file, table1_cases, LoadCase, COMPONENTS};
-use crate::reactions::{component, joint_on_body, modes_below, peak, rel_diff, yaw};
+use crate::criteria::Criterion;
+use crate::reactions::{component, joint_on_body, modes_below, peak, yaw};
 use crate::spec::{Case, FlexUse, Implicit, Procedure, Scenes};
 use crate::workspace::{Cache, Job, Workspace};
 use crate::{Result, Run};
@@ -339,29 +340,51 @@ fn static_file(p: &Procedure, n: usize, normal: usize) -> String {
     }
 }
 
+/// The reaction and yaw errors of one mode set under one criterion.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Errors {
+    pub reaction: f64,
+    pub yaw: f64,
+}
+
 /// One normal-mode count of the convergence test.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ConvergenceRow {
     pub normal: usize,
     /// Modes simulated per body (normal and static).
     pub simulated: usize,
+    /// The errors under [`Criterion::Max`] (kept under their old names).
     pub reaction_error: f64,
     pub yaw_error: f64,
+    /// The errors under every criterion, in [`Criterion::ALL`]'s order.
+    pub errors: [Errors; 3],
     pub wall_s: f64,
     pub steps: usize,
+}
+
+impl ConvergenceRow {
+    /// The errors under `c`.
+    pub fn under(&self, c: Criterion) -> Errors {
+        self.errors[Criterion::ALL.iter().position(|&k| k == c).unwrap()]
+    }
 }
 
 pub struct Convergence {
     pub rows: Vec<ConvergenceRow>,
     /// The runs, in the rows' order (the last is the reference).
     pub runs: Vec<Run>,
+    /// The pick under `criterion` (`thresholds.convergence_criterion`), the one the final
+    /// runs use.
     pub picked: usize,
+    pub criterion: Criterion,
+    /// The pick under every criterion, in [`Criterion::ALL`]'s order.
+    pub picks: [usize; 3],
     pub tolerance: f64,
     /// The chosen components in which the monitored joint alone is determinate.
     pub joint_determinate: Vec<&'static str>,
 }
 
-fn with_static<'a>(modal: String, i: Implicit, body: &'a ModalBody) -> FlexUse<'a> {
+pub fn with_static<'a>(modal: String, i: Implicit, body: &'a ModalBody) -> FlexUse<'a> {
     FlexUse {
         modal,
         modes: ModesSpec::Named("all".into()),
@@ -431,40 +454,20 @@ pub fn convergence_errors(
     sel: &Selection,
     normal: usize,
 ) -> Convergence {
-    let m = &p.monitor;
     let reference = runs.last().expect("a convergence run");
-    let ref_yaw = yaw(reference, &m.yaw_body);
-    // With static modes each joint's reaction is determinate in the chosen components:
-    // the error is measured on the monitored joint alone, or on its group where a
-    // component stayed indeterminate.
-    let ref_joint = joint_on_body(reference, &m.joint, &m.body);
-    let ref_group = joint_on_body(reference, &m.group, &m.body);
-    let determinate = |c: usize| ref_joint.iter().all(|x| x[c].is_finite());
-    let metric = |run: &Run| -> (f64, f64) {
-        let h = joint_on_body(run, &m.joint, &m.body);
-        let g = joint_on_body(run, &m.group, &m.body);
-        let mut e = 0.0f64;
-        for &c in &sel.chosen {
-            let (mine, theirs) = if determinate(c) {
-                (&h, &ref_joint)
-            } else {
-                (&g, &ref_group)
-            };
-            e = e.max(rel_diff(&component(mine, c), &component(theirs, c)));
-        }
-        (e, rel_diff(&yaw(run, &m.yaw_body), &ref_yaw))
-    };
+    let determinate = |c: usize| determinate_in(p, reference, c);
     let rows: Vec<ConvergenceRow> = counts
         .iter()
         .zip(simulated)
         .zip(&runs)
         .map(|((&n, &sim), r)| {
-            let (er, ey) = metric(r);
+            let errors = set_errors(p, sel, reference, r);
             ConvergenceRow {
                 normal: n,
                 simulated: sim,
-                reaction_error: er,
-                yaw_error: ey,
+                reaction_error: errors[0].reaction,
+                yaw_error: errors[0].yaw,
+                errors,
                 wall_s: r.summary.wall_s,
                 steps: r.summary.steps,
             }
@@ -477,18 +480,75 @@ pub fn convergence_errors(
         .map(|&c| COMPONENTS[c])
         .collect();
     let tolerance = p.thresholds.convergence_tolerance;
-    let picked = rows
-        .iter()
-        .find(|r| r.reaction_error <= tolerance && r.yaw_error <= tolerance)
-        .map(|r| r.normal)
-        .unwrap_or(normal);
+    let pick = |c: Criterion| {
+        rows.iter()
+            .find(|r| {
+                let e = r.under(c);
+                e.reaction <= tolerance && e.yaw <= tolerance
+            })
+            .map_or(normal, |r| r.normal)
+    };
+    let picks = Criterion::ALL.map(pick);
     Convergence {
+        picked: pick(p.thresholds.convergence_criterion),
+        criterion: p.thresholds.convergence_criterion,
+        picks,
         rows,
         runs,
-        picked,
         tolerance,
         joint_determinate,
     }
+}
+
+/// Whether the monitored joint's reaction alone is determinate in component `c` in
+/// `run` (with static modes; else its group's is used).
+fn determinate_in(p: &Procedure, run: &Run, c: usize) -> bool {
+    joint_on_body(run, &p.monitor.joint, &p.monitor.body)
+        .iter()
+        .all(|x| x[c].is_finite())
+}
+
+/// The errors of `run` against `reference` under every criterion (in
+/// [`Criterion::ALL`]'s order): the monitored reaction in the chosen components (the
+/// joint's where the reference has it determinate, else its group's; the largest over
+/// the components) and the monitored yaw. The smooth criterion cuts out both runs' latch
+/// events.
+pub fn set_errors(p: &Procedure, sel: &Selection, reference: &Run, run: &Run) -> [Errors; 3] {
+    let m = &p.monitor;
+    let (ref_joint, ref_group) = (
+        joint_on_body(reference, &m.joint, &m.body),
+        joint_on_body(reference, &m.group, &m.body),
+    );
+    let (h, g) = (
+        joint_on_body(run, &m.joint, &m.body),
+        joint_on_body(run, &m.group, &m.body),
+    );
+    let (ref_yaw, run_yaw) = (yaw(reference, &m.yaw_body), yaw(run, &m.yaw_body));
+    let t = run.time();
+    let events: Vec<f64> = run
+        .summary
+        .events
+        .iter()
+        .chain(&reference.summary.events)
+        .map(|e| e.time)
+        .collect();
+    Criterion::ALL.map(|crit| {
+        let err =
+            |a: &[f64], b: &[f64]| crit.error(&t, a, b, &events, p.thresholds.convergence_window);
+        let mut reaction = 0.0f64;
+        for &c in &sel.chosen {
+            let (mine, theirs) = if determinate_in(p, reference, c) {
+                (&h, &ref_joint)
+            } else {
+                (&g, &ref_group)
+            };
+            reaction = reaction.max(err(&component(mine, c), &component(theirs, c)));
+        }
+        Errors {
+            reaction,
+            yaw: err(&run_yaw, &ref_yaw),
+        }
+    })
 }
 
 /// A final case's flexible run and its rigid twin.

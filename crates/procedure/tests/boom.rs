@@ -115,6 +115,8 @@ fn boom(model_file: &Path) -> Procedure {
             static_threshold: 0.1,
             convergence_modes: vec![2],
             convergence_tolerance: 0.05,
+            convergence_criterion: procedure::Criterion::Max,
+            convergence_window: 0.2,
             frequency_cutoff: 200.0,
             implicit: Implicit {
                 rtol: 1e-4,
