@@ -33,11 +33,30 @@ pub struct PaperRuns {
     /// The paper's own comparison: 2 normal modes against 10 (both with the chosen static
     /// modes), when both were run.
     pub two_vs_ten: Option<[Errors; 3]>,
-    /// The first ground test, flexible, with hinge and turntable friction (`mu`).
+    /// The hinge coefficient of the friction comparison (`[ground_test.hinge_friction]
+    /// mu`; the study holds its rigid run), and with `flexible_run = true` the first
+    /// ground test, flexible, with hinge and turntable friction at it.
+    pub friction_mu: Option<f64>,
     pub friction: Option<(f64, Run)>,
     /// The study: the first ground test with rigid panels at each hinge coefficient.
     pub study: Vec<(f64, Run)>,
     pub seconds: f64,
+}
+
+/// The study's coefficients with the comparison's `mu`, ascending.
+fn study_mu(f: &satellite::HingeFriction) -> Vec<f64> {
+    let mut m = f.study_mu.clone();
+    m.push(f.mu);
+    m.sort_by(f64::total_cmp);
+    m.dedup();
+    m
+}
+
+impl PaperRuns {
+    /// The study's run at `mu`.
+    pub fn study_at(&self, mu: f64) -> Option<&Run> {
+        self.study.iter().find(|(m, _)| *m == mu).map(|(_, r)| r)
+    }
 }
 
 /// The paper's x and y force components in the panel's axes ([`procedure::COMPONENTS`]).
@@ -89,12 +108,14 @@ pub fn runs(
                 scenes.end_time,
             )
         };
-        jobs.push(Job::new(
-            "ground_friction".into(),
-            ground(f.mu, &finals),
-            deps.clone(),
-        ));
-        for &mu in &f.study_mu {
+        if f.flexible_run {
+            jobs.push(Job::new(
+                "ground_friction".into(),
+                ground(f.mu, &finals),
+                deps.clone(),
+            ));
+        }
+        for &mu in &study_mu(f) {
             jobs.push(Job::new(
                 format!("friction_study_mu{mu}"),
                 ground(mu, &rigid),
@@ -121,8 +142,9 @@ pub fn runs(
         .map(|(two, ten)| set_errors(p, &r.selection, ten, two));
     let (friction, study) = match friction {
         Some((f, _)) => (
-            Some((f.mu, runs.next().expect("the friction run"))),
-            f.study_mu.iter().copied().zip(runs).collect(),
+            f.flexible_run
+                .then(|| (f.mu, runs.next().expect("the friction run"))),
+            study_mu(f).into_iter().zip(runs).collect(),
         ),
         None => (None, Vec::new()),
     };
@@ -132,6 +154,7 @@ pub fn runs(
         paper_modes: body.modes.len(),
         paper_errors,
         two_vs_ten,
+        friction_mu: cfg.ground_test.hinge_friction.as_ref().map(|f| f.mu),
         friction,
         study,
         seconds: t.elapsed().as_secs_f64(),
@@ -410,22 +433,32 @@ fn figs10and12(dir: &Path, c: &Paper) -> AnyResult<()> {
 
 /// The hinge angles with and without friction, and the study's deployment time.
 fn friction_plots(dir: &Path, c: &Paper) -> AnyResult<()> {
-    let (Some((mu, fr)), Some(g)) = (&c.x.friction, c.r.finals.cases.first()) else {
+    let Some(g) = c.r.finals.cases.first() else {
         return Ok(());
     };
+    let Some((mu, fr)) = c.x.friction_mu.and_then(|mu| Some((mu, c.x.study_at(mu)?))) else {
+        return Ok(());
+    };
+    let mut pairs = vec![("rigid", &g.rigid, fr)];
+    if let Some((_, flex)) = &c.x.friction {
+        pairs.push(("flexible", &g.flexible, flex));
+    }
     let mut s = Vec::new();
-    for k in 0..3 {
-        let n = satellite::hinge_name("a", k, 0);
-        s.push(series(
-            format!("{n}, frictionless"),
-            &g.flexible,
-            &g.flexible.col(&format!("{n}.angle")),
-        ));
-        s.push(series(
-            format!("{n}, mu {mu}"),
-            fr,
-            &fr.col(&format!("{n}.angle")),
-        ));
+    for (what, free, with) in pairs {
+        for k in 0..3 {
+            let n = satellite::hinge_name("a", k, 0);
+            let col = format!("{n}.angle");
+            s.push(series(
+                format!("{n}, {what}, frictionless"),
+                free,
+                &free.col(&col),
+            ));
+            s.push(series(
+                format!("{n}, {what}, mu {mu}"),
+                with,
+                &with.col(&col),
+            ));
+        }
     }
     lines(
         &dir.join("friction_angles.png"),

@@ -148,7 +148,10 @@ fn figs10and12(c: &Paper) -> String {
 }
 
 fn friction(c: &Paper) -> String {
-    let (Some((mu, fr)), Some(g)) = (&c.x.friction, c.r.finals.cases.first()) else {
+    let Some(g) = c.r.finals.cases.first() else {
+        return String::new();
+    };
+    let Some((mu, fr)) = c.x.friction_mu.and_then(|mu| Some((mu, c.x.study_at(mu)?))) else {
         return "### Friction\n\nNo `[ground_test.hinge_friction]` in the configuration: not run.\n\n".into();
     };
     let l = c.p.latches;
@@ -159,7 +162,7 @@ fn friction(c: &Paper) -> String {
         .as_ref()
         .expect("with a friction run");
     let tt = c.cfg.ground_test.turntable.as_ref().map_or(0.0, |t| t.mu);
-    let mut md = format!("### Friction, which the paper's model left out (`paper/friction_angles.png`, `paper/friction_study.png`)\n\nGround test {}, flexible: frictionless against Coulomb friction mu = {mu} in every hinge (pin radius {} in) and mu = {tt} in the turntable's bearing (`[ground_test.hinge_friction]`, `force::friction`).\n\n| run | deployed at s | latch times s | peak latch reaction lbf | peak R1+R2 X lbf | final yaw deg | energy dissipated | wall s |\n|---|---:|---|---:|---:|---:|---:|---:|\n", g.label, f.pin_radius);
+    let mut md = format!("### Friction, which the paper's model left out (`paper/friction_angles.png`, `paper/friction_study.png`)\n\nGround test {}: frictionless (the final runs) against Coulomb friction mu = {mu} in every hinge (pin radius {} in) and mu = {tt} in the turntable's bearing (`[ground_test.hinge_friction]`, `force::friction`, regularisation speed {} in/s), on rigid panels (and flexible ones with `flexible_run = true`). The friction runs use sdirk2: the sticking phases are stiff.\n\n| run | deployed at s | latch times s | peak latch reaction lbf | peak R1+R2 X lbf | final yaw deg | energy dissipated | wall s |\n|---|---:|---|---:|---:|---:|---:|---:|\n", g.label, f.pin_radius, f.stiction_velocity);
     let row = |label: &str, r: &Run| {
         let times: Vec<String> = r
             .summary
@@ -181,8 +184,18 @@ fn friction(c: &Paper) -> String {
             r.summary.wall_s
         )
     };
-    md.push_str(&row("frictionless (the paper's model)", &g.flexible));
-    md.push_str(&row(&format!("friction mu {mu}"), fr));
+    md.push_str(&row("rigid, frictionless (the paper's model)", &g.rigid));
+    md.push_str(&row(&format!("rigid, friction mu {mu}"), fr));
+    md.push_str(&row(
+        "flexible, frictionless (the paper's model)",
+        &g.flexible,
+    ));
+    match &c.x.friction {
+        Some((_, flex)) => md.push_str(&row(&format!("flexible, friction mu {mu}"), flex)),
+        None => {
+            md.push_str("| flexible, friction | not run (`flexible_run = false`) | | | | | | |\n")
+        }
+    }
     md.push_str("\nThe study: the same ground test with rigid panels, hinge coefficient varied (the turntable's as above).\n\n| hinge mu | deployed at s | peak latch reaction lbf | final yaw deg | wall s |\n|---:|---:|---:|---:|---:|\n");
     for (mu, r) in &c.x.study {
         md.push_str(&format!(
@@ -323,31 +336,35 @@ fn cable_claims(c: &Paper) -> Vec<Claim> {
             deployment_time(&long.flexible, l),
         );
         let ok = rl > rs;
-        rows.push(("\"the longer cable makes the slower response\"", "12", format!("yaw rise {rs:.3} s ({}) vs {rl:.3} s ({}); deployed at {} vs {} s", short.label, long.label, fmt_opt(ds), fmt_opt(dl)), ok, if ok { "a longer cable's pendulum is softer (g / L), so it resists the swing less and the turning builds more slowly".into() } else { "with these cables the longer one does not respond more slowly".into() }));
+        rows.push(("\"the longer cable makes the slower response\"", "12", format!("yaw rise {rs:.3} s ({}) vs {rl:.3} s ({}); deployed at {} vs {} s", short.label, long.label, fmt_opt(ds), fmt_opt(dl)), ok, if ok { "the cables hang from anchors above the deployed positions, so their pendulum pull (stiffness m g / L) helps the springs open the wing; a longer cable pulls less and the response is slower".into() } else { "with these cables the longer one does not respond more slowly".into() }));
     }
     rows
 }
 
 /// The paper's explanation of its test-against-simulation difference.
 fn friction_claim(c: &Paper) -> Option<Claim> {
-    let (mu, fr) = c.x.friction.as_ref()?;
+    let mu = c.x.friction_mu?;
     let g = c.r.finals.cases.first()?;
+    let (free, fr, what) = match &c.x.friction {
+        Some((_, flex)) => (&g.flexible, flex, "flexible"),
+        None => (&g.rigid, c.x.study_at(mu)?, "rigid"),
+    };
     let l = c.p.latches;
-    let (t0, t1) = (deployment_time(&g.flexible, l), deployment_time(fr, l));
-    let shift = t0.zip(t1).map(|(a, b)| b - a);
-    let ok = shift.is_none_or(|s| s.abs() > 0.01 * t0.unwrap_or(1.0));
+    let (t0, t1) = (deployment_time(free, l), deployment_time(fr, l));
+    let last = |r: &Run| yaw(r).last().copied().unwrap_or(f64::NAN);
+    let (y0, y1) = (last(free), last(fr));
+    let dt = t0.zip(t1).map_or(f64::INFINITY, |(a, b)| (b - a) / a);
+    let dy = (y1 - y0) / y0;
+    let ok = dt.abs() > 0.05 || dy.abs() > 0.05;
     Some((
-        "\"the effect of friction was not included\" (a reason test and simulation differ)",
+        "\"the effect of friction was not included\" (a reason the test's yaw and the simulation's differ)",
         "10",
-        format!(
-            "hinge mu {mu}: deployed at {} s against {} s frictionless",
-            fmt_opt(t1),
-            fmt_opt(t0)
-        ),
+        format!("hinge mu {mu}, {what} panels: deployed at {} s against {} s ({:+.1}%), final yaw {y1:.3} against {y0:.3} deg ({:+.1}%)", fmt_opt(t1), fmt_opt(t0), 100.0 * dt, 100.0 * dy),
         ok,
-        match shift {
-            Some(s) => format!("friction moves the deployment by {s:+.3} s"),
-            None => "with friction the wing does not finish deploying in the simulated time".into(),
+        match (dt.abs() > 0.05, dy.abs() > 0.05) {
+            (false, true) => "friction changes the main body's yaw (the quantity of the paper's test comparison) by more than 5% while it hardly moves the deployment time: its torques are small beside the hinge springs' but not beside the slow yaw's".into(),
+            (true, _) => "friction moves the deployment time by more than 5%".into(),
+            _ => "friction changes neither the deployment time nor the yaw by 5%".into(),
         },
     ))
 }

@@ -364,7 +364,7 @@ fn plots(out: &Path, c: &Ctx) -> AnyResult<()> {
     ];
     for g in &c.r.finals.cases {
         yaw_series.push(Series {
-            label: format!("ground {} (fixture holds it)", g.label),
+            label: format!("ground {}", g.label),
             points: ts(&g.flexible, &yaw(&g.flexible)),
         });
     }

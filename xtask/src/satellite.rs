@@ -119,6 +119,11 @@ pub struct HingeFriction {
     /// (`stiction_velocity`, default 0.01): the smaller, the stiffer the sticking phases.
     #[serde(default = "default_stiction_velocity")]
     pub stiction_velocity: f64,
+    /// Also the flexible ground test with friction (default false: it costs minutes, the
+    /// finite-difference Jacobians re-solving the friction loop; the comparison is then
+    /// on rigid panels only).
+    #[serde(default)]
+    pub flexible_run: bool,
 }
 
 fn default_stiction_velocity() -> f64 {

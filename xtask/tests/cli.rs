@@ -665,6 +665,10 @@ fn pipeline_runs_the_papers_procedure_end_to_end_on_a_coarse_variant() {
         "Picked:",
         "ground test 12m, flexible",
         "ground test 18m, rigid",
+        "## 8. The paper, figure by figure",
+        "paper's set: 2 + X, Z static",
+        "### The paper's claims",
+        "friction mu 0.1",
     ] {
         assert!(
             report.contains(needle),
@@ -687,6 +691,16 @@ fn pipeline_runs_the_papers_procedure_end_to_end_on_a_coarse_variant() {
         "hinge_angles.png",
         "cables.png",
         "convergence.png",
+        "paper/fig04_panel_modes.png",
+        "paper/fig05_r3_x.png",
+        "paper/fig06_r3_y.png",
+        "paper/fig07_r3_torque.png",
+        "paper/fig08_r1_x_modes.png",
+        "paper/fig09_r1_x_rigid_flexible.png",
+        "paper/fig10_yaw.png",
+        "paper/fig12_yaw_cables.png",
+        "paper/friction_angles.png",
+        "paper/friction_study.png",
     ] {
         let b = std::fs::read(dir.join(png)).unwrap();
         assert_eq!(&b[1..4], b"PNG", "{png}");
@@ -730,6 +744,35 @@ fn pipeline_runs_the_papers_procedure_end_to_end_on_a_coarse_variant() {
                 "{run}: {c} reaches {h:e} (scale {scale:e})"
             );
         }
+    }
+    // The ground test on the turntable (no friction) and with hinge and turntable friction:
+    // kinetic + potential (gravity, cables, springs) + dissipated (dampers, latches,
+    // friction) stays its initial value (conservation of energy) to 10 x the runs' rtol
+    // (1e-4, sdirk2) of the peak kinetic energy; the main body turns on the turntable.
+    for run in ["ground_12m", "friction_study_mu0.1"] {
+        let csv = std::fs::read_to_string(dir.join(format!("runs/{run}/results.csv"))).unwrap();
+        let (header, rows) = mbd::simulate::read_csv(&csv).unwrap();
+        let k = |name: &str| header.iter().position(|c| c == name).unwrap();
+        let (ke, pe, de, wz) = (
+            k("energy.kinetic"),
+            k("energy.potential"),
+            k("energy.dissipated"),
+            k("main.wz"),
+        );
+        let e0 = rows[0][ke] + rows[0][pe] + rows[0][de];
+        let kmax = rows.iter().fold(0.0f64, |m, r| m.max(r[ke]));
+        let drift = rows
+            .iter()
+            .fold(0.0f64, |m, r| m.max((r[ke] + r[pe] + r[de] - e0).abs()));
+        assert!(
+            drift < 1e-3 * kmax,
+            "{run}: energy drifts {drift:e} of {kmax:e}"
+        );
+        let turns = rows.iter().fold(0.0f64, |m, r| m.max(r[wz].abs()));
+        assert!(
+            turns > 1e-3,
+            "{run}: the main body turns on the turntable ({turns})"
+        );
     }
     let summary: Value = serde_json::from_str(
         &std::fs::read_to_string(dir.join("runs/orbit_final/summary.json")).unwrap(),

@@ -616,5 +616,28 @@ mod tests {
         assert!(e.contains("thresholds.convergence_modes"), "{e}");
         let e = err(&text.replace("joints = \"h0+h1\"", "joints = \"h0+h2\""));
         assert!(e.contains("ranked.joints") && e.contains("h0+h2"), "{e}");
+        let with = |extra: &str| {
+            text.replace(
+                "convergence_modes = [2]",
+                &format!("convergence_modes = [2]\n{extra}"),
+            )
+        };
+        let e = err(&with("convergence_criterion = \"rms\""));
+        assert!(
+            e.contains("thresholds.convergence_criterion") && e.contains("rms"),
+            "{e}"
+        );
+        let e = err(&with("convergence_window = 0.0"));
+        assert!(e.contains("thresholds.convergence_window"), "{e}");
+        let p = from_toml(
+            &with("convergence_criterion = \"smooth\"\nconvergence_window = 0.5"),
+            &boom(),
+        )
+        .unwrap();
+        assert_eq!(
+            p.procedure.thresholds.convergence_criterion,
+            Criterion::Smooth
+        );
+        assert_eq!(p.procedure.thresholds.convergence_window, 0.5);
     }
 }

@@ -510,8 +510,9 @@ fn determinate_in(p: &Procedure, run: &Run, c: usize) -> bool {
 
 /// The errors of `run` against `reference` under every criterion (in
 /// [`Criterion::ALL`]'s order): the monitored reaction in the chosen components (the
-/// joint's where the reference has it determinate, else its group's; the largest over
-/// the components) and the monitored yaw. The smooth criterion cuts out both runs' latch
+/// joint's where both runs have it determinate, else its group's: a set with other
+/// static modes may leave other components indeterminate; the largest over the
+/// components) and the monitored yaw. The smooth criterion cuts out both runs' latch
 /// events.
 pub fn set_errors(p: &Procedure, sel: &Selection, reference: &Run, run: &Run) -> [Errors; 3] {
     let m = &p.monitor;
@@ -537,7 +538,7 @@ pub fn set_errors(p: &Procedure, sel: &Selection, reference: &Run, run: &Run) ->
             |a: &[f64], b: &[f64]| crit.error(&t, a, b, &events, p.thresholds.convergence_window);
         let mut reaction = 0.0f64;
         for &c in &sel.chosen {
-            let (mine, theirs) = if determinate_in(p, reference, c) {
+            let (mine, theirs) = if determinate_in(p, reference, c) && determinate_in(p, run, c) {
                 (&h, &ref_joint)
             } else {
                 (&g, &ref_group)
