@@ -105,6 +105,33 @@ pub struct PressureSpec {
     pub value: f64,
 }
 
+/// How a [`Connector`]'s members follow its centre node.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ConnectorKind {
+    /// Rigidly (NASTRAN RBE2).
+    Rigid,
+    /// As their weighted average (NASTRAN RBE3).
+    Average,
+}
+
+/// A connection point the model's source defines on a node set (a NASTRAN RBE2 or RBE3):
+/// the fem model has no rigid elements, so a body file makes it an interface with a
+/// spider of `kind` whose interface node is at `centre` (the RBE2's GN, the RBE3's
+/// REFGRID).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Connector {
+    /// The member node set (`rbe2_EID`, `rbe3_EID`).
+    pub set: String,
+    pub kind: ConnectorKind,
+    pub centre: [f64; 3],
+    /// Whether it ties all six DOFs of its members (RBE2 CM) or of its centre (RBE3
+    /// REFC), an RBE3 with equal weights: only such connectors become interfaces by
+    /// themselves (flexmb's spiders tie six DOFs, its average weights members equally).
+    pub all_six: bool,
+    /// The card, for messages (`"RBE2 7 (panel.bdf line 40)"`).
+    pub origin: String,
+}
+
 /// A validated shell model: mesh, one section and frame per element, held DOFs, loads.
 #[derive(Clone, Debug)]
 pub struct Model {
@@ -125,6 +152,8 @@ pub struct Model {
     /// Point masses: (node, 6x6 mass about the node in global axes); the node must
     /// belong to an element. NASTRAN CONM2 cards give them.
     pub point_masses: Vec<(usize, [[f64; 6]; 6])>,
+    /// Connection points of the source (NASTRAN RBE2, RBE3), none for other models.
+    pub connectors: Vec<Connector>,
     /// Where the model came from (file path or "built-in").
     pub source: String,
 }
@@ -188,6 +217,7 @@ impl Model {
             nodal_loads: Vec::new(),
             pressures: Vec::new(),
             point_masses: Vec::new(),
+            connectors: Vec::new(),
             source,
         })
     }

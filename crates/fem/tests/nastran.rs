@@ -749,6 +749,20 @@ fn set1_rbe2_and_rbe3_become_node_sets() {
         "{:?}",
         d.warnings
     );
+    // The model carries them as connectors: the RBE2 ties all six DOFs, the RBE3's
+    // REFC 123456 too; their centre is GRID 1000's position.
+    use fem::model::ConnectorKind;
+    let c = &d.model.connectors;
+    assert_eq!(c.len(), 2);
+    assert_eq!(
+        (c[0].set.as_str(), c[0].kind, c[0].all_six),
+        ("rbe2_20", ConnectorKind::Rigid, true)
+    );
+    assert_eq!(
+        (c[1].set.as_str(), c[1].kind, c[1].all_six),
+        ("rbe3_21", ConnectorKind::Average, true)
+    );
+    assert_eq!(c[1].centre, [0.5, 0.15, 0.0]);
 }
 
 #[test]

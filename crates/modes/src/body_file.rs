@@ -14,6 +14,10 @@ struct RawBody {
     craig_bampton: bool,
     #[serde(default)]
     interface: Vec<InterfaceSpec>,
+    /// The model's connectors (NASTRAN RBE2/RBE3 tying all six DOFs) become interfaces
+    /// too, unless listed or this is false.
+    #[serde(default = "yes")]
+    model_interfaces: bool,
     normal_modes: Option<NormalModesSpec>,
     #[serde(default)]
     static_mode: Vec<BTreeMap<String, toml::Value>>,
@@ -31,8 +35,54 @@ pub struct InterfaceSpec {
     /// A node set of the model (mesher set, physical group or `[[node_set]]`).
     pub nodes: String,
     /// For a set of several nodes: `"rigid"` (RBE2-like spider to a new node at the
-    /// set's centroid). A single-node set needs none.
+    /// set's centroid) or `"average"` (RBE3-like). A single-node set needs none; a
+    /// model connector's set (`rbe2_EID`, `rbe3_EID`) takes its kind.
     pub spider: Option<Spider>,
+    /// The spider's interface node (model coordinates; default the members' centroid, a
+    /// model connector's centre grid for its set).
+    #[serde(default)]
+    pub centre: Option<[f64; 3]>,
+}
+
+impl BodySpec {
+    /// The interfaces on `model`: the body file's, those on a model connector's set
+    /// taking its spider kind and centre where the file gives none, then (with
+    /// `model_interfaces`) every six-DOF connector not listed, named after its set.
+    pub fn interfaces_on(&self, model: &fem::Model) -> Vec<InterfaceSpec> {
+        use fem::model::ConnectorKind;
+        let kind = |k: ConnectorKind| match k {
+            ConnectorKind::Rigid => Spider::Rigid,
+            ConnectorKind::Average => Spider::Average,
+        };
+        let mut out: Vec<InterfaceSpec> = self
+            .interfaces
+            .iter()
+            .map(
+                |i| match model.connectors.iter().find(|c| c.set == i.nodes) {
+                    Some(c) => InterfaceSpec {
+                        spider: i.spider.or(Some(kind(c.kind))),
+                        centre: i.centre.or(Some(c.centre)),
+                        ..i.clone()
+                    },
+                    None => i.clone(),
+                },
+            )
+            .collect();
+        if self.model_interfaces {
+            for c in &model.connectors {
+                let listed = out.iter().any(|i| i.nodes == c.set || i.name == c.set);
+                if c.all_six && !listed {
+                    out.push(InterfaceSpec {
+                        name: c.set.clone(),
+                        nodes: c.set.clone(),
+                        spider: Some(kind(c.kind)),
+                        centre: Some(c.centre),
+                    });
+                }
+            }
+        }
+        out
+    }
 }
 
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, serde::Serialize)]
@@ -163,6 +213,8 @@ pub struct BodySpec {
     pub model: PathBuf,
     pub craig_bampton: bool,
     pub interfaces: Vec<InterfaceSpec>,
+    /// Whether the model's connectors become interfaces ([`BodySpec::interfaces_on`]).
+    pub model_interfaces: bool,
     pub normal_modes: NormalModesSpec,
     pub cases: Vec<LoadCase>,
     pub orthonormalize: OrthonormalizeSpec,
@@ -228,7 +280,7 @@ impl BodySpec {
                 ));
             }
         }
-        if raw.interface.is_empty() && (raw.craig_bampton || !cases.is_empty()) {
+        if raw.interface.is_empty() && !cases.is_empty() {
             return Err(ModesError::input(
                 ctx("interface"),
                 "static modes need at least one [[interface]]",
@@ -238,6 +290,7 @@ impl BodySpec {
             model: path.parent().unwrap_or(Path::new(".")).join(&raw.model),
             craig_bampton: raw.craig_bampton,
             interfaces: raw.interface,
+            model_interfaces: raw.model_interfaces,
             normal_modes,
             cases,
             orthonormalize: raw.orthonormalize,

@@ -108,7 +108,14 @@ struct Assembled {
 impl Assembled {
     fn new(model: &fem::Model, spec: &BodySpec, ctx: &str) -> Result<Self> {
         let (sys, all) = assemble_with_unconstrained(model);
-        let space = BodySpace::new(model, &sys, &spec.interfaces, ctx)?;
+        let interfaces = spec.interfaces_on(model);
+        if interfaces.is_empty() && spec.craig_bampton {
+            return Err(ModesError::input(
+                format!("{ctx}: interface"),
+                "static modes need at least one [[interface]] (or a model connector: NASTRAN RBE2/RBE3)",
+            ));
+        }
+        let space = BodySpace::new(model, &sys, &interfaces, ctx)?;
         let (kb, mb) = rayon::join(|| space.blocks(&space.k), || space.blocks(&space.m));
         let ((k_ii, k_ib, k_bb), (m_ii, _, _)) = (kb?, mb?);
         Ok(Self {

@@ -179,7 +179,14 @@ impl Resolution {
                     format!("node set \"{}\" is empty", s.nodes),
                 ));
             }
-            if nodes.len() == 1 && s.spider != Some(Spider::Average) {
+            // One member with a centre elsewhere is a rigid offset link (a one-grid RBE2).
+            let offset = nodes.len() == 1
+                && s.centre.is_some_and(|c| {
+                    let x = model.mesh.nodes[nodes[0]];
+                    (0..3).map(|q| (c[q] - x[q]).powi(2)).sum::<f64>().sqrt()
+                        > 1e-9 * (1.0 + x.iter().map(|v| v.abs()).fold(0.0, f64::max))
+                });
+            if nodes.len() == 1 && s.spider != Some(Spider::Average) && !offset {
                 let n = nodes[0];
                 r.interfaces.push(ResolvedInterface {
                     name: s.name.clone(),
@@ -202,8 +209,8 @@ impl Resolution {
                         ),
                     ))
                 }
-                Some(Spider::Average) => r.add_average(model, dofs, &s.name, nodes, &c)?,
-                Some(Spider::Rigid) => r.add_rigid(model, dofs, &s.name, nodes, &c)?,
+                Some(Spider::Average) => r.add_average(model, dofs, s, nodes, &c)?,
+                Some(Spider::Rigid) => r.add_rigid(model, dofs, s, nodes, &c)?,
             }
         }
         Ok(r)
@@ -217,11 +224,12 @@ impl Resolution {
         &mut self,
         model: &Model,
         dofs: &DofMap,
-        name: &str,
+        spec: &InterfaceSpec,
         nodes: Vec<usize>,
         c: &str,
     ) -> Result<()> {
-        let avg = average_spider(model, dofs, &nodes, c)?;
+        let name = &spec.name;
+        let avg = average_spider(model, dofs, &nodes, spec.centre, c)?;
         for (k, &e) in avg.dependent.iter().enumerate() {
             if self.taken(e) {
                 return Err(ModesError::input(c, "a member node belongs to two spiders"));
@@ -231,7 +239,7 @@ impl Resolution {
         self.spiders.push(self.interfaces.len());
         self.interfaces.push(ResolvedInterface {
             name: name.to_string(),
-            position: avg.centroid,
+            position: avg.centre,
             node: None,
             spider: Some(Spider::Average),
             members: nodes,
@@ -245,16 +253,18 @@ impl Resolution {
         &mut self,
         model: &Model,
         dofs: &DofMap,
-        name: &str,
+        spec: &InterfaceSpec,
         nodes: Vec<usize>,
         c: &str,
     ) -> Result<()> {
+        let name = &spec.name;
         let mut centroid = [0.0; 3];
         for &n in &nodes {
             for q in 0..3 {
                 centroid[q] += model.mesh.nodes[n][q] / nodes.len() as f64;
             }
         }
+        let centroid = spec.centre.unwrap_or(centroid);
         for &n in &nodes {
             for q in 0..6 {
                 let Some(e) = dofs.equation[6 * n + q] else {
@@ -452,7 +462,9 @@ fn transform(
 }
 
 /// An averaging (RBE3-like) spider: the interface node moves as the members' average,
-/// `u_ref = G u_members` with translations the mean of the member translations and the
+/// `u_ref = G u_members` with translations the mean of the member translations (carried
+/// to the interface node at `x_ref` as a rigid motion, `u_ref = u_c + theta x (x_ref - c)`,
+/// as NASTRAN's RBE3 does for a REFGRID off the centroid c) and the
 /// rotation the least-squares rotation of the members about their centroid,
 /// `theta = J_e^-1 (sum r_i x u_i + eps sum theta_i)`, `J_e = sum (|r|^2 I - r r^T) + eps n I`
 /// (unit weights; eps = 1e-6 of the mean of J's diagonal, so a collinear set takes the
@@ -461,7 +473,8 @@ fn transform(
 /// variables of the same structure (MSC Nastran RBE3 with UM; the interface node is
 /// independent so it can carry constraint modes).
 struct AverageSpider {
-    centroid: [f64; 3],
+    /// The interface node: `x_ref`, the centroid by default.
+    centre: [f64; 3],
     /// Model free DOFs that become dependent.
     dependent: [usize; 6],
     gd_inv: [[f64; 6]; 6],
@@ -469,7 +482,13 @@ struct AverageSpider {
     others: Vec<(usize, [f64; 6])>,
 }
 
-fn average_spider(model: &Model, dofs: &DofMap, nodes: &[usize], c: &str) -> Result<AverageSpider> {
+fn average_spider(
+    model: &Model,
+    dofs: &DofMap,
+    nodes: &[usize],
+    x_ref: Option<[f64; 3]>,
+    c: &str,
+) -> Result<AverageSpider> {
     let nm = nodes.len() as f64;
     let mut centroid = [0.0; 3];
     for &n in nodes {
@@ -491,6 +510,15 @@ fn average_spider(model: &Model, dofs: &DofMap, nodes: &[usize], c: &str) -> Res
     let eps = 1e-6 * (j[0][0] + j[1][1] + j[2][2]) / 3.0 / nm + 1e-12;
     let je = Mat::<f64>::from_fn(3, 3, |a, b| j[a][b] + if a == b { eps * nm } else { 0.0 });
     let je_inv = invert(&je);
+    let centre = x_ref.unwrap_or(centroid);
+    let d = [0, 1, 2].map(|q| centre[q] - centroid[q]);
+    // theta x d = -skew(d) theta: the translation rows gain -skew(d) times the rotation's.
+    let offset = |g: &mut [f64; 6]| {
+        let t = [g[3], g[4], g[5]];
+        g[0] += t[1] * d[2] - t[2] * d[1];
+        g[1] += t[2] * d[0] - t[0] * d[2];
+        g[2] += t[0] * d[1] - t[1] * d[0];
+    };
     // Columns of G over the members' free DOFs.
     let mut cols: Vec<(usize, [f64; 6])> = Vec::new();
     for &n in nodes {
@@ -511,6 +539,7 @@ fn average_spider(model: &Model, dofs: &DofMap, nodes: &[usize], c: &str) -> Res
                     g[3 + a] = eps * je_inv[(a, q - 3)];
                 }
             }
+            offset(&mut g);
             cols.push((e, g));
         }
     }
@@ -576,7 +605,7 @@ fn average_spider(model: &Model, dofs: &DofMap, nodes: &[usize], c: &str) -> Res
         })
         .collect();
     Ok(AverageSpider {
-        centroid,
+        centre,
         dependent: chosen
             .iter()
             .map(|&i| cols[i].0)

@@ -76,6 +76,7 @@ pub fn build(bulk: &Bulk, case: &CaseControl, source: &str, opts: &ReadOptions) 
         nodal_loads: Vec::new(),
         pressures: Vec::new(),
         point_masses: Vec::new(),
+        connectors: Vec::new(),
         source: source.to_string(),
     };
     constraints(&mut cx, &mut model, case, opts)?;
@@ -447,6 +448,7 @@ fn node_sets(cx: &mut Ctx, model: &mut Model) -> Result<Vec<Spider>> {
             SpiderKind::Rigid,
             &r.at,
             r.components.clone(),
+            true,
         )
     });
     let rbe3 = bulk.rbe3.iter().map(|r| {
@@ -457,9 +459,10 @@ fn node_sets(cx: &mut Ctx, model: &mut Model) -> Result<Vec<Spider>> {
             SpiderKind::Averaging,
             &r.at,
             r.components.clone(),
+            r.groups.iter().all(|g| g.0 == r.groups[0].0),
         )
     });
-    for (eid, centre, grids, kind, at, components) in rbe2.chain(rbe3) {
+    for (eid, centre, grids, kind, at, components, equal) in rbe2.chain(rbe3) {
         let mut nodes = BTreeSet::new();
         for g in &grids {
             match cx.grid_node(*g, at)? {
@@ -474,7 +477,27 @@ fn node_sets(cx: &mut Ctx, model: &mut Model) -> Result<Vec<Spider>> {
             "rbe3"
         };
         let name = format!("{prefix}_{eid}");
-        cx.notes.push(format!("{at}: {} {eid} read as node set \"{name}\" (centre GRID {centre}); the fem model has no rigid elements: make it an interface (nodes = \"{name}\", spider = \"{}\") in the body file", prefix.to_ascii_uppercase(), if kind == SpiderKind::Rigid { "rigid" } else { "average" }));
+        let six = (1..=6).all(|c| components.contains(&c));
+        let all_six = six && equal;
+        let card = prefix.to_ascii_uppercase();
+        if !equal {
+            cx.notes.push(format!("{at}: {card} {eid} weights its grids unequally: read as node set \"{name}\", not made an interface (flexmb's averaging spider weights its members equally)"));
+        } else if all_six {
+            cx.notes.push(format!("{at}: {card} {eid} read as node set \"{name}\" with centre GRID {centre}: a body file on this model gets it as interface \"{name}\" (spider \"{}\" at the centre grid) unless it says model_interfaces = false", if kind == SpiderKind::Rigid { "rigid" } else { "average" }));
+        } else {
+            cx.notes.push(format!("{at}: {card} {eid} ties components {:?} only: read as node set \"{name}\", not made an interface (flexmb's spiders tie all six); declare it in the body file if a six-DOF spider will do", components));
+        }
+        model.connectors.push(crate::model::Connector {
+            set: name.clone(),
+            kind: if kind == SpiderKind::Rigid {
+                crate::model::ConnectorKind::Rigid
+            } else {
+                crate::model::ConnectorKind::Average
+            },
+            centre: cx.basic[&centre],
+            all_six,
+            origin: format!("{card} {eid} ({at})"),
+        });
         model
             .mesh
             .node_sets
