@@ -865,3 +865,58 @@ fn a_one_interface_craig_bampton_body_clamped_vibrates_at_the_fem_first_frequenc
         "clamped frequency {f_sim} Hz vs fem {f_fem} Hz ({err:.1e})"
     );
 }
+
+#[test]
+fn pin_friction_on_a_flexible_bodys_interface_balances_the_energy() {
+    // Reference: conservation of energy. The flexible pendulum with Coulomb friction in
+    // its hinge (on the panel's root spider), the normal load the hinge's own reaction:
+    // kinetic + potential (gravity and strain) + dissipated (the friction's work) stays
+    // its initial value to the integration tolerance, the friction work grows
+    // monotonically, and the swing is lower than the frictionless one.
+    let dir = temp_dir("flex-friction");
+    let body = "model = \"plate.toml\"\n[[interface]]\nname = \"root\"\nnodes = \"x0\"\nspider = \"rigid\"\n[normal_modes]\ncount = 4\n";
+    make_modal(&dir, "soft", &plate_model(0.005, 7e10, ""), body);
+    let free = pendulum_scene("soft.modal", "\"all\"", true);
+    let with = format!("{free}[[force]]\nkind = \"friction\"\njoint = \"hinge\"\nmu = 0.3\nradius = 0.02\nstiction_velocity = 1e-3\n");
+    let runs = [&free, &with].map(|s| run_scene_at(s, &dir.join("f.toml")).unwrap());
+    let e = |r: &Run, k: usize| {
+        r.col("energy.kinetic")[k] + r.col("energy.potential")[k] + r.col("energy.dissipated")[k]
+    };
+    let r = &runs[1];
+    let ke_max = r
+        .col("energy.kinetic")
+        .iter()
+        .fold(0.0f64, |m, v| m.max(*v));
+    let d = r.col("energy.dissipated");
+    for k in 0..d.len() {
+        assert!(
+            (e(r, k) - e(r, 0)).abs() < 1e-6 * ke_max,
+            "row {k}: {} vs {}",
+            e(r, k),
+            e(r, 0)
+        );
+        if k > 0 {
+            assert!(
+                d[k] >= d[k - 1] - 1e-9 * ke_max,
+                "row {k}: dissipation falls"
+            );
+        }
+    }
+    assert!(
+        d[d.len() - 1] > 1e-3 * ke_max,
+        "friction does work: {}",
+        d[d.len() - 1]
+    );
+    // The friction run's kinetic energy at the bottom of the swing is lower.
+    let ke_peak = |r: &Run| {
+        r.col("energy.kinetic")
+            .iter()
+            .fold(0.0f64, |m, v| m.max(*v))
+    };
+    assert!(
+        ke_peak(&runs[1]) < ke_peak(&runs[0]),
+        "{} vs {}",
+        ke_peak(&runs[1]),
+        ke_peak(&runs[0])
+    );
+}
