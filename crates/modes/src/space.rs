@@ -549,8 +549,44 @@ fn average_spider(
             "an averaging spider needs at least six free member DOFs",
         ));
     }
-    // Pivoted selection of six well-conditioned columns (Gram-Schmidt on 6-vectors),
-    // each column scaled to unit norm first so translations and rotations compare.
+    let chosen = pivot_columns(&cols, c)?;
+    let gd = Mat::<f64>::from_fn(6, 6, |r, k| cols[chosen[k]].1[r]);
+    let gdi = invert(&gd);
+    let mut gd_inv = [[0.0; 6]; 6];
+    for r in 0..6 {
+        for k in 0..6 {
+            gd_inv[r][k] = gdi[(r, k)];
+        }
+    }
+    let others = cols
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| !chosen.contains(i))
+        .map(|(_, (e, g))| {
+            let mut col = [0.0; 6];
+            for r in 0..6 {
+                col[r] = -(0..6).map(|k| gd_inv[r][k] * g[k]).sum::<f64>();
+            }
+            (*e, col)
+        })
+        .collect();
+    Ok(AverageSpider {
+        centre,
+        dependent: chosen
+            .iter()
+            .map(|&i| cols[i].0)
+            .collect::<Vec<_>>()
+            .try_into()
+            .unwrap(),
+        gd_inv,
+        others,
+    })
+}
+
+/// Six well-conditioned columns of G (pivoted Gram-Schmidt on the 6-vectors, each column
+/// scaled to unit norm first so translations and rotations compare): the member DOFs an
+/// averaging spider makes dependent.
+fn pivot_columns(cols: &[(usize, [f64; 6])], c: &str) -> Result<Vec<usize>> {
     let norms: Vec<f64> = cols
         .iter()
         .map(|(_, g)| g.iter().map(|v| v * v).sum::<f64>().sqrt())
@@ -584,37 +620,7 @@ fn average_spider(
             }
         }
     }
-    let gd = Mat::<f64>::from_fn(6, 6, |r, k| cols[chosen[k]].1[r]);
-    let gdi = invert(&gd);
-    let mut gd_inv = [[0.0; 6]; 6];
-    for r in 0..6 {
-        for k in 0..6 {
-            gd_inv[r][k] = gdi[(r, k)];
-        }
-    }
-    let others = cols
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| !chosen.contains(i))
-        .map(|(_, (e, g))| {
-            let mut col = [0.0; 6];
-            for r in 0..6 {
-                col[r] = -(0..6).map(|k| gd_inv[r][k] * g[k]).sum::<f64>();
-            }
-            (*e, col)
-        })
-        .collect();
-    Ok(AverageSpider {
-        centre,
-        dependent: chosen
-            .iter()
-            .map(|&i| cols[i].0)
-            .collect::<Vec<_>>()
-            .try_into()
-            .unwrap(),
-        gd_inv,
-        others,
-    })
+    Ok(chosen)
 }
 
 /// Inverse of a small dense matrix (partial-pivoting LU).

@@ -10,7 +10,7 @@
 //! | 2. normal modes only | [`steps::normal_run`] | [`NormalRun`] |
 //! | 3. rank the joint reactions (body axes) | [`steps::rank_interface_reactions`] | [`Ranking`] |
 //! | 3. the Table-1 load cases and their static modes | [`steps::select_load_cases`], [`steps::static_body`] | [`Selection`], [`StaticBody`] |
-//! | 4. convergence on the number of normal modes | [`steps::convergence_test`] | [`Convergence`] |
+//! | 4. convergence on the number of normal modes | [`convergence::convergence_test`] | [`Convergence`] |
 //! | 5. final model and runs | [`steps::final_runs`] | [`FinalRuns`] |
 //!
 //! [`steps::run`] composes them into a [`Report`]; rendering it (markdown, plots, VTK) is
@@ -19,6 +19,8 @@
 //! [`Workspace`]: one folder with a content-hash cache of reductions and runs.
 
 pub mod cases;
+mod common;
+pub mod convergence;
 pub mod criteria;
 pub mod file;
 pub mod reactions;

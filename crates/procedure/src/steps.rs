@@ -1,10 +1,9 @@
 //! The steps of the paper's Fig. 2, each a function on typed values, and [`run`], their
 //! composition into a [`Report`] (docs/theory.md section 11, docs/pipeline.md).
 
-use crate::cases::{body_file, table1_cases, LoadCase, COMPONENTS};
-use crate::criteria::Criterion;
-use crate::reactions::{component, joint_on_body, modes_below, peak, yaw};
-use crate::spec::{Case, FlexUse, Implicit, Procedure, Scenes};
+use crate::cases::table1_cases;
+use crate::reactions::{component, joint_on_body, modes_below, peak};
+use crate::spec::{Case, FlexUse, Procedure, Scenes};
 use crate::workspace::{Cache, Job, Workspace};
 use crate::{Result, Run};
 use fem::analysis::{modal_analysis, EigenReport, ModalAnalysis};
@@ -14,21 +13,8 @@ use modes::ModalBody;
 use std::path::Path;
 use std::time::Instant;
 
-/// The stages, as errors and the report name them.
-pub const STAGES: [&str; 8] = [
-    "panel modes (fem)",
-    "modal body, normal modes",
-    "rigid run",
-    "normal-modes run",
-    "static-mode selection",
-    "convergence test",
-    "final runs",
-    "report",
-];
-
-fn stage_err(stage: &str, e: &dyn std::fmt::Display) -> String {
-    format!("stage \"{stage}\": {e}")
-}
+pub(crate) use crate::common::{primary_job, stage_err, static_file};
+pub use crate::common::{with_static, Reducer, Selection, STAGES};
 
 /// The FE modes of the flexible component with every interface node held.
 pub struct PanelModes {
@@ -78,43 +64,6 @@ pub fn panel_modes(p: &Procedure, count: usize) -> Result<PanelModes> {
     })
 }
 
-/// The reductions' inputs besides the body file: the model's bytes and its mesh file's
-/// (the cache key), and the model's absolute path (the body file's `model`).
-pub struct Reducer {
-    pub model_abs: String,
-    pub inputs: Vec<u8>,
-}
-
-impl Reducer {
-    pub fn new(model_file: &Path) -> Result<Self> {
-        let model_abs = std::path::absolute(model_file)?.display().to_string();
-        let mut inputs = std::fs::read(model_file)?;
-        let mesh_file = std::str::from_utf8(&inputs)
-            .ok()
-            .and_then(|t| t.parse::<toml::Table>().ok())
-            .and_then(|t| t.get("mesh")?.get("file")?.as_str().map(str::to_string));
-        if let Some(f) = mesh_file {
-            let dir = model_file.parent().unwrap_or(Path::new("."));
-            inputs.extend(std::fs::read(dir.join(f)).unwrap_or_default());
-        }
-        Ok(Self { model_abs, inputs })
-    }
-
-    /// The modal body `NAME.modal` with `normal` fixed-interface modes and `cases`.
-    pub fn reduce(
-        &self,
-        ws: &mut Workspace,
-        p: &Procedure,
-        name: &str,
-        normal: usize,
-        cases: &[LoadCase],
-        stage: &str,
-    ) -> Result<ModalBody> {
-        let body = body_file(&self.model_abs, &p.flexible.interfaces, normal, cases);
-        ws.reduce(name, &body, &self.inputs, stage)
-    }
-}
-
 /// Fig. 2, before step 1: the modal body with the fixed-interface normal modes only
 /// (`NAME_normal.modal`).
 pub fn normal_body(
@@ -162,14 +111,6 @@ pub fn check_latches(p: &Procedure, run: &Run, stage: &str) -> Result<()> {
         return Err(format!("stage \"{stage}\": only {} of {want} latches fired within {end_time} s (fired: {fired}); a hinge never reaches its lock angle: {}", run.summary.events.len(), p.latch_hint).into());
     }
     Ok(())
-}
-
-fn primary_job(p: &Procedure, s: &dyn Scenes, ws: &Workspace, suffix: &str, f: &FlexUse) -> Job {
-    Job::new(
-        format!("{}_{suffix}", p.primary),
-        s.scene(Case::Primary, f),
-        vec![ws.dir.join(&f.modal)],
-    )
 }
 
 pub struct RigidRun {
@@ -267,15 +208,6 @@ pub fn rank_interface_reactions(run: &Run, p: &Procedure) -> Ranking {
     }
 }
 
-/// The components that get static modes, and their Table-1 load cases.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Selection {
-    /// Indices into [`COMPONENTS`].
-    pub chosen: Vec<usize>,
-    pub cases: Vec<LoadCase>,
-    pub threshold: f64,
-}
-
 /// Fig. 2 step 3: the components whose peak reaches `static_threshold` of the largest
 /// force (or moment) peak, and the Table-1 cases of the flexible component's edges.
 pub fn select_load_cases(ranking: &Ranking, p: &Procedure) -> Selection {
@@ -330,227 +262,10 @@ pub fn static_body(
     Ok(StaticBody { body, kept, max_hz })
 }
 
-/// The static-mode file of `n` normal modes: the largest set is stage 5's file (same name
-/// and content, so the cache serves it).
-fn static_file(p: &Procedure, n: usize, normal: usize) -> String {
-    if n == normal {
-        format!("{}_static", p.flexible.name)
-    } else {
-        format!("{}_s{n}", p.flexible.name)
-    }
-}
-
-/// The reaction and yaw errors of one mode set under one criterion.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Errors {
-    pub reaction: f64,
-    pub yaw: f64,
-}
-
-/// One normal-mode count of the convergence test.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ConvergenceRow {
-    pub normal: usize,
-    /// Modes simulated per body (normal and static).
-    pub simulated: usize,
-    /// The errors under [`Criterion::Max`] (kept under their old names).
-    pub reaction_error: f64,
-    pub yaw_error: f64,
-    /// The errors under every criterion, in [`Criterion::ALL`]'s order.
-    pub errors: [Errors; 3],
-    pub wall_s: f64,
-    pub steps: usize,
-}
-
-impl ConvergenceRow {
-    /// The errors under `c`.
-    pub fn under(&self, c: Criterion) -> Errors {
-        self.errors[Criterion::ALL.iter().position(|&k| k == c).unwrap()]
-    }
-}
-
-pub struct Convergence {
-    pub rows: Vec<ConvergenceRow>,
-    /// The runs, in the rows' order (the last is the reference).
-    pub runs: Vec<Run>,
-    /// The pick under `criterion` (`thresholds.convergence_criterion`), the one the final
-    /// runs use.
-    pub picked: usize,
-    pub criterion: Criterion,
-    /// The pick under every criterion, in [`Criterion::ALL`]'s order.
-    pub picks: [usize; 3],
-    pub tolerance: f64,
-    /// The chosen components in which the monitored joint alone is determinate.
-    pub joint_determinate: Vec<&'static str>,
-}
-
-pub fn with_static<'a>(modal: String, i: Implicit, body: &'a ModalBody) -> FlexUse<'a> {
-    FlexUse {
-        modal,
-        modes: ModesSpec::Named("all".into()),
-        flexible: true,
-        implicit: Some(i),
-        body,
-    }
-}
-
-/// The normal-mode counts of the convergence test: the configured ones up to `normal`,
-/// and `normal` itself.
-pub fn convergence_counts(p: &Procedure, normal: usize) -> Vec<usize> {
-    let mut counts: Vec<usize> = p
-        .thresholds
-        .convergence_modes
-        .iter()
-        .copied()
-        .filter(|&n| n <= normal)
-        .collect();
-    if !counts.contains(&normal) {
-        counts.push(normal);
-    }
-    counts.sort_unstable();
-    counts.dedup();
-    counts
-}
-
-/// Fig. 2 step 4: one run per normal-mode count, each with the chosen static modes
-/// (orthonormalised together, step 5), on all cores; the error of the monitored
-/// reaction and yaw against the largest set; the smallest set within the tolerance.
-#[allow(clippy::too_many_arguments)]
-pub fn convergence_test(
-    ws: &mut Workspace,
-    p: &Procedure,
-    s: &dyn Scenes,
-    r: &Reducer,
-    normal: usize,
-    normal_body: &ModalBody,
-    sel: &Selection,
-) -> Result<Convergence> {
-    let stage = STAGES[5];
-    let counts = convergence_counts(p, normal);
-    let mut jobs = Vec::new();
-    let mut simulated = Vec::new();
-    for &n in &counts {
-        let name = static_file(p, n, normal);
-        let body = r.reduce(ws, p, &name, n, &sel.cases, stage)?;
-        simulated.push(body.modes.len());
-        let flex = with_static(format!("{name}.modal"), p.thresholds.implicit, normal_body);
-        jobs.push(primary_job(p, s, ws, &format!("s{n}"), &flex));
-    }
-    // The largest first: it is the longest, and the others fill the other core.
-    jobs.reverse();
-    let mut runs = ws.run_jobs(&jobs, stage)?;
-    runs.reverse();
-    Ok(convergence_errors(
-        p, &counts, &simulated, runs, sel, normal,
-    ))
-}
-
-/// The errors of the convergence runs against the last (largest) and the pick.
-pub fn convergence_errors(
-    p: &Procedure,
-    counts: &[usize],
-    simulated: &[usize],
-    runs: Vec<Run>,
-    sel: &Selection,
-    normal: usize,
-) -> Convergence {
-    let reference = runs.last().expect("a convergence run");
-    let determinate = |c: usize| determinate_in(p, reference, c);
-    let rows: Vec<ConvergenceRow> = counts
-        .iter()
-        .zip(simulated)
-        .zip(&runs)
-        .map(|((&n, &sim), r)| {
-            let errors = set_errors(p, sel, reference, r);
-            ConvergenceRow {
-                normal: n,
-                simulated: sim,
-                reaction_error: errors[0].reaction,
-                yaw_error: errors[0].yaw,
-                errors,
-                wall_s: r.summary.wall_s,
-                steps: r.summary.steps,
-            }
-        })
-        .collect();
-    let joint_determinate = sel
-        .chosen
-        .iter()
-        .filter(|&&c| determinate(c))
-        .map(|&c| COMPONENTS[c])
-        .collect();
-    let tolerance = p.thresholds.convergence_tolerance;
-    let pick = |c: Criterion| {
-        rows.iter()
-            .find(|r| {
-                let e = r.under(c);
-                e.reaction <= tolerance && e.yaw <= tolerance
-            })
-            .map_or(normal, |r| r.normal)
-    };
-    let picks = Criterion::ALL.map(pick);
-    Convergence {
-        picked: pick(p.thresholds.convergence_criterion),
-        criterion: p.thresholds.convergence_criterion,
-        picks,
-        rows,
-        runs,
-        tolerance,
-        joint_determinate,
-    }
-}
-
-/// Whether the monitored joint's reaction alone is determinate in component `c` in
-/// `run` (with static modes; else its group's is used).
-fn determinate_in(p: &Procedure, run: &Run, c: usize) -> bool {
-    joint_on_body(run, &p.monitor.joint, &p.monitor.body)
-        .iter()
-        .all(|x| x[c].is_finite())
-}
-
-/// The errors of `run` against `reference` under every criterion (in
-/// [`Criterion::ALL`]'s order): the monitored reaction in the chosen components (the
-/// joint's where both runs have it determinate, else its group's: a set with other
-/// static modes may leave other components indeterminate; the largest over the
-/// components) and the monitored yaw. The smooth criterion cuts out both runs' latch
-/// events.
-pub fn set_errors(p: &Procedure, sel: &Selection, reference: &Run, run: &Run) -> [Errors; 3] {
-    let m = &p.monitor;
-    let (ref_joint, ref_group) = (
-        joint_on_body(reference, &m.joint, &m.body),
-        joint_on_body(reference, &m.group, &m.body),
-    );
-    let (h, g) = (
-        joint_on_body(run, &m.joint, &m.body),
-        joint_on_body(run, &m.group, &m.body),
-    );
-    let (ref_yaw, run_yaw) = (yaw(reference, &m.yaw_body), yaw(run, &m.yaw_body));
-    let t = run.time();
-    let events: Vec<f64> = run
-        .summary
-        .events
-        .iter()
-        .chain(&reference.summary.events)
-        .map(|e| e.time)
-        .collect();
-    Criterion::ALL.map(|crit| {
-        let err =
-            |a: &[f64], b: &[f64]| crit.error(&t, a, b, &events, p.thresholds.convergence_window);
-        let mut reaction = 0.0f64;
-        for &c in &sel.chosen {
-            let (mine, theirs) = if determinate_in(p, reference, c) && determinate_in(p, run, c) {
-                (&h, &ref_joint)
-            } else {
-                (&g, &ref_group)
-            };
-            reaction = reaction.max(err(&component(mine, c), &component(theirs, c)));
-        }
-        Errors {
-            reaction,
-            yaw: err(&run_yaw, &ref_yaw),
-        }
-    })
-}
+pub use crate::convergence::{
+    convergence_counts, convergence_errors, convergence_test, set_errors, Convergence,
+    ConvergenceRow, Errors,
+};
 
 /// A final case's flexible run and its rigid twin.
 pub struct GroundPair {
