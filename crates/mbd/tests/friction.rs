@@ -173,6 +173,25 @@ fn block_on_incline_slides_with_the_coulomb_acceleration() {
     }
     eprintln!("slide from 0.5 m/s: a = {a:.6}, worst relative position error {worst:.3e}");
     assert!(worst < 1e-8, "position error {worst}");
+    // The element's output columns: the Coulomb force -mu N along the slide (N = m g
+    // cos theta, the joint's own reaction), no torque (closed form, 1e-9).
+    let col = |suffix: &str| {
+        let name = run
+            .columns
+            .iter()
+            .find(|c| c.starts_with("friction") && c.ends_with(suffix))
+            .unwrap_or_else(|| panic!("a friction {suffix} column in {:?}", run.columns));
+        run.col(name)
+    };
+    let n = 2.0 * G * th.cos();
+    for (f, tq) in col(".force").iter().zip(col(".torque")) {
+        assert!(
+            (f + mu * n).abs() < 1e-9 * mu * n,
+            "friction force {f} vs {}",
+            -mu * n
+        );
+        assert_eq!(tq, 0.0);
+    }
     // From rest: the Stribeck peak (mu_s) holds it back only while u ~ v_s (a few ms);
     // after that the acceleration is a exactly (checked on [0.2, 1] s to 1e-7), and the
     // position lags the closed form by at most (mu_s - mu) g cos theta times the

@@ -84,6 +84,14 @@ fn elements(model: &Model) -> impl Iterator<Item = (&Joint, &Friction)> {
     })
 }
 
+/// The names of the friction elements, in the order of `Workspace::friction_loads`.
+pub fn names(model: &Model) -> impl Iterator<Item = &str> {
+    model.forces.iter().filter_map(|fe| match fe {
+        ForceElement::Friction { name, .. } => Some(name.as_str()),
+        _ => None,
+    })
+}
+
 /// Whether the model has a friction element.
 pub fn present(model: &Model) -> bool {
     elements(model).next().is_some()

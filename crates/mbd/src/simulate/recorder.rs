@@ -50,6 +50,12 @@ pub fn columns(model: &Model) -> Vec<String> {
             c.push(format!("{name}.{s}"));
         }
     }
+    // The friction elements' applied torque about the joint axis and force along it (only
+    // with friction elements: absent effects add no columns).
+    for name in force::friction::names(model) {
+        c.push(format!("{name}.torque"));
+        c.push(format!("{name}.force"));
+    }
     for s in [
         "energy.kinetic",
         "energy.potential",
@@ -118,6 +124,12 @@ impl Recorder {
         for g in &model.joint_groups {
             let (f, tq) = group_reaction(model, st, g, y, ws);
             k = put_reaction(out, k, f, tq, &joint_frame(model, g[0], y, ws));
+        }
+        // Written by this row's evaluation's friction passes.
+        for l in &ws.friction_loads {
+            out[k] = l[0][0];
+            out[k + 1] = l[0][1];
+            k += 2;
         }
         let viol = violation(model, st, t, y, ws);
         summary.max_constraint_violation = summary.max_constraint_violation.max(viol);
