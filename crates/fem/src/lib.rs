@@ -53,6 +53,7 @@ pub mod model;
 mod model_file;
 pub mod section;
 pub mod static_solve;
+pub mod stress;
 
 pub use error::{FemError, Result};
 pub use model::Model;

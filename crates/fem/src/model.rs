@@ -227,6 +227,14 @@ impl Model {
     /// nearly normal to it), turned by the section angle about the normal.
     pub fn element_section(&self, e: usize) -> crate::section::SectionMatrices {
         let s = &self.sections[self.element_section[e]];
+        s.in_axes(self.material_angle(e))
+    }
+
+    /// The angle (radians) from element `e`'s x axis to its section's material 1-axis:
+    /// the projection of the global X axis on the element plane (global Y if X is nearly
+    /// normal to it), turned by the section angle.
+    pub fn material_angle(&self, e: usize) -> f64 {
+        let s = &self.sections[self.element_section[e]];
         let r = &self.frames[e].r_ew;
         let reference = if r[2][0].abs() < 0.99 {
             [1.0, 0.0, 0.0]
@@ -235,8 +243,7 @@ impl Model {
         };
         let rx = reference[0] * r[0][0] + reference[1] * r[0][1] + reference[2] * r[0][2];
         let ry = reference[0] * r[1][0] + reference[1] * r[1][1] + reference[2] * r[1][2];
-        let phi = ry.atan2(rx);
-        s.in_axes(phi + s.angle)
+        ry.atan2(rx) + s.angle
     }
 }
 

@@ -13,6 +13,7 @@ mod stiffness;
 pub use frame::{ElementFrame, FrameError};
 pub use mass::{consistent_mass, lumped_mass};
 pub use stiffness::stiffness;
+pub(crate) use stiffness::{strain_rows, tying_rows};
 
 /// DOFs per node.
 pub const NODE_DOFS: usize = 6;

@@ -26,65 +26,11 @@ pub fn stiffness(
     drilling: f64,
 ) -> ElementMatrix {
     let mut k = [[0.0; ELEMENT_DOFS]; ELEMENT_DOFS];
-    // Covariant shear strain rows at the four tying points.
-    let tie = |xi: f64, eta: f64, along_xi: bool| -> [f64; ELEMENT_DOFS] {
-        let (n, dxi, deta) = shape(xi, eta);
-        let j = jacobian(xy, &dxi, &deta);
-        let (dn, xd, yd) = if along_xi {
-            (dxi, j[0][0], j[0][1])
-        } else {
-            (deta, j[1][0], j[1][1])
-        };
-        let mut row = [0.0; ELEMENT_DOFS];
-        for i in 0..4 {
-            row[6 * i + 2] = dn[i];
-            row[6 * i + 3] = -n[i] * yd;
-            row[6 * i + 4] = n[i] * xd;
-        }
-        row
-    };
-    let g_xi_a = tie(0.0, -1.0, true);
-    let g_xi_c = tie(0.0, 1.0, true);
-    let g_eta_b = tie(-1.0, 0.0, false);
-    let g_eta_d = tie(1.0, 0.0, false);
-
+    let ties = tying_rows(xy);
     let mut area = 0.0;
     for &(xi, eta) in &GAUSS2 {
-        let (_, dxi, deta) = shape(xi, eta);
-        let j = jacobian(xy, &dxi, &deta);
-        let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+        let (bm, det) = strain_rows(xy, &ties, xi, eta);
         area += det;
-        let inv = [
-            [j[1][1] / det, -j[0][1] / det],
-            [-j[1][0] / det, j[0][0] / det],
-        ];
-        let mut nx = [0.0; 4];
-        let mut ny = [0.0; 4];
-        for i in 0..4 {
-            nx[i] = inv[0][0] * dxi[i] + inv[0][1] * deta[i];
-            ny[i] = inv[1][0] * dxi[i] + inv[1][1] * deta[i];
-        }
-        // Generalised strain rows: 0..3 membrane, 3..6 curvature, 6..8 shear.
-        let mut bm = [[0.0; ELEMENT_DOFS]; 8];
-        for i in 0..4 {
-            let c = 6 * i;
-            bm[0][c] = nx[i];
-            bm[1][c + 1] = ny[i];
-            bm[2][c] = ny[i];
-            bm[2][c + 1] = nx[i];
-            bm[3][c + 4] = nx[i];
-            bm[4][c + 3] = -ny[i];
-            bm[5][c + 4] = ny[i];
-            bm[5][c + 3] = -nx[i];
-        }
-        let (wa, wc) = (0.5 * (1.0 - eta), 0.5 * (1.0 + eta));
-        let (wb, wd) = (0.5 * (1.0 - xi), 0.5 * (1.0 + xi));
-        for c in 0..ELEMENT_DOFS {
-            let gxi = wa * g_xi_a[c] + wc * g_xi_c[c];
-            let geta = wb * g_eta_b[c] + wd * g_eta_d[c];
-            bm[6][c] = inv[0][0] * gxi + inv[0][1] * geta;
-            bm[7][c] = inv[1][0] * gxi + inv[1][1] * geta;
-        }
         // Generalised constitutive matrix (8x8), symmetric.
         let mut c8 = [[0.0; 8]; 8];
         for i in 0..3 {
@@ -154,4 +100,78 @@ pub fn stiffness(
         }
     }
     k
+}
+
+/// The covariant transverse shear strain rows at MITC4's four tying points: gamma_xi at
+/// (0, -1) and (0, 1), gamma_eta at (-1, 0) and (1, 0).
+pub(crate) fn tying_rows(xy: &[[f64; 2]; 4]) -> [[f64; ELEMENT_DOFS]; 4] {
+    let tie = |xi: f64, eta: f64, along_xi: bool| -> [f64; ELEMENT_DOFS] {
+        let (n, dxi, deta) = shape(xi, eta);
+        let j = jacobian(xy, &dxi, &deta);
+        let (dn, xd, yd) = if along_xi {
+            (dxi, j[0][0], j[0][1])
+        } else {
+            (deta, j[1][0], j[1][1])
+        };
+        let mut row = [0.0; ELEMENT_DOFS];
+        for i in 0..4 {
+            row[6 * i + 2] = dn[i];
+            row[6 * i + 3] = -n[i] * yd;
+            row[6 * i + 4] = n[i] * xd;
+        }
+        row
+    };
+    [
+        tie(0.0, -1.0, true),
+        tie(0.0, 1.0, true),
+        tie(-1.0, 0.0, false),
+        tie(1.0, 0.0, false),
+    ]
+}
+
+/// The generalised strain-displacement rows at (xi, eta) (element axes, element DOFs):
+/// 0..3 membrane `[u,x, v,y, u,y + v,x]`, 3..6 curvature `[theta_y,x, -theta_x,y,
+/// theta_y,y - theta_x,x]`, 6..8 MITC4 transverse shear `[gamma_xz, gamma_yz]`; and the
+/// Jacobian's determinant.
+pub(crate) fn strain_rows(
+    xy: &[[f64; 2]; 4],
+    ties: &[[f64; ELEMENT_DOFS]; 4],
+    xi: f64,
+    eta: f64,
+) -> ([[f64; ELEMENT_DOFS]; 8], f64) {
+    let [g_xi_a, g_xi_c, g_eta_b, g_eta_d] = ties;
+    let (_, dxi, deta) = shape(xi, eta);
+    let j = jacobian(xy, &dxi, &deta);
+    let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+    let inv = [
+        [j[1][1] / det, -j[0][1] / det],
+        [-j[1][0] / det, j[0][0] / det],
+    ];
+    let mut nx = [0.0; 4];
+    let mut ny = [0.0; 4];
+    for i in 0..4 {
+        nx[i] = inv[0][0] * dxi[i] + inv[0][1] * deta[i];
+        ny[i] = inv[1][0] * dxi[i] + inv[1][1] * deta[i];
+    }
+    let mut bm = [[0.0; ELEMENT_DOFS]; 8];
+    for i in 0..4 {
+        let c = 6 * i;
+        bm[0][c] = nx[i];
+        bm[1][c + 1] = ny[i];
+        bm[2][c] = ny[i];
+        bm[2][c + 1] = nx[i];
+        bm[3][c + 4] = nx[i];
+        bm[4][c + 3] = -ny[i];
+        bm[5][c + 4] = ny[i];
+        bm[5][c + 3] = -nx[i];
+    }
+    let (wa, wc) = (0.5 * (1.0 - eta), 0.5 * (1.0 + eta));
+    let (wb, wd) = (0.5 * (1.0 - xi), 0.5 * (1.0 + xi));
+    for c in 0..ELEMENT_DOFS {
+        let gxi = wa * g_xi_a[c] + wc * g_xi_c[c];
+        let geta = wb * g_eta_b[c] + wd * g_eta_d[c];
+        bm[6][c] = inv[0][0] * gxi + inv[0][1] * geta;
+        bm[7][c] = inv[1][0] * gxi + inv[1][1] * geta;
+    }
+    (bm, det)
 }

@@ -12,11 +12,23 @@ pub struct Lamina {
     pub z1: f64,
 }
 
+/// One layer of a section as stress recovery needs it: its material (none for a core
+/// without in-plane stiffness), its heights and its angle (radians) from the section's
+/// material 1-axis.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Layer {
+    pub material: Option<Orthotropic>,
+    pub z0: f64,
+    pub z1: f64,
+    pub angle: f64,
+}
+
 /// A shell section in its material axes: membrane `a`, coupling `b`, bending `d`
 /// (Voigt [xx, yy, xy], engineering shear), transverse shear `h` ([xz, yz]) and the
 /// through-thickness inertia `m0 = int rho dz`, `m1 = int rho z dz`, `m2 = int rho z^2 dz`.
 /// `angle` (radians) turns the material 1-axis from the model's reference direction.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// `layers` and `core_lever` are what stress recovery reads (`crate::stress`).
+#[derive(Clone, Debug, PartialEq)]
 pub struct ShellSection {
     pub a: [[f64; 3]; 3],
     pub b: [[f64; 3]; 3],
@@ -27,6 +39,11 @@ pub struct ShellSection {
     pub m2: f64,
     pub thickness: f64,
     pub angle: f64,
+    /// The layers, bottom to top (empty for a section given by its matrices).
+    pub layers: Vec<Layer>,
+    /// A sandwich's lever arm `d = tc + ts` between the skins' mid-planes: the core
+    /// carries the transverse shear force `Q = H gamma` as `tau = Q / d`.
+    pub core_lever: Option<f64>,
 }
 
 /// Section matrices A, B, D (3x3) and H (2x2) in some axes.
@@ -49,6 +66,8 @@ impl ShellSection {
             m2: 0.0,
             thickness: 0.0,
             angle,
+            layers: Vec::with_capacity(layers.len()),
+            core_lever: None,
         };
         let (mut zmin, mut zmax) = (f64::INFINITY, f64::NEG_INFINITY);
         for l in layers {
@@ -66,6 +85,12 @@ impl ShellSection {
                     s.d[i][j] += q[i][j] * d3;
                 }
             }
+            s.layers.push(Layer {
+                material: l.material,
+                z0,
+                z1,
+                angle: 0.0,
+            });
             s.m0 += l.density * d1;
             s.m1 += l.density * d2;
             s.m2 += l.density * d3;
@@ -128,7 +153,10 @@ impl ShellSection {
             [core_shear.0 * d * d / tc, 0.0],
             [0.0, core_shear.1 * d * d / tc],
         ];
-        Self::from_layers(&layers, h, angle)
+        Self {
+            core_lever: Some(d),
+            ..Self::from_layers(&layers, h, angle)
+        }
     }
 
     /// The section matrices in axes whose x-axis lies at angle `-psi` from the material

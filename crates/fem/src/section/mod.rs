@@ -12,7 +12,7 @@
 
 mod laminate;
 
-pub use laminate::{Lamina, SectionMatrices, ShellSection};
+pub use laminate::{Lamina, Layer, SectionMatrices, ShellSection};
 
 use crate::{FemError, Result};
 use serde::Deserialize;
@@ -197,7 +197,10 @@ pub fn laminate(plies: &[Ply], z0: f64, angle: f64) -> ShellSection {
         layers.push(layer);
         z += t;
     }
-    let mass = ShellSection::from_layers(&layers, sum.h, angle);
+    let mut mass = ShellSection::from_layers(&layers, sum.h, angle);
+    for (l, p) in mass.layers.iter_mut().zip(plies) {
+        l.angle = p.angle;
+    }
     ShellSection {
         a: sum.a,
         b: sum.b,

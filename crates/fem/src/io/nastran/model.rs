@@ -225,7 +225,7 @@ fn sections(
         };
         let key = (s.pid, angle.to_bits());
         let i = *index.entry(key).or_insert_with(|| {
-            let mut sec = b.section;
+            let mut sec = b.section.clone();
             sec.angle += angle;
             sections.push(sec);
             sections.len() - 1

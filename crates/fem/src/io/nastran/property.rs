@@ -184,6 +184,20 @@ pub fn pshell(p: &Pshell, mats: &Materials, notes: &mut Vec<String>) -> Result<B
         m2: rho * t.powi(3) / 12.0,
         thickness: t,
         angle: 0.0,
+        // Stress recovery's layer: one homogeneous layer when membrane and bending share
+        // one MAT1/MAT8 with 12I/T**3 = 1 (else the section is known by its matrices).
+        layers: match (mid1 == mid2 && p.bending == 1.0, m1) {
+            (true, Material::Isotropic { .. } | Material::Orthotropic { .. }) => {
+                vec![crate::section::Layer {
+                    material: orthotropic((m1, &p.at), &p.at, &mut Vec::new()).ok(),
+                    z0: -t / 2.0,
+                    z1: t / 2.0,
+                    angle: 0.0,
+                }]
+            }
+            _ => Vec::new(),
+        },
+        core_lever: None,
     };
     let isotropic = iso3
         && matches!(m1, Material::Isotropic { .. })
