@@ -218,6 +218,46 @@ fn static_json_and_errors() {
         "the largest displacement is on the tip edge x = 1"
     );
     assert!(v["backward_error"].as_f64().unwrap() < 1e-14);
+    // Stresses (fem::stress): by the same argument each element's curvature is M / EI at
+    // its midpoint, constant over it, so the root element carries the peak surface
+    // stress 6 P (L - h/2) / (b t^2) at its bottom and top (nu = 0: uniaxial, von Mises
+    // = |sigma_11|), 1e-8.
+    let h = l / n;
+    let sigma = 6.0 * p * (l - h / 2.0) / (b * t * t);
+    let vm = v["stress"]["von_mises"]["value"].as_f64().unwrap();
+    assert!(
+        (vm - sigma).abs() / sigma < 1e-8,
+        "peak von Mises {vm} vs {sigma}"
+    );
+    let csv_path = dir.join("stress.csv");
+    let vtk_dir = dir.join("vtk");
+    let out = xtask()
+        .args([
+            "static",
+            model.to_str().unwrap(),
+            "--stress",
+            csv_path.to_str().unwrap(),
+            "--vtk",
+            vtk_dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let csv = std::fs::read_to_string(&csv_path).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next(),
+        Some("element,point,layer,z,s11,s22,t12,von_mises,tau13,tau23,core")
+    );
+    // One homogeneous layer: bottom, middle and top at 4 Gauss points and the centroid.
+    let elements = 12 * 10;
+    assert_eq!(lines.count(), elements * 5 * 3);
+    let vtu = std::fs::read_to_string(vtk_dir.join("static.vtu")).unwrap();
+    assert!(vtu.contains("<CellData>") && vtu.contains("Name=\"von_mises_peak\""));
 
     // A missing file: non-zero exit, the path and the reason on stderr, nothing on stdout.
     let out = xtask()

@@ -172,3 +172,90 @@ pub fn stresses(model: &Model, u: &[f64]) -> Vec<[PointStress; 5]> {
         })
         .collect()
 }
+
+/// Where a peak occurs.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Peak {
+    pub value: f64,
+    pub element: usize,
+    /// Index into [`POINTS`] (4: the centroid).
+    pub point: usize,
+    /// The layer (von Mises only).
+    pub layer: usize,
+}
+
+/// The field's peaks: the largest von Mises over every layer surface, and the largest
+/// transverse shear magnitude (a sandwich core's where the section is one).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Peaks {
+    pub von_mises: Peak,
+    pub transverse_shear: Peak,
+}
+
+/// The peaks of `st` (as [`stresses`] returns it).
+pub fn peaks(st: &[[PointStress; 5]]) -> Peaks {
+    let zero = Peak {
+        value: 0.0,
+        element: 0,
+        point: 0,
+        layer: 0,
+    };
+    let (mut vm, mut sh) = (zero, zero);
+    for (e, points) in st.iter().enumerate() {
+        for (p, ps) in points.iter().enumerate() {
+            for s in &ps.surfaces {
+                if s.von_mises > vm.value {
+                    vm = Peak {
+                        value: s.von_mises,
+                        element: e,
+                        point: p,
+                        layer: s.layer,
+                    };
+                }
+            }
+            if ps.shear_magnitude() > sh.value {
+                sh = Peak {
+                    value: ps.shear_magnitude(),
+                    element: e,
+                    point: p,
+                    layer: 0,
+                };
+            }
+        }
+    }
+    Peaks {
+        von_mises: vm,
+        transverse_shear: sh,
+    }
+}
+
+/// The CSV header of [`write_csv`].
+pub const CSV_HEADER: &str = "element,point,layer,z,s11,s22,t12,von_mises,tau13,tau23,core";
+
+/// One row per element, point (`g1`..`g4`, `centroid`) and layer surface
+/// (docs/stress-output.md); the transverse shear repeats on each row of a point.
+pub fn write_csv(st: &[[PointStress; 5]], w: &mut impl std::io::Write) -> std::io::Result<()> {
+    writeln!(w, "{CSV_HEADER}")?;
+    const NAMES: [&str; 5] = ["g1", "g2", "g3", "g4", "centroid"];
+    for (e, points) in st.iter().enumerate() {
+        for (p, ps) in points.iter().enumerate() {
+            for s in &ps.surfaces {
+                writeln!(
+                    w,
+                    "{e},{},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{}",
+                    NAMES[p],
+                    s.layer,
+                    s.z,
+                    s.s11,
+                    s.s22,
+                    s.t12,
+                    s.von_mises,
+                    ps.transverse_shear[0],
+                    ps.transverse_shear[1],
+                    ps.core
+                )?;
+            }
+        }
+    }
+    Ok(())
+}

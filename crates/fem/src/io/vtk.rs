@@ -13,9 +13,25 @@ pub struct NodalField<'a> {
     pub values: &'a [f64],
 }
 
+/// A scalar per element.
+pub struct CellField<'a> {
+    pub name: String,
+    pub values: &'a [f64],
+}
+
 /// Writes the mesh with nodal fields; each field gives a displacement vector
 /// `NAME` and a rotation vector `NAME_rotation`.
 pub fn write_vtu(path: &Path, mesh: &Mesh, fields: &[NodalField<'_>]) -> Result<()> {
+    write_vtu_with_cells(path, mesh, fields, &[])
+}
+
+/// [`write_vtu`] with scalar cell fields (`CellData`) beside the nodal ones.
+pub fn write_vtu_with_cells(
+    path: &Path,
+    mesh: &Mesh,
+    fields: &[NodalField<'_>],
+    cells: &[CellField<'_>],
+) -> Result<()> {
     let np = mesh.nodes.len();
     let nc = mesh.elements.len();
     let mut s = String::new();
@@ -60,7 +76,23 @@ pub fn write_vtu(path: &Path, mesh: &Mesh, fields: &[NodalField<'_>]) -> Result<
             s.push_str("</DataArray>\n");
         }
     }
-    s.push_str("</PointData>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n");
+    s.push_str("</PointData>\n");
+    if !cells.is_empty() {
+        s.push_str("<CellData>\n");
+        for c in cells {
+            let _ = writeln!(
+                s,
+                "<DataArray type=\"Float64\" Name=\"{}\" format=\"ascii\">",
+                c.name
+            );
+            for v in c.values {
+                let _ = writeln!(s, "{v:e}");
+            }
+            s.push_str("</DataArray>\n");
+        }
+        s.push_str("</CellData>\n");
+    }
+    s.push_str("</Piece>\n</UnstructuredGrid>\n</VTKFile>\n");
     write_atomic(path, s.as_bytes())
 }
 
