@@ -66,16 +66,12 @@ fn face_mid_s11(p: &PointStress) -> (f64, f64) {
     (mid(0), mid(2))
 }
 
-#[test]
-fn sandwich_cantilever_face_stress_and_core_shear_match_sandwich_beam_theory() {
-    // 1 m x 0.1 m strip clamped at x = 0, 100 N down at the tip, spread over the tip
-    // nodes. At a section x: M = F (L - x), V = F; the faces carry M as +-M / d over
-    // b t_f, the core V as V / (b d), d = tc + tf. Checked at every element centroid in
-    // 0.2 L <= x <= 0.8 L (away from the clamp's and the load's local effects), 2%.
-    let (l, b, f) = (1.0, 0.1, 100.0);
+/// A 1 m x 0.1 m strip (40 x 4 quads) of `section`, clamped at x = 0, with `f` down at
+/// the tip spread over the tip nodes: the model and its static displacements.
+fn cantilever(section: SectionSpec, f: f64) -> (Model, Vec<f64>) {
     let mesh = Rect {
-        lx: l,
-        ly: b,
+        lx: 1.0,
+        ly: 0.1,
         nx: 40,
         ny: 4,
     }
@@ -85,7 +81,7 @@ fn sandwich_cantilever_face_stress_and_core_shear_match_sandwich_beam_theory() {
         nodes: "x0".into(),
         dofs: vec![1, 2, 3, 4, 5, 6],
     };
-    let mut model = Model::new(mesh, &[sandwich()], &[fix], "cantilever".into()).unwrap();
+    let mut model = Model::new(mesh, &[section], &[fix], "cantilever".into()).unwrap();
     let tip = model.mesh.node_sets["x1"].clone();
     for &n in &tip {
         model
@@ -93,6 +89,17 @@ fn sandwich_cantilever_face_stress_and_core_shear_match_sandwich_beam_theory() {
             .push((n, [0.0, 0.0, -f / tip.len() as f64, 0.0, 0.0, 0.0]));
     }
     let u = solve_static(&model).unwrap().displacements;
+    (model, u)
+}
+
+#[test]
+fn sandwich_cantilever_face_stress_and_core_shear_match_sandwich_beam_theory() {
+    // 1 m x 0.1 m strip clamped at x = 0, 100 N down at the tip, spread over the tip
+    // nodes. At a section x: M = F (L - x), V = F; the faces carry M as +-M / d over
+    // b t_f, the core V as V / (b d), d = tc + tf. Checked at every element centroid in
+    // 0.2 L <= x <= 0.8 L (away from the clamp's and the load's local effects), 2%.
+    let (l, b, f) = (1.0, 0.1, 100.0);
+    let (model, u) = cantilever(sandwich(), f);
     let st = stresses(&model, &u);
     let d = TC + TF;
     // Per station x (a column of 4 elements across the width): beam theory gives the
@@ -232,32 +239,7 @@ fn homogeneous_cantilever_surfaces_carry_the_beam_bending_stress() {
     // von Mises of the uniaxial state equals |sigma_11| where sigma_22 and tau_12 vanish
     // (the width mean of sigma_22 is zero by equilibrium of the free edges).
     let (l, b, f, t) = (1.0, 0.1, 20.0, 4e-3);
-    let mesh = Rect {
-        lx: l,
-        ly: b,
-        nx: 40,
-        ny: 4,
-    }
-    .mesh()
-    .unwrap();
-    let fix = FixSpec {
-        nodes: "x0".into(),
-        dofs: vec![1, 2, 3, 4, 5, 6],
-    };
-    let mut model = Model::new(
-        mesh,
-        &[common::isotropic(E, NU, 2700.0, t)],
-        &[fix],
-        "strip".into(),
-    )
-    .unwrap();
-    let tip = model.mesh.node_sets["x1"].clone();
-    for &n in &tip {
-        model
-            .nodal_loads
-            .push((n, [0.0, 0.0, -f / tip.len() as f64, 0.0, 0.0, 0.0]));
-    }
-    let u = solve_static(&model).unwrap().displacements;
+    let (model, u) = cantilever(common::isotropic(E, NU, 2700.0, t), f);
     let st = stresses(&model, &u);
     let ny = 4;
     let mut worst = 0.0f64;
