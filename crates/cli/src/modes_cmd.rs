@@ -46,6 +46,10 @@ pub fn summary(body: &ModalBody) -> Value {
         "dropped": body.dropped.len(),
         "dropped_vectors": body.dropped,
         "rigid_removed": body.rigid_removed,
+        "stress_modes": body.stress_modes.as_ref().map(|s| json!({
+            "elements": s.elements.len(),
+            "values_per_mode": s.row_len(),
+        })),
         "mass": inv.mass,
         "center_of_mass": inv.center_of_mass,
         "inertia": inv.inertia_cm,
@@ -140,6 +144,14 @@ fn print_summary(body: &ModalBody) {
     }
     if !body.dropped.is_empty() {
         println!("dropped as nearly dependent: {}", body.dropped.join(", "));
+    }
+    match &body.stress_modes {
+        Some(s) => println!(
+            "stress modes: {} elements, {} values per mode",
+            s.elements.len(),
+            s.row_len()
+        ),
+        None => println!("stress modes: none (the body file has no [stress])"),
     }
 }
 

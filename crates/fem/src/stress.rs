@@ -105,6 +105,22 @@ pub fn element_strains(model: &Model, e: usize, u: &[f64]) -> [ShellStrain; 5] {
     })
 }
 
+/// The stresses of element `e` at its centroid in the nodal field `u`.
+pub fn centroid_stress(model: &Model, e: usize, u: &[f64]) -> PointStress {
+    let xy = &model.frames[e].xy;
+    let ue = element_dofs(model, e, u);
+    let (rows, _) = strain_rows(xy, &tying_rows(xy), 0.0, 0.0);
+    let g: [f64; 8] = rows.map(|row| row.iter().zip(&ue).map(|(b, u)| b * u).sum());
+    let eps = ShellStrain {
+        membrane: [g[0], g[1], g[2]],
+        curvature: [g[3], g[4], g[5]],
+        shear: [g[6], g[7]],
+    };
+    let section = &model.sections[model.element_section[e]];
+    let (_, _, _, h) = model.element_section(e);
+    section_stress(section, model.material_angle(e), &h, &eps)
+}
+
 /// Engineering strains `[eps_x, eps_y, gamma_xy]` in axes turned by `psi` (Jones 2.83).
 fn rotate_strain(e: [f64; 3], psi: f64) -> [f64; 3] {
     let (s, c) = psi.sin_cos();

@@ -10,7 +10,7 @@
 //!
 //! The checksum is verified before decoding, so corrupted bytes never reach the decoder.
 
-use crate::{fnv1a64, ModalBody, ModalError, Result, FORMAT_VERSION};
+use crate::{fnv1a64, ModalBody, ModalError, Result, FORMAT_VERSION, READABLE_VERSIONS};
 use std::path::Path;
 
 pub const MAGIC: &[u8; 8] = b"FLEXMBMD";
@@ -45,8 +45,8 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<ModalBody> {
         )));
     }
     let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap());
-    if version != FORMAT_VERSION {
-        return Err(err(format!("format version {version}; this build reads version {FORMAT_VERSION} (rebuild the file with `cargo xtask modes`)")));
+    if !READABLE_VERSIONS.contains(&version) {
+        return Err(err(format!("format version {version}; this build reads versions {READABLE_VERSIONS:?} and writes {FORMAT_VERSION} (rebuild the file with `cargo xtask modes`)")));
     }
     let len = u64::from_le_bytes(bytes[12..20].try_into().unwrap());
     let need = (HEADER as u64).saturating_add(len).saturating_add(8);

@@ -71,8 +71,47 @@ impl Invariants {
     }
 }
 
-/// Current format version; readers refuse other versions.
-pub const FORMAT_VERSION: u32 = 1;
+/// Current format version. Version 2 gave `stress_modes` its layout ([`StressModes`]);
+/// version 1 files, whose `stress_modes` was always `None` (and encodes the same), stay
+/// readable ([`READABLE_VERSIONS`]).
+pub const FORMAT_VERSION: u32 = 2;
+/// The versions this build reads.
+pub const READABLE_VERSIONS: [u32; 2] = [1, 2];
+
+/// The stress modes of a body: per mode and stored element, the stresses of the mode
+/// shape at the element's centroid (`fem::stress`): for each of its surfaces (layer
+/// bottom and top, a single layer's middle too) `[s11, s22, t12]` in the layer's
+/// material axes, then the transverse shear `[tau13, tau23]`. Stresses are linear in the
+/// displacement: a deformation `sum_a eta_a phi_a` has the stresses `sum_a eta_a
+/// sigma_a` (von Mises is formed after the sum).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StressModes {
+    /// The stored elements (mesh indices), ascending.
+    pub elements: Vec<u32>,
+    /// Element k's block is `row[offsets[k]..offsets[k + 1]]` of a mode's row (length
+    /// `elements + 1`); its last two entries are the transverse shear.
+    pub offsets: Vec<u32>,
+    /// Per surface, in block order: its layer and height.
+    pub surfaces: Vec<(u32, f64)>,
+    /// Whether element k's transverse shear is a sandwich core's.
+    pub core: Vec<bool>,
+    /// `values[a * row + j]`, `row = offsets[elements]`: mode a's entry j.
+    pub values: Vec<f64>,
+}
+
+impl StressModes {
+    /// The length of one mode's row.
+    pub fn row_len(&self) -> usize {
+        self.offsets.last().map_or(0, |&o| o as usize)
+    }
+
+    /// The surfaces of stored element k (their range into `surfaces`).
+    pub fn surface_range(&self, k: usize) -> std::ops::Range<usize> {
+        let count = |i: usize| ((self.offsets[i + 1] - self.offsets[i]) as usize - 2) / 3;
+        let first: usize = (0..k).map(count).sum();
+        first..first + count(k)
+    }
+}
 
 /// One mode of the body.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -131,8 +170,8 @@ pub struct ModalBody {
     pub dropped: Vec<String>,
     /// Rigid-body combinations removed by the orthonormalisation.
     pub rigid_removed: usize,
-    /// Optional stress modes (none produced yet).
-    pub stress_modes: Option<Vec<f64>>,
+    /// The stress modes, when the body file asked for them (`[stress]`).
+    pub stress_modes: Option<StressModes>,
 }
 
 impl ModalBody {

@@ -25,6 +25,15 @@ struct RawBody {
     orthonormalize: OrthonormalizeSpec,
     #[serde(default)]
     damping: DampingSpec,
+    stress: Option<StressSpec>,
+}
+
+/// `[stress]`: store the stress modes of these elements in the `.modal` file.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct StressSpec {
+    /// An element set of the model (`"all"` for every element).
+    pub elements: String,
 }
 
 /// `[[interface]]`: a named attachment point of the body.
@@ -219,6 +228,8 @@ pub struct BodySpec {
     pub cases: Vec<LoadCase>,
     pub orthonormalize: OrthonormalizeSpec,
     pub damping: DampingSpec,
+    /// `[stress]`: the elements whose stress modes the file stores (none without it).
+    pub stress: Option<StressSpec>,
     /// The body file's path (for messages and the content hash).
     pub source: PathBuf,
 }
@@ -295,6 +306,7 @@ impl BodySpec {
             cases,
             orthonormalize: raw.orthonormalize,
             damping: raw.damping,
+            stress: raw.stress,
             source: path.to_path_buf(),
         })
     }

@@ -57,6 +57,7 @@ pub mod orthonormalize;
 pub mod reduce;
 pub mod space;
 pub mod static_modes;
+pub mod stress_modes;
 
 pub use body_file::BodySpec;
 pub use error::{ModesError, Result};

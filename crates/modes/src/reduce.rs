@@ -80,7 +80,17 @@ pub fn reduce_model(model: &fem::Model, spec: &BodySpec) -> Result<Reduction> {
     let reduced = final_basis(&stage.space, spec, basis, normal_count, &ctx)?;
     timing.orthonormalization = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let body = modal_body(model, spec, &stage, &reduced);
+    let mut body = modal_body(model, spec, &stage, &reduced);
+    if let Some(st) = &spec.stress {
+        let shapes = &body.mesh.shapes;
+        body.stress_modes = Some(crate::stress_modes::stress_modes(
+            model,
+            &st.elements,
+            shapes,
+            body.modes.len(),
+            &ctx,
+        )?);
+    }
     timing.invariants = t.elapsed().as_secs_f64();
     timing.total = t_total.elapsed().as_secs_f64();
     Ok(Reduction {

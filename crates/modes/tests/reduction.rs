@@ -552,3 +552,79 @@ fn free_interface_modes_of_a_free_body_need_no_shift() {
         );
     }
 }
+
+#[test]
+fn stress_modes_recover_fem_static_stresses_of_a_load_the_modes_span() {
+    // Reference: fem's own stresses (fem::stress::centroid_stress) of the full static
+    // solve under a unit force at R3. The attachment mode spans that response exactly
+    // (previous test), and stresses are linear in the displacement, so the stress modes
+    // summed with the reduced static coordinates eta_a = phi_a(R3) / lambda_a reproduce
+    // every element's centroid stresses (1e-8 of the peak). The file round-trips them,
+    // and [stress] elements = SET stores only that set.
+    let dir = temp_dir("stress-modes");
+    let attachment = "[normal_modes]\ncount = 4\n[[static_mode]]\nkind = \"attachment\"\nR3 = [\"free\", \"free\", \"unit\", \"free\", \"free\", \"free\"]\nR4 = [\"free\", \"free\", \"free\", \"free\", \"free\", \"free\"]\n";
+    let spec = body(
+        &dir,
+        &plate_model(CLAMPED),
+        &format!("{INTERFACES}{attachment}[stress]\nelements = \"all\"\n"),
+    );
+    let r = reduce(&spec).unwrap();
+    let sm = r.body.stress_modes.as_ref().expect("stress modes");
+    let mut model = fem::Model::from_toml(&plate_model(CLAMPED), &dir.join("plate.toml")).unwrap();
+    let node = model.mesh.node_sets["hinge3"][0];
+    model
+        .nodal_loads
+        .push((node, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]));
+    let full = fem::static_solve::solve_static(&model)
+        .unwrap()
+        .displacements;
+    let b = &r.body;
+    let nn = b.mesh.nodes.len();
+    let eta: Vec<f64> = (0..b.modes.len())
+        .map(|a| b.mesh.shapes[(a * nn + node) * 6 + 2] / b.modes[a].eigenvalue)
+        .collect();
+    let row = sm.row_len();
+    let recovered: Vec<f64> = (0..row)
+        .map(|j| {
+            eta.iter()
+                .enumerate()
+                .map(|(a, e)| e * sm.values[a * row + j])
+                .sum()
+        })
+        .collect();
+    let mut expected = Vec::with_capacity(row);
+    for &e in &sm.elements {
+        let p = fem::stress::centroid_stress(&model, e as usize, &full);
+        for s in &p.surfaces {
+            expected.extend([s.s11, s.s22, s.t12]);
+        }
+        expected.extend(p.transverse_shear);
+    }
+    assert_eq!(expected.len(), row);
+    let scale = expected.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let err = recovered
+        .iter()
+        .zip(&expected)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()))
+        / scale;
+    assert!(err < 1e-8, "modal stress recovery error {err:e}");
+    // The layout: one homogeneous layer, 3 surfaces x 3 + 2 shear values per element.
+    assert_eq!(sm.elements.len(), model.mesh.elements.len());
+    assert_eq!(row, sm.elements.len() * 11);
+    assert_eq!(sm.surface_range(1), 3..6);
+    let file = dir.join("s.modal");
+    codec::write(&file, &r.body).unwrap();
+    assert_eq!(codec::read(&file).unwrap().stress_modes.as_ref(), Some(sm));
+    // A set: only its elements (the mesher's element sets: "all" only here, so a
+    // missing set is an error naming the key).
+    let spec = body(
+        &dir,
+        &plate_model(CLAMPED),
+        &format!("{INTERFACES}{attachment}[stress]\nelements = \"skins\"\n"),
+    );
+    let Err(e) = reduce(&spec) else {
+        panic!("a missing element set is an error")
+    };
+    let e = e.to_string();
+    assert!(e.contains("stress.elements") && e.contains("skins"), "{e}");
+}
