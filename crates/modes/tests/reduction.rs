@@ -367,6 +367,13 @@ fn modal_file_round_trip_and_damaged_files() {
     let mut version = bytes.clone();
     version[8] = 9;
     assert!(try_bytes(&version).contains("format version 9"));
+    // A version-1 file (before stress modes had a layout; its section was always
+    // absent, encoded as now) still reads, to the same body.
+    assert_eq!(r.body.stress_modes, None);
+    version[8] = 1;
+    let v1 = dir.join("v1.modal");
+    std::fs::write(&v1, &version).unwrap();
+    assert_eq!(codec::read(&v1).unwrap(), r.body);
     assert!(try_bytes(b"hello world, not a modal file").contains("magic"));
     let _ = Mat::<f64>::zeros(1, 1);
 }
