@@ -139,6 +139,8 @@ pub struct Workspace {
     /// Per joint friction element: the applied and the next [torque, force] of the
     /// evaluation's friction passes (`force::friction::resolve`).
     pub friction_loads: Vec<[[f64; 2]; 2]>,
+    /// One stress row of the largest stress table (`[outputs] stress`; empty without).
+    pub stress_row: Vec<f64>,
     /// The acceleration-level right-hand side `gamma - 2 alpha Phi_dot - beta^2 Phi` of
     /// each active row (in solve order), for the refinement.
     pub gamma_hat: Vec<f64>,
@@ -206,6 +208,15 @@ impl Workspace {
                     .iter()
                     .filter(|f| matches!(f, crate::model::ForceElement::Friction { .. }))
                     .count()
+            ],
+            stress_row: vec![
+                0.0;
+                model
+                    .flexible
+                    .iter()
+                    .filter_map(|f| f.stress.as_ref().map(|s| s.row))
+                    .max()
+                    .unwrap_or(0)
             ],
             rank_weight: model.rank_scale().into_iter().map(|d| d * d).collect(),
             gamma_hat: vec![0.0; rows],

@@ -920,3 +920,95 @@ fn pin_friction_on_a_flexible_bodys_interface_balances_the_energy() {
         ke_peak(&runs[0])
     );
 }
+
+#[test]
+fn recovered_stresses_of_a_settled_cantilever_are_fems_static_stresses() {
+    // Reference: fem::stress of the full static solve under the same -50 N tip force.
+    // The tip constraint modes span the static response (previous tests: 1e-8), stresses
+    // are linear in it, so the run's recovered peak von Mises and transverse shear
+    // (`[outputs] stress`, from the file's stress modes) equal fem's centroid peaks
+    // once the damped cantilever has settled (1e-6: the settling left at 1.5 s), at the
+    // same element. The summary's peaks, taken on every step, are at least the rows'.
+    let dir = temp_dir("stress");
+    let body = format!("{}[stress]\nelements = \"all\"\n", cantilever_body(4, 1.0));
+    make_modal(&dir, "cantilever", &plate_model(0.01, 7e10, ""), &body);
+    let sim = "[simulation]\nend_time = 1.5\noutput_step = 0.05\nintegrator = \"sdirk2\"\nmax_step = 1e-3\n[outputs]\nstress = [\"panel\"]\n";
+    let tsda = "[[force]]\nkind = \"tsda\"\nbody1 = \"ground\"\npoint1 = [1.0, 0.2, -10.0]\nbody2 = \"panel\"\ninterface2 = \"tip\"\nactuator = -50.0\n";
+    let run = run_scene_at(
+        &cantilever_scene(sim, "damping_ratio = 1.0", tsda),
+        &dir.join("s.toml"),
+    )
+    .unwrap();
+    let path = dir.join("fem-static.toml");
+    std::fs::write(
+        &path,
+        plate_model(
+            0.01,
+            7e10,
+            &format!(
+                "{CLAMP}[[load]]\nnodes = \"tip\"\nforce = [0.0, 0.0, -50.0, 0.0, 0.0, 0.0]\n"
+            ),
+        ),
+    )
+    .unwrap();
+    let model = fem::Model::from_file(&path).unwrap();
+    let u = fem::static_solve::solve_static(&model)
+        .unwrap()
+        .displacements;
+    let (mut vm, mut vm_e, mut sh) = (0.0f64, 0usize, 0.0f64);
+    for e in 0..model.mesh.elements.len() {
+        let p = fem::stress::centroid_stress(&model, e, &u);
+        if p.peak_von_mises() > vm {
+            (vm, vm_e) = (p.peak_von_mises(), e);
+        }
+        sh = sh.max(p.shear_magnitude());
+    }
+    let last = run.rows.len() - 1;
+    let got = run.at(last, "panel.stress.face_vm");
+    assert!(
+        (got - vm).abs() < 1e-6 * vm,
+        "recovered von Mises {got} vs fem {vm}"
+    );
+    assert_eq!(run.at(last, "panel.stress.face_elem") as usize, vm_e);
+    let got = run.at(last, "panel.stress.core_shear");
+    assert!(
+        (got - sh).abs() < 1e-6 * sh,
+        "recovered shear {got} vs fem {sh}"
+    );
+    let peak = &run.summary.stress_peaks[0];
+    assert_eq!(peak.body, "panel");
+    let rows_max = run
+        .col("panel.stress.face_vm")
+        .iter()
+        .fold(0.0f64, |m, v| m.max(*v));
+    assert!(
+        peak.face_vm >= rows_max && peak.face_time > 0.0,
+        "{peak:?} vs rows {rows_max}"
+    );
+    // A body the scene does not name costs nothing and has no columns; naming a rigid
+    // one, or one whose file has no stress modes, is an error naming the key.
+    let plain = run_scene_at(
+        &cantilever_scene(
+            &sim.replace("[outputs]\nstress = [\"panel\"]\n", ""),
+            "damping_ratio = 1.0",
+            tsda,
+        ),
+        &dir.join("p.toml"),
+    )
+    .unwrap();
+    assert!(
+        plain.columns.iter().all(|c| !c.contains(".stress."))
+            && plain.summary.stress_peaks.is_empty()
+    );
+    let e = run_scene_at(
+        &cantilever_scene(
+            &sim.replace("[\"panel\"]", "[\"ground\"]"),
+            "damping_ratio = 1.0",
+            tsda,
+        ),
+        &dir.join("g.toml"),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("outputs.stress") && e.contains("ground"), "{e}");
+}

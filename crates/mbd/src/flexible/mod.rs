@@ -8,6 +8,7 @@
 //!   kinetic energy and momentum from those invariants.
 
 pub mod inertia;
+pub mod stress;
 
 use crate::{MbdError, Result};
 use modal::ModalBody;
@@ -141,6 +142,11 @@ pub struct FlexibleBody {
     pub damping: Vec<f64>,
     pub interfaces: Vec<Interface>,
     pub mesh: Arc<VisualMesh>,
+    /// The stress modes on the active modes, when the scene's `[outputs] stress` names
+    /// the body (none otherwise: nothing is computed).
+    pub stress: Option<Arc<stress::StressTable>>,
+    /// The active modes' 0-based indices in the file.
+    pub file_modes: Vec<usize>,
 }
 
 /// How a scene selects and damps a body's modes.
@@ -232,6 +238,8 @@ impl FlexibleBody {
             damping,
             interfaces,
             mesh: Arc::new(mesh),
+            stress: None,
+            file_modes: idx,
         })
     }
 

@@ -122,7 +122,7 @@ impl Builder<'_> {
             }),
             second_order: self.second_order,
         };
-        let fb = FlexibleBody::from_modal(
+        let mut fb = FlexibleBody::from_modal(
             &b.name,
             self.bodies.len(),
             self.modal_dofs,
@@ -130,6 +130,18 @@ impl Builder<'_> {
             &sel,
             ctx,
         )?;
+        if self.scene.outputs.stress.contains(&b.name) {
+            let Some(sm) = &file.stress_modes else {
+                return Err(bad(
+                    &format!("{}: outputs.stress", self.file),
+                    format!("body \"{}\": its modal file has no stress modes (give the body file a [stress] table and reduce it again)", b.name),
+                ));
+            };
+            fb.stress = Some(Arc::new(crate::flexible::stress::StressTable::new(
+                sm,
+                &fb.file_modes,
+            )));
+        }
         let n = fb.modes();
         let eta0 = b.modal_coordinates.clone().unwrap_or(vec![0.0; n]);
         let etad0 = b.modal_velocities.clone().unwrap_or(vec![0.0; n]);

@@ -19,8 +19,14 @@ impl Scene {
             joint: Vec::new(),
             force: Vec::new(),
             latch: Vec::new(),
+            outputs: OutputsSpec::default(),
             base_dir: PathBuf::new(),
         }
+    }
+    /// Recovers the stresses of these flexible bodies during the run (`[outputs] stress`).
+    pub fn stress_outputs(mut self, bodies: impl IntoIterator<Item = impl Into<String>>) -> Self {
+        self.outputs.stress = bodies.into_iter().map(Into::into).collect();
+        self
     }
     /// Sets the units label (`units`).
     pub fn units(mut self, units: impl Into<String>) -> Self {

@@ -28,8 +28,8 @@ mod joints;
 mod spec;
 
 pub use spec::{
-    BodySpec, EffectsSpec, ForceSpec, JointSpec, LatchSpec, ModesSpec, RatioSpec, Scene,
-    SimulationSpec,
+    BodySpec, EffectsSpec, ForceSpec, JointSpec, LatchSpec, ModesSpec, OutputsSpec, RatioSpec,
+    Scene, SimulationSpec,
 };
 
 use crate::flexible::FlexibleBody;
@@ -81,6 +81,17 @@ impl Scene {
         let mut b = Builder::new(self, file);
         for (i, body) in self.body.iter().enumerate() {
             b.add_body(i, body)?;
+        }
+        if let Some(name) = self.outputs.stress.iter().find(|n| {
+            !self
+                .body
+                .iter()
+                .any(|x| &x.name == *n && x.kind == "flexible")
+        }) {
+            return Err(bad(
+                &format!("{file}: outputs.stress"),
+                format!("\"{name}\" is not a flexible body of the scene"),
+            ));
         }
         for (i, joint) in self.joint.iter().enumerate() {
             b.add_joint(i, joint)?;

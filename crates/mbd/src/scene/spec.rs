@@ -22,9 +22,28 @@ pub struct Scene {
     pub force: Vec<ForceSpec>,
     #[serde(default)]
     pub latch: Vec<LatchSpec>,
+    #[serde(default, skip_serializing_if = "OutputsSpec::is_empty")]
+    pub outputs: OutputsSpec,
     /// Folder that `modal` paths are relative to (the scene file's folder).
     #[serde(skip)]
     pub base_dir: PathBuf,
+}
+
+/// `[outputs]`: what a run computes beyond the state and the reactions (absent: nothing).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputsSpec {
+    /// Flexible bodies whose stresses are recovered from their stress modes (the modal
+    /// file's `[stress]` section): the peak face-sheet von Mises and core shear per row,
+    /// and over the run on the integrator's steps.
+    #[serde(default)]
+    pub stress: Vec<String>,
+}
+
+impl OutputsSpec {
+    pub fn is_empty(&self) -> bool {
+        self.stress.is_empty()
+    }
 }
 
 pub(super) fn default_units() -> String {

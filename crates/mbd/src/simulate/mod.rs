@@ -12,7 +12,7 @@ mod trajectory;
 
 pub use crate::reactions::{reaction, reaction_for};
 pub use recorder::{columns, group_name};
-pub use summary::{Event, Summary, PEAK_SAMPLES};
+pub use summary::{Event, StressPeak, Summary, PEAK_SAMPLES};
 pub use trajectory::{read_csv, write_csv_header, write_csv_row, Trajectory};
 
 use crate::dae;
@@ -292,6 +292,20 @@ fn new_summary(
         rank_changes: Vec::new(),
         dependent_row_solves: 0,
         stopped_at: None,
+        stress_peaks: model
+            .flexible
+            .iter()
+            .filter(|f| f.stress.is_some())
+            .map(|f| summary::StressPeak {
+                body: f.name.clone(),
+                face_vm: 0.0,
+                face_time: 0.0,
+                face_elem: 0,
+                core_shear: 0.0,
+                core_time: 0.0,
+                core_elem: 0,
+            })
+            .collect(),
     }
 }
 
@@ -539,6 +553,11 @@ impl<'m> Driver<'m> {
             return Err(self.explain(e, t_prev));
         }
         let t1 = self.integ.dense().t1();
+        // The stress peaks on every step's end state.
+        let peaks = &mut self.summary.stress_peaks;
+        for (k, (_, p)) in recorder::stress_peaks(model, &self.y, &mut self.ws).enumerate() {
+            peaks[k].update(&p, t1);
+        }
         let event = events::locate_crossings(
             model,
             &self.state,

@@ -56,6 +56,12 @@ pub fn columns(model: &Model) -> Vec<String> {
         c.push(format!("{name}.torque"));
         c.push(format!("{name}.force"));
     }
+    // Stress recovery of the bodies `[outputs] stress` names (only those).
+    for fb in model.flexible.iter().filter(|f| f.stress.is_some()) {
+        for s in ["face_vm", "face_elem", "core_shear", "core_elem"] {
+            c.push(format!("{}.stress.{s}", fb.name));
+        }
+    }
     for s in [
         "energy.kinetic",
         "energy.potential",
@@ -131,6 +137,15 @@ impl Recorder {
             out[k + 1] = l[0][1];
             k += 2;
         }
+        for (_, p) in stress_peaks(model, y, ws) {
+            out[k..k + 4].copy_from_slice(&[
+                p.face_vm,
+                p.face_elem as f64,
+                p.core_shear,
+                p.core_elem as f64,
+            ]);
+            k += 4;
+        }
         let viol = violation(model, st, t, y, ws);
         summary.max_constraint_violation = summary.max_constraint_violation.max(viol);
         out[k] = force::kinetic(model, y, ws);
@@ -164,6 +179,25 @@ fn bodies(model: &Model, y: &[f64], ws: &Workspace, out: &mut [f64], mut k: usiz
         k += 13;
     }
     k
+}
+
+/// The stress peaks at `y` of every flexible body with a stress table, in model order.
+pub(super) fn stress_peaks<'m>(
+    model: &'m Model,
+    y: &'m [f64],
+    ws: &'m mut Workspace,
+) -> impl Iterator<Item = (usize, crate::flexible::stress::StressPeaks)> + 'm {
+    let l = ws.layout;
+    let row = &mut ws.stress_row;
+    model
+        .flexible
+        .iter()
+        .enumerate()
+        .filter_map(move |(i, fb)| {
+            let table = fb.stress.as_ref()?;
+            let (eta, _) = l.modal(y, fb);
+            Some((i, table.peaks(eta, row)))
+        })
 }
 
 /// Per flexible body: its modal coordinates, then each interface node's deformation.

@@ -82,4 +82,33 @@ pub struct Summary {
     pub dependent_row_solves: usize,
     /// Time of the last output row when the run was stopped early (Ctrl-C).
     pub stopped_at: Option<f64>,
+    /// Per body of `[outputs] stress`: the run's peaks, taken at the end of every
+    /// integrator step (not only at output rows).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub stress_peaks: Vec<StressPeak>,
+}
+
+/// A body's largest face-sheet von Mises stress and core shear over the run, with the
+/// time and the element of each.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StressPeak {
+    pub body: String,
+    pub face_vm: f64,
+    pub face_time: f64,
+    pub face_elem: u32,
+    pub core_shear: f64,
+    pub core_time: f64,
+    pub core_elem: u32,
+}
+
+impl StressPeak {
+    /// Takes the larger of each peak with `p` at time `t`.
+    pub fn update(&mut self, p: &crate::flexible::stress::StressPeaks, t: f64) {
+        if p.face_vm > self.face_vm {
+            (self.face_vm, self.face_time, self.face_elem) = (p.face_vm, t, p.face_elem);
+        }
+        if p.core_shear > self.core_shear {
+            (self.core_shear, self.core_time, self.core_elem) = (p.core_shear, t, p.core_elem);
+        }
+    }
 }
