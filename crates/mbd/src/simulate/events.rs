@@ -115,6 +115,7 @@ pub(super) fn engage(
         lock_impulse,
         energy_lost,
         load_of: load_name(model, latch.joint),
+        stress: Vec::new(),
     };
     sample_peaks(model, st, (te, y), ws, dy, k, &mut event);
     (event, mask)

@@ -296,15 +296,7 @@ fn new_summary(
             .flexible
             .iter()
             .filter(|f| f.stress.is_some())
-            .map(|f| summary::StressPeak {
-                body: f.name.clone(),
-                face_vm: 0.0,
-                face_time: 0.0,
-                face_elem: 0,
-                core_shear: 0.0,
-                core_time: 0.0,
-                core_elem: 0,
-            })
+            .map(|f| summary::StressPeak::zero(&f.name))
             .collect(),
     }
 }
@@ -553,11 +545,6 @@ impl<'m> Driver<'m> {
             return Err(self.explain(e, t_prev));
         }
         let t1 = self.integ.dense().t1();
-        // The stress peaks on every step's end state.
-        let peaks = &mut self.summary.stress_peaks;
-        for (k, (_, p)) in recorder::stress_peaks(model, &self.y, &mut self.ws).enumerate() {
-            peaks[k].update(&p, t1);
-        }
         let event = events::locate_crossings(
             model,
             &self.state,
@@ -568,6 +555,7 @@ impl<'m> Driver<'m> {
             &mut self.yi,
             &mut self.crossings,
         );
+        self.stress_peaks(event.map(|e| e.0), t1);
         events::sample_step(
             model,
             &self.state,
@@ -580,6 +568,32 @@ impl<'m> Driver<'m> {
             &mut self.summary.events,
         );
         Ok((t1, event))
+    }
+
+    /// With `[outputs] stress`, inside a latch event's window (where the transients are
+    /// shorter than an output step): the bodies' stress peaks at the step's end, or at
+    /// the crossing `te` where the step is cut (the state past it is discarded), into the
+    /// run's peaks and those of every event still watched. Outside the windows the
+    /// output rows update the run's peaks (`outputs`).
+    fn stress_peaks(&mut self, te: Option<f64>, t1: f64) {
+        if self.summary.stress_peaks.is_empty() || self.watch.is_empty() {
+            return;
+        }
+        let t = te.unwrap_or(t1);
+        let y = match te {
+            Some(te) => {
+                self.integ.dense().interpolate(te, &mut self.yi);
+                &self.yi
+            }
+            None => &self.y,
+        };
+        let (summary, watch) = (&mut self.summary, &self.watch);
+        for (k, (_, p)) in recorder::stress_peaks(self.model, y, &mut self.ws).enumerate() {
+            summary.stress_peaks[k].update(&p, t);
+            for w in watch.iter().filter(|w| t <= w.until) {
+                summary.events[w.event].stress[k].update(&p, t);
+            }
+        }
     }
 
     /// The output rows up to `t_stop`, from the dense output.
@@ -597,6 +611,12 @@ impl<'m> Driver<'m> {
                 &mut self.dy,
                 &mut self.summary,
             );
+            if !self.summary.stress_peaks.is_empty() {
+                let peaks = recorder::stress_peaks(model, &self.yi, &mut self.ws);
+                for (k, (_, p)) in peaks.enumerate() {
+                    self.summary.stress_peaks[k].update(&p, to);
+                }
+            }
             row(&self.rec.out)?;
             self.next_out += 1;
         }
@@ -628,6 +648,10 @@ impl<'m> Driver<'m> {
                 self.rec.indeterminacy = mask;
             }
             self.summary.events.push(ev);
+            let bodies: Vec<summary::StressPeak> = (self.summary.stress_peaks.iter())
+                .map(|p| summary::StressPeak::zero(&p.body))
+                .collect();
+            self.summary.events.last_mut().unwrap().stress = bodies;
             self.watch.push(Watch {
                 event: self.summary.events.len() - 1,
                 latch: k,

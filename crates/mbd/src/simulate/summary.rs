@@ -33,6 +33,10 @@ pub struct Event {
     /// What the peaks refer to: the joint, or its group `J1+J2`.
     #[serde(default)]
     pub load_of: String,
+    /// With `[outputs] stress`: per body, its largest face von Mises and core shear over
+    /// the same window, on the integrator's steps.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub stress: Vec<StressPeak>,
 }
 
 /// Dense-output samples per integrator step in an event's watch window.
@@ -82,8 +86,8 @@ pub struct Summary {
     pub dependent_row_solves: usize,
     /// Time of the last output row when the run was stopped early (Ctrl-C).
     pub stopped_at: Option<f64>,
-    /// Per body of `[outputs] stress`: the run's peaks, taken at the end of every
-    /// integrator step (not only at output rows).
+    /// Per body of `[outputs] stress`: the run's peaks, over the output rows and, in the
+    /// latch events' windows, every integrator step.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub stress_peaks: Vec<StressPeak>,
 }
@@ -102,6 +106,19 @@ pub struct StressPeak {
 }
 
 impl StressPeak {
+    /// No peak yet, for `body`.
+    pub fn zero(body: &str) -> Self {
+        Self {
+            body: body.to_string(),
+            face_vm: 0.0,
+            face_time: 0.0,
+            face_elem: 0,
+            core_shear: 0.0,
+            core_time: 0.0,
+            core_elem: 0,
+        }
+    }
+
     /// Takes the larger of each peak with `p` at time `t`.
     pub fn update(&mut self, p: &crate::flexible::stress::StressPeaks, t: f64) {
         if p.face_vm > self.face_vm {
