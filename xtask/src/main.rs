@@ -8,6 +8,7 @@ mod analytic;
 mod bench;
 mod bench_flex;
 mod bench_kernels;
+mod design_loads;
 mod fold;
 mod fuzz_scenes;
 mod paper;

@@ -147,6 +147,7 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
     md.push_str(&md_selection(&c));
     md.push_str(&md_convergence(&c));
     md.push_str(&md_finals(&c));
+    md.push_str(&crate::design_loads::markdown(&cfg, &report));
     let paper = crate::paper::Paper {
         cfg: &cfg,
         p: &proc_,

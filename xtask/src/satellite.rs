@@ -29,6 +29,9 @@ pub struct Config {
     pub ground_test: GroundTest,
     pub simulation: Simulation,
     pub pipeline: PipelineSettings,
+    /// Stress recovery in the flexible runs and the design-load margins (absent: none).
+    #[serde(default)]
+    pub stress: Option<StressSettings>,
     #[serde(skip)]
     pub dir: PathBuf,
 }
@@ -88,6 +91,22 @@ pub struct GroundTest {
     #[serde(default)]
     pub hinge_friction: Option<HingeFriction>,
 }
+
+/// `[stress]`: the panels' stress modes (every element) recovered in the flexible runs,
+/// and the allowables of the margins at latch-up.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StressSettings {
+    /// Face-sheet von Mises allowable and core shear allowable (lbf/in^2).
+    pub face_allowable: f64,
+    pub core_allowable: f64,
+    /// Margin of safety `allowable / (factor_of_safety peak) - 1`.
+    pub factor_of_safety: f64,
+}
+
+/// The bodies whose stresses the flexible runs recover: wing a's panels (wing b mirrors
+/// them).
+pub const STRESS_BODIES: [&str; 2] = ["panel1_a", "panel2_a"];
 
 /// The ground test's turntable (the paper's Figs. 10 and 12 show the main body turning):
 /// a platter on a thrust bearing, revolute about the vertical axis, carrying the main
@@ -402,6 +421,9 @@ pub fn scene(c: &Config, kind: Kind, p: &PanelUse, end_time: f64) -> mbd::scene:
         effects = effects.gravity([0.0, 0.0, -G]);
     }
     let mut s = Scene::new(sim).units(c.units.clone()).effects(effects);
+    if p.flexible && c.stress.is_some() {
+        s = s.stress_outputs(STRESS_BODIES);
+    }
     let j = c.main_body.inertia;
     s = s.body(BodySpec::rigid(
         "main",
@@ -706,6 +728,7 @@ pub fn procedure(
             interfaces: interfaces(),
             edges: edges(),
             normal_modes,
+            stress: c.stress.as_ref().map(|_| "all".to_string()),
         },
         ranked,
         monitor: procedure::Monitor {

@@ -1434,6 +1434,76 @@ fn flexible_pendulum_from_the_fixtures_with_vtk_series() {
     assert_eq!(pvd.matches("<DataSet").count(), rows);
     let first = std::fs::read_to_string(vtk.join("step_00000.vtu")).unwrap();
     assert!(first.contains("NumberOfPoints=\"55\"") && first.contains("Name=\"deformation\""));
+    assert!(
+        !first.contains("<CellData>"),
+        "no stress fields unless asked"
+    );
+    // With the body's stress modes ([stress]) and [outputs] stress: the stress columns,
+    // and per mesh the elements' von Mises, whose largest is the row's face_vm.
+    let body = std::fs::read_to_string(dir.join("panel.body.toml")).unwrap();
+    std::fs::write(
+        dir.join("panel.body.toml"),
+        format!("{body}[stress]\nelements = \"all\"\n"),
+    )
+    .unwrap();
+    let scene = std::fs::read_to_string(dir.join("pendulum.toml")).unwrap();
+    std::fs::write(
+        dir.join("stress.toml"),
+        format!("{scene}[outputs]\nstress = [\"panel\"]\n"),
+    )
+    .unwrap();
+    let run = |args: &[&str]| {
+        let out = xtask().args(args).output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    let (modal, vtk2) = (dir.join("panel.modal"), dir.join("vtk2"));
+    run(&[
+        "modes",
+        dir.join("panel.body.toml").to_str().unwrap(),
+        "--out",
+        modal.to_str().unwrap(),
+    ]);
+    run(&[
+        "simulate",
+        dir.join("stress.toml").to_str().unwrap(),
+        "--out",
+        dir.join("out2").to_str().unwrap(),
+        "--vtk",
+        vtk2.to_str().unwrap(),
+    ]);
+    let csv = std::fs::read_to_string(dir.join("out2/results.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let k = header
+        .iter()
+        .position(|c| *c == "panel.stress.face_vm")
+        .unwrap();
+    let row50: f64 = csv
+        .lines()
+        .nth(51)
+        .unwrap()
+        .split(',')
+        .nth(k)
+        .unwrap()
+        .parse()
+        .unwrap();
+    let vtu = std::fs::read_to_string(vtk2.join("step_00050.vtu")).unwrap();
+    let cells = vtu
+        .split("Name=\"von_mises\" format=\"ascii\">\n")
+        .nth(1)
+        .unwrap();
+    let largest = cells
+        .lines()
+        .take_while(|l| !l.starts_with('<'))
+        .map(|l| l.parse::<f64>().unwrap())
+        .fold(0.0f64, f64::max);
+    assert!(
+        row50 > 0.0 && (largest - row50).abs() <= 1e-11 * row50,
+        "{largest} vs {row50}"
+    );
 }
 
 /// `cargo xtask procedure` on the hinged antenna boom of `fixtures/boom` (the structure

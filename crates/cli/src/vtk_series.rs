@@ -26,6 +26,9 @@ pub struct VtkSeries {
     entries: Vec<(f64, String)>,
     mesh: Mesh,
     field: Vec<f64>,
+    /// With `[outputs] stress`: per element of the combined mesh, the largest surface von
+    /// Mises stress and the transverse shear (0 on bodies without stress recovery).
+    stress: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>,
 }
 
 impl VtkSeries {
@@ -58,20 +61,38 @@ impl VtkSeries {
                 }));
         }
         let field = vec![0.0; 6 * mesh.nodes.len()];
+        let row = model
+            .flexible
+            .iter()
+            .filter_map(|f| f.stress.as_ref().map(|s| s.row))
+            .max();
+        let ne = mesh.elements.len();
         Ok(Self {
             dir: dir.to_path_buf(),
             bodies,
             entries: Vec::new(),
             mesh,
             field,
+            stress: row.map(|r| (vec![0.0; r], vec![0.0; ne], vec![0.0; ne])),
         })
     }
 
     /// Writes the meshes at one output row.
     pub fn write_row(&mut self, model: &Model, row: &[f64]) -> AnyResult<()> {
-        let mut base = 0;
+        let (mut base, mut base_e) = (0, 0);
         for bc in &self.bodies {
             let fb = &model.flexible[bc.flex];
+            let ne = fb.mesh.elements.len();
+            if let (Some(t), Some((scratch, vm, sh))) = (&fb.stress, &mut self.stress) {
+                let eta: Vec<f64> = bc.q.iter().map(|&c| row[c]).collect();
+                t.fields(
+                    &eta,
+                    scratch,
+                    &mut vm[base_e..base_e + ne],
+                    &mut sh[base_e..base_e + ne],
+                );
+            }
+            base_e += ne;
             let r = nalgebra::Vector3::new(row[bc.r], row[bc.r + 1], row[bc.r + 2]);
             let p = nalgebra::Vector4::new(row[bc.p], row[bc.p + 1], row[bc.p + 2], row[bc.p + 3]);
             let a = mbd::kinematics::rotation(&p.normalize());
@@ -94,13 +115,27 @@ impl VtkSeries {
             base += nn;
         }
         let name = format!("step_{:05}.vtu", self.entries.len());
-        vtk::write_vtu(
+        let cells: Vec<vtk::CellField> = match &self.stress {
+            Some((_, vm, sh)) => vec![
+                vtk::CellField {
+                    name: "von_mises".into(),
+                    values: vm,
+                },
+                vtk::CellField {
+                    name: "transverse_shear".into(),
+                    values: sh,
+                },
+            ],
+            None => Vec::new(),
+        };
+        vtk::write_vtu_with_cells(
             &self.dir.join(&name),
             &self.mesh,
             &[vtk::NodalField {
                 name: "deformation".into(),
                 values: &self.field,
             }],
+            &cells,
         )?;
         self.entries.push((row[0], name));
         Ok(())

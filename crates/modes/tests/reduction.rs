@@ -635,3 +635,76 @@ fn stress_modes_recover_fem_static_stresses_of_a_load_the_modes_span() {
     let e = e.to_string();
     assert!(e.contains("stress.elements") && e.contains("skins"), "{e}");
 }
+
+#[test]
+fn stress_modes_converge_for_a_load_the_modes_do_not_span() {
+    // Reference: fem's stresses of the full static solve under a uniform pressure on the
+    // clamped plate, which no finite set of fixed-interface normal modes spans. The
+    // reduced static response eta_a = phi_a^T f / lambda_a with n normal modes recovers
+    // the centroid stresses with an error that falls as modes are added (the table is
+    // printed; docs/stress-output.md quotes it).
+    let dir = temp_dir("stress-converge");
+    let pressure = format!("{CLAMPED}[[pressure]]\nelements = \"all\"\nvalue = 1000.0\n");
+    let model = fem::Model::from_toml(&plate_model(&pressure), &dir.join("plate.toml")).unwrap();
+    let full = fem::static_solve::solve_static(&model)
+        .unwrap()
+        .displacements;
+    let sys = fem::assembly::assemble(&model);
+    let f = sys
+        .dofs
+        .expand(&fem::assembly::load_vector(&model, &sys.dofs));
+    let expected: Vec<f64> = (0..model.mesh.elements.len())
+        .flat_map(|e| {
+            let p = fem::stress::centroid_stress(&model, e, &full);
+            let mut v: Vec<f64> = p
+                .surfaces
+                .iter()
+                .flat_map(|s| [s.s11, s.s22, s.t12])
+                .collect();
+            v.extend(p.transverse_shear);
+            v
+        })
+        .collect();
+    let scale = expected.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let mut errors = Vec::new();
+    for n in [1, 2, 4, 8, 16] {
+        let spec = body(
+            &dir,
+            &plate_model(&pressure),
+            &format!("[normal_modes]\ncount = {n}\n[stress]\nelements = \"all\"\n"),
+        );
+        let r = reduce(&spec).unwrap();
+        let (b, sm) = (&r.body, r.body.stress_modes.as_ref().unwrap());
+        let nn6 = b.mesh.nodes.len() * 6;
+        let row = sm.row_len();
+        let eta: Vec<f64> = (0..b.modes.len())
+            .map(|a| {
+                (0..nn6)
+                    .map(|g| b.mesh.shapes[a * nn6 + g] * f[g])
+                    .sum::<f64>()
+                    / b.modes[a].eigenvalue
+            })
+            .collect();
+        let err = (0..row)
+            .map(|j| {
+                let rec: f64 = eta
+                    .iter()
+                    .enumerate()
+                    .map(|(a, e)| e * sm.values[a * row + j])
+                    .sum();
+                (rec - expected[j]).abs()
+            })
+            .fold(0.0f64, f64::max)
+            / scale;
+        errors.push((n, err));
+    }
+    eprintln!("| normal modes | max stress error / peak |\n|---:|---:|");
+    for (n, e) in &errors {
+        eprintln!("| {n} | {e:.3e} |");
+    }
+    assert!(errors.last().unwrap().1 < 0.5 * errors[0].1, "{errors:?}");
+    assert!(
+        errors.windows(2).filter(|w| w[1].1 > w[0].1 * 1.05).count() <= 1,
+        "{errors:?}"
+    );
+}

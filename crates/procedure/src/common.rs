@@ -2,7 +2,7 @@
 //! jobs of the primary scene and the selection of static-mode components (steps 3 to 5
 //! use them; the steps module re-exports them).
 
-use crate::cases::{body_file, LoadCase};
+use crate::cases::{body_file_with_stress, LoadCase};
 use crate::spec::{Case, FlexUse, Implicit, Procedure, Scenes};
 use crate::workspace::{Job, Workspace};
 use crate::Result;
@@ -58,7 +58,13 @@ impl Reducer {
         cases: &[LoadCase],
         stage: &str,
     ) -> Result<ModalBody> {
-        let body = body_file(&self.model_abs, &p.flexible.interfaces, normal, cases);
+        let body = body_file_with_stress(
+            &self.model_abs,
+            &p.flexible.interfaces,
+            normal,
+            cases,
+            p.flexible.stress.as_deref(),
+        );
         ws.reduce(name, &body, &self.inputs, stage)
     }
 }

@@ -465,6 +465,7 @@ fn flexible_model(dir: &Path, f: &FlexibleSpec) -> FlexibleModel {
             })
             .collect(),
         normal_modes: f.normal_modes,
+        stress: None,
     }
 }
 

@@ -29,7 +29,7 @@ pub mod spec;
 pub mod steps;
 pub mod workspace;
 
-pub use cases::{body_file, table1_cases, LoadCase, COMPONENTS};
+pub use cases::{body_file, body_file_with_stress, table1_cases, LoadCase, COMPONENTS};
 pub use criteria::Criterion;
 pub use file::{FileScenes, ProcedureFile};
 pub use run::Run;

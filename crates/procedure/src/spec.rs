@@ -35,6 +35,9 @@ pub struct FlexibleModel {
     pub edges: Vec<Edge>,
     /// Fixed-interface normal modes of the largest set.
     pub normal_modes: usize,
+    /// The element set whose stress modes the modal files store (`[stress]`), for
+    /// stress recovery in the runs; none without.
+    pub stress: Option<String>,
 }
 
 /// A joint (or a coaxial group `J1+J2`, the prefix of its reaction columns) and the body

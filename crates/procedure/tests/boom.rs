@@ -96,6 +96,7 @@ fn boom(model_file: &Path) -> Procedure {
                 interfaces: ["R1".into(), "R2".into()],
             }],
             normal_modes: 4,
+            stress: None,
         },
         ranked: vec![ReactionGroup {
             joints: "h0+h1".into(),

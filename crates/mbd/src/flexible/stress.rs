@@ -45,8 +45,8 @@ impl StressTable {
         }
     }
 
-    /// The peaks at modal coordinates `eta`; `scratch` holds at least `row` values.
-    pub fn peaks(&self, eta: &[f64], scratch: &mut [f64]) -> StressPeaks {
+    /// `sigma = sum_a eta_a sigma_a` into `scratch[..row]`.
+    fn sum<'s>(&self, eta: &[f64], scratch: &'s mut [f64]) -> &'s [f64] {
         let sigma = &mut scratch[..self.row];
         sigma.fill(0.0);
         for (a, &e) in eta.iter().enumerate() {
@@ -55,21 +55,51 @@ impl StressTable {
                 *s += e * v;
             }
         }
-        let mut p = StressPeaks::default();
+        sigma
+    }
+
+    /// Per stored element k: its largest surface von Mises and its transverse shear
+    /// magnitude, `f(k, element, von_mises, shear)`.
+    fn per_element(&self, sigma: &[f64], mut f: impl FnMut(usize, u32, f64, f64)) {
         for (k, &elem) in self.elements.iter().enumerate() {
             let block = &sigma[self.offsets[k] as usize..self.offsets[k + 1] as usize];
             let (surfaces, shear) = block.split_at(block.len() - 2);
-            for s in surfaces.chunks_exact(3) {
-                let vm = (s[0] * s[0] - s[0] * s[1] + s[1] * s[1] + 3.0 * s[2] * s[2]).sqrt();
-                if vm > p.face_vm {
-                    (p.face_vm, p.face_elem) = (vm, elem);
-                }
+            let vm = surfaces
+                .chunks_exact(3)
+                .map(|s| (s[0] * s[0] - s[0] * s[1] + s[1] * s[1] + 3.0 * s[2] * s[2]).sqrt())
+                .fold(0.0, f64::max);
+            f(k, elem, vm, shear[0].hypot(shear[1]));
+        }
+    }
+
+    /// The peaks at modal coordinates `eta`; `scratch` holds at least `row` values.
+    pub fn peaks(&self, eta: &[f64], scratch: &mut [f64]) -> StressPeaks {
+        let sigma = self.sum(eta, scratch);
+        let mut p = StressPeaks::default();
+        self.per_element(sigma, |_, elem, vm, tau| {
+            if vm > p.face_vm {
+                (p.face_vm, p.face_elem) = (vm, elem);
             }
-            let tau = shear[0].hypot(shear[1]);
             if tau > p.core_shear {
                 (p.core_shear, p.core_elem) = (tau, elem);
             }
-        }
+        });
         p
+    }
+
+    /// Per mesh element (`von_mises[e]`, `shear[e]`, e the body's mesh index; elements
+    /// not stored are left as they are): the fields of [`peaks`](Self::peaks).
+    pub fn fields(
+        &self,
+        eta: &[f64],
+        scratch: &mut [f64],
+        von_mises: &mut [f64],
+        shear: &mut [f64],
+    ) {
+        let sigma = self.sum(eta, scratch);
+        self.per_element(sigma, |_, elem, vm, tau| {
+            von_mises[elem as usize] = vm;
+            shear[elem as usize] = tau;
+        });
     }
 }
