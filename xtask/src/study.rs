@@ -552,9 +552,12 @@ fn coupling(dir: &Path, quick: bool) -> AnyResult<String> {
 fn modes_study(dir: &Path, quick: bool) -> AnyResult<String> {
     use crate::pipeline::{modes_below, pair_on_panel, rel_diff, yaw};
     use crate::satellite::{self, Config, Implicit, Kind, PanelUse};
-    let cfg = Config::load(
+    let mut cfg = Config::load(
         &Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/satellite/satellite.toml"),
     )?;
+    // The study compares responses, not stresses: its body files have no [stress], so
+    // its scenes recover none.
+    cfg.stress = None;
     // (normal modes, static components): [] = normal modes only.
     let full: Vec<usize> = vec![0, 2, 3, 5];
     let xz: Vec<usize> = vec![0, 2];
