@@ -57,6 +57,47 @@ fn run_rows(label: &str, run: &Run, st: &StressSettings) -> String {
     md
 }
 
+/// The mode-count study of the stresses: per convergence run, the relative error of each
+/// panel's run peaks (face von Mises, core shear) against the largest set, beside the
+/// monitored reaction's error and the run's cost.
+fn convergence(r: &Report) -> String {
+    let conv = &r.convergence;
+    let Some(reference) = conv.runs.last() else {
+        return String::new();
+    };
+    let mut md = String::from("\nHow many modes the stresses need (the convergence runs of section 6, each with the chosen static modes): the error of each panel's run peaks against the largest set, beside the first hinge's reaction error under section 6's max and peak criteria (the stresses are peaks, so the peak criterion is the like-for-like one).\n\n| normal modes | modes simulated | reaction error, max | reaction error, peak |");
+    for p in &reference.summary.stress_peaks {
+        md.push_str(&format!(" {} face | {} core |", p.body, p.body));
+    }
+    md.push_str(" wall s |\n|---:|---:|---:|---:|");
+    for _ in &reference.summary.stress_peaks {
+        md.push_str("---:|---:|");
+    }
+    md.push_str("---:|\n");
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-300);
+    for (row, run) in conv.rows.iter().zip(&conv.runs) {
+        let peak = row.under(procedure::Criterion::Peak).reaction;
+        md.push_str(&format!(
+            "| {} | {} | {:.2e} | {peak:.2e} |",
+            row.normal, row.simulated, row.reaction_error
+        ));
+        for (p, q) in run
+            .summary
+            .stress_peaks
+            .iter()
+            .zip(&reference.summary.stress_peaks)
+        {
+            md.push_str(&format!(
+                " {:.2e} | {:.2e} |",
+                rel(p.face_vm, q.face_vm),
+                rel(p.core_shear, q.core_shear)
+            ));
+        }
+        md.push_str(&format!(" {:.2} |\n", row.wall_s));
+    }
+    md
+}
+
 /// Section 7b, empty without `[stress]` in the configuration.
 pub fn markdown(cfg: &Config, r: &Report) -> String {
     let Some(st) = &cfg.stress else {
@@ -71,6 +112,7 @@ pub fn markdown(cfg: &Config, r: &Report) -> String {
             st,
         ));
     }
+    md.push_str(&convergence(r));
     md.push('\n');
     md
 }
