@@ -27,7 +27,7 @@ pub struct Layer {
 /// (Voigt [xx, yy, xy], engineering shear), transverse shear `h` ([xz, yz]) and the
 /// through-thickness inertia `m0 = int rho dz`, `m1 = int rho z dz`, `m2 = int rho z^2 dz`.
 /// `angle` (radians) turns the material 1-axis from the model's reference direction.
-/// `layers` and `core_lever` are what stress recovery reads (`crate::stress`).
+/// `layers` and `core_lever` are what stress recovery reads (the stress module).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ShellSection {
     pub a: [[f64; 3]; 3],
