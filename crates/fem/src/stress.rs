@@ -91,10 +91,20 @@ fn element_dofs(model: &Model, e: usize, u: &[f64]) -> [f64; ELEMENT_DOFS] {
 
 /// The generalised strains of element `e` at [`POINTS`] in the nodal field `u`.
 pub fn element_strains(model: &Model, e: usize, u: &[f64]) -> [ShellStrain; 5] {
+    strains_at(model, e, u, POINTS)
+}
+
+/// The generalised strains of element `e` at the natural coordinates `points`.
+fn strains_at<const N: usize>(
+    model: &Model,
+    e: usize,
+    u: &[f64],
+    points: [(f64, f64); N],
+) -> [ShellStrain; N] {
     let xy = &model.frames[e].xy;
     let ties = tying_rows(xy);
     let ue = element_dofs(model, e, u);
-    POINTS.map(|(xi, eta)| {
+    points.map(|(xi, eta)| {
         let (rows, _) = strain_rows(xy, &ties, xi, eta);
         let g: [f64; 8] = rows.map(|row| row.iter().zip(&ue).map(|(b, u)| b * u).sum());
         ShellStrain {
@@ -105,20 +115,17 @@ pub fn element_strains(model: &Model, e: usize, u: &[f64]) -> [ShellStrain; 5] {
     })
 }
 
-/// The stresses of element `e` at its centroid in the nodal field `u`.
-pub fn centroid_stress(model: &Model, e: usize, u: &[f64]) -> PointStress {
-    let xy = &model.frames[e].xy;
-    let ue = element_dofs(model, e, u);
-    let (rows, _) = strain_rows(xy, &tying_rows(xy), 0.0, 0.0);
-    let g: [f64; 8] = rows.map(|row| row.iter().zip(&ue).map(|(b, u)| b * u).sum());
-    let eps = ShellStrain {
-        membrane: [g[0], g[1], g[2]],
-        curvature: [g[3], g[4], g[5]],
-        shear: [g[6], g[7]],
-    };
+/// The stresses of element `e`'s section at strains `eps`.
+fn element_stress(model: &Model, e: usize, eps: &ShellStrain) -> PointStress {
     let section = &model.sections[model.element_section[e]];
     let (_, _, _, h) = model.element_section(e);
-    section_stress(section, model.material_angle(e), &h, &eps)
+    section_stress(section, model.material_angle(e), &h, eps)
+}
+
+/// The stresses of element `e` at its centroid in the nodal field `u`.
+pub fn centroid_stress(model: &Model, e: usize, u: &[f64]) -> PointStress {
+    let [eps] = strains_at(model, e, u, [(0.0, 0.0)]);
+    element_stress(model, e, &eps)
 }
 
 /// Engineering strains `[eps_x, eps_y, gamma_xy]` in axes turned by `psi` (Jones 2.83).
@@ -180,12 +187,7 @@ pub fn section_stress(
 /// model node, world axes): `out[e][p]`.
 pub fn stresses(model: &Model, u: &[f64]) -> Vec<[PointStress; 5]> {
     (0..model.mesh.elements.len())
-        .map(|e| {
-            let section = &model.sections[model.element_section[e]];
-            let psi = model.material_angle(e);
-            let (_, _, _, h) = model.element_section(e);
-            element_strains(model, e, u).map(|eps| section_stress(section, psi, &h, &eps))
-        })
+        .map(|e| element_strains(model, e, u).map(|eps| element_stress(model, e, &eps)))
         .collect()
 }
 
