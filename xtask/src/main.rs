@@ -4,22 +4,7 @@
 //! `flexmb_cli`'s, the same code as the `flexmb` binary's (`crates/cli`); the satellite
 //! pipeline and the developer tasks (study, bench, fuzz-scenes) are here.
 
-mod analytic;
-mod bench;
-mod bench_flex;
-mod bench_kernels;
-mod design_loads;
-mod fold;
-mod fuzz_scenes;
-mod paper;
-mod paper_md;
-mod pipeline;
-mod plot;
-mod satellite;
-mod study;
-
-// The shared helpers are the command-line crate's; `crate::util` names them here too.
-use flexmb_cli::util;
+use xtask::{bench, fuzz_scenes, pipeline, study};
 
 use clap::{Parser, Subcommand};
 

@@ -30,6 +30,8 @@ use procedure::reactions::{component, joint_on_body, peak};
 use procedure::steps::{Observer, PanelModes, Report, STAGES};
 use procedure::{Procedure, Run};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
 use std::time::Instant;
 
 #[derive(Args, Debug)]
@@ -53,6 +55,11 @@ pub struct PipelineArgs {
 
 fn fixtures() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/satellite")
+}
+
+/// The built-in satellite configuration, `fixtures/satellite/satellite.toml`.
+pub fn default_config() -> PathBuf {
+    fixtures().join("satellite.toml")
 }
 
 /// The runs' columns and summary, as the `procedure` crate reads them.
@@ -94,6 +101,12 @@ impl Observer for Progress<'_> {
 }
 
 pub fn run(a: PipelineArgs) -> AnyResult<()> {
+    run_with_stop(a, Default::default())
+}
+
+/// [`run`], ended at the next run or reduction once `stop` is set (the Python package's
+/// Ctrl-C).
+pub fn run_with_stop(a: PipelineArgs, stop: Arc<AtomicBool>) -> AnyResult<()> {
     let t_total = Instant::now();
     let config_path = a
         .config
@@ -121,7 +134,8 @@ pub fn run(a: PipelineArgs) -> AnyResult<()> {
     bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}").unwrap());
     let mut ws = procedure::Workspace::new(out)
         .map_err(|e| e.to_string())?
-        .with_writer(Box::new(VtkWriter));
+        .with_writer(Box::new(VtkWriter))
+        .with_stop(stop);
     let mut progress = Progress { bar, out };
     let series = out.join("vtk/deployment");
     let report = procedure::steps::run(

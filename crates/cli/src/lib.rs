@@ -12,6 +12,8 @@ pub mod modes_cmd;
 pub mod procedure_cmd;
 pub mod simulate_cmd;
 pub mod static_cmd;
+pub mod sweep;
+pub mod sweep_cmd;
 pub mod util;
 pub mod vtk_series;
 
@@ -32,6 +34,8 @@ pub enum Command {
     Static(static_cmd::StaticArgs),
     /// The paper's Fig. 2 procedure on the structure of a procedure file (docs/procedure-file.md).
     Procedure(procedure_cmd::ProcedureArgs),
+    /// One case of a sweep manifest (a Slurm array task), into the sweep's cache.
+    Sweep(sweep_cmd::SweepArgs),
 }
 
 impl Command {
@@ -44,6 +48,7 @@ impl Command {
             Command::Static(a) => static_cmd::run(a),
             Command::Simulate(a) => simulate_cmd::run_simulate(a),
             Command::Procedure(a) => procedure_cmd::run(a),
+            Command::Sweep(a) => sweep_cmd::run(a),
         }
     }
 }

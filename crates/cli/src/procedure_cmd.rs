@@ -14,6 +14,8 @@ use procedure::reactions::{component, joint_on_body, peak, yaw};
 use procedure::steps::{Observer, PanelModes, Report, STAGES};
 use procedure::{ProcedureFile, Run, COMPONENTS};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
 use std::time::Instant;
 
 #[derive(Args, Debug)]
@@ -44,6 +46,12 @@ impl Observer for Log<'_> {
 }
 
 pub fn run(a: ProcedureArgs) -> AnyResult<()> {
+    run_with_stop(a, Default::default()).map(|_| ())
+}
+
+/// [`run`], ended at the next run or reduction once `stop` is set (the Python package's
+/// Ctrl-C); returns the output folder.
+pub fn run_with_stop(a: ProcedureArgs, stop: Arc<AtomicBool>) -> AnyResult<PathBuf> {
     let t_total = Instant::now();
     let pf = procedure::file::from_file(&a.file).map_err(|e| e.to_string())?;
     let out = a
@@ -57,7 +65,8 @@ pub fn run(a: ProcedureArgs) -> AnyResult<()> {
     }
     let mut ws = procedure::Workspace::new(&out)
         .map_err(|e| e.to_string())?
-        .with_writer(Box::new(VtkWriter));
+        .with_writer(Box::new(VtkWriter))
+        .with_stop(stop);
     let series = out.join("vtk/deployment");
     let report = procedure::steps::run(
         &mut ws,
@@ -90,7 +99,7 @@ pub fn run(a: ProcedureArgs) -> AnyResult<()> {
         out.join("report.md").display(),
         t_total.elapsed().as_secs_f64()
     );
-    Ok(())
+    Ok(out)
 }
 
 /// The title, the inputs, and sections 1 and 2: the FE modes and the normal-modes body.

@@ -41,7 +41,7 @@ pub use steps::{
     Convergence, ConvergenceRow, Errors, FinalRuns, GroundPair, NormalRun, PanelModes, Ranking,
     Redundancy, Report, RigidRun, Selection, StageTime, StaticBody, STAGES,
 };
-pub use workspace::{Cache, Job, RowSink, RowWriter, Workspace};
+pub use workspace::{Cache, Job, RowSink, RowWriter, Workspace, INTERRUPTED};
 
 /// The error of every step: a message that names the stage and the run.
 pub type Error = Box<dyn std::error::Error + Send + Sync>;

@@ -11,6 +11,8 @@
 
 use crate::{write_text, Result, Run};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 /// Hits and misses of the cache so far.
 #[derive(Clone, Copy, Debug, Default)]
@@ -122,7 +124,13 @@ pub struct Workspace {
     pub dir: PathBuf,
     pub cache: Cache,
     writer: Option<Box<dyn RowWriter>>,
+    /// Set from outside (Ctrl-C in the Python package) to end the procedure: a run in
+    /// progress stops at its next step and nothing stopped is cached.
+    stop: Arc<AtomicBool>,
 }
+
+/// The error of a run or reduction ended by [`Workspace::with_stop`]'s flag.
+pub const INTERRUPTED: &str = "interrupted";
 
 impl Workspace {
     pub fn new(dir: &Path) -> Result<Self> {
@@ -131,7 +139,22 @@ impl Workspace {
             dir: dir.to_path_buf(),
             cache: Cache::default(),
             writer: None,
+            stop: Arc::new(AtomicBool::new(false)),
         })
+    }
+
+    /// Ends every later reduction, and the run in progress at its next step, once `stop`
+    /// is set: they fail with [`INTERRUPTED`] and leave no cache entry.
+    pub fn with_stop(mut self, stop: Arc<AtomicBool>) -> Self {
+        self.stop = stop;
+        self
+    }
+
+    fn check_stop(&self) -> Result<()> {
+        if self.stop.load(Ordering::Relaxed) {
+            return Err(INTERRUPTED.into());
+        }
+        Ok(())
     }
 
     /// Runs whose job names a series folder write it with `writer`.
@@ -165,6 +188,7 @@ impl Workspace {
         }
         self.cache.misses += 1;
         std::fs::remove_file(&meta).ok();
+        self.check_stop()?;
         write_text(&path, body)?;
         let spec = modes::BodySpec::from_file(&path).map_err(|e| stage_err(&e))?;
         let r = modes::reduce(&spec).map_err(|e| stage_err(&e))?;
@@ -244,6 +268,7 @@ impl Workspace {
         if let Some(run) = Self::cached(&entry, cache) {
             return Ok(run);
         }
+        self.check_stop()?;
         write_text(&entry.dir.join("scene.toml"), &job.text)?;
         let ctx = |e: &dyn std::fmt::Display| format!("stage \"{stage}\", run {}: {e}", job.name);
         let (scene, model, init) = self.build(job, stage)?;
@@ -255,7 +280,8 @@ impl Workspace {
         };
         let mut rows = Vec::new();
         let mut sink_err = None;
-        let summary = mbd::simulate::run(&model, &init, &settings, &mut |r| {
+        let stop = || self.stop.load(Ordering::Relaxed);
+        let on_row = &mut |r: &[f64]| {
             if let Some(s) = sink.as_mut() {
                 // Every tenth output row: enough to animate, a fraction of the bytes.
                 if rows.len() % 10 == 0 {
@@ -266,8 +292,12 @@ impl Workspace {
             }
             rows.push(r.to_vec());
             Ok(())
-        })
-        .map_err(|e| ctx(&e))?;
+        };
+        let summary = mbd::simulate::run_until(&model, &init, &settings, on_row, &stop)
+            .map_err(|e| ctx(&e))?;
+        if summary.stopped_at.is_some() {
+            return Err(INTERRUPTED.into());
+        }
         if let Some(e) = sink_err {
             return Err(ctx(&e).into());
         }

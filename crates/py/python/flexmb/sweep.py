@@ -1,0 +1,276 @@
+"""Parameter sweeps on Dask distributed.
+
+``sweep(base, {"cable_length": [12, 15, 18]})`` runs one case per combination of the
+values on a ``distributed.Client`` (a ``LocalCluster`` by default; pass any client: a
+``dask_jobqueue.SLURMCluster``'s, a scheduler's address). Each case is a scene:
+
+- ``base`` a ``Scene``, a SCENE.toml path or a scene dict: the parameter names are paths
+  into it (``joint.hinge.stiffness``, ``force.0.length``, ``simulation.end_time``; after
+  an array of tables an index or an element's ``name``);
+- ``base`` a function: ``base(**values)`` returns the case's ``Scene`` (e.g.
+  ``lambda cable_length: flexmb.satellite.ground_test(cable_length, modal)``).
+
+Every case runs through the same Rust code as ``flexmb sweep MANIFEST.csv --index N``
+into the shared ``cache`` folder, content-addressed (the scene text and the bytes of
+the modal files it reads): a case already there, from this sweep or another, from this
+machine or another worker, is read back, not run. A failed case is a row with its
+error; the others go on. The result is a tidy table, one row per case. docs/sweeps.md.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterable, List, Mapping, Optional, Sequence, Union
+
+from . import _flexmb
+from ._flexmb import FlexmbError, Scene
+
+PathLike = Union[str, "os.PathLike[str]"]
+Base = Union[Scene, PathLike, Mapping[str, Any], Callable[..., Scene]]
+
+
+def _cases(params: Optional[Mapping[str, Sequence[Any]]], cases: Optional[Iterable[Mapping[str, Any]]]):
+    """The cases: the grid of ``params`` (every combination, in order), or ``cases``."""
+    if (params is None) == (cases is None):
+        raise FlexmbError("sweep: give either params (a grid: name -> values) or cases (a list of dicts)")
+    if cases is not None:
+        return [dict(c) for c in cases]
+    names = list(params)
+    for n in names:
+        if isinstance(params[n], (str, bytes)) or not hasattr(params[n], "__iter__"):
+            raise FlexmbError(f"sweep: params[{n!r}] must be a list of values")
+    return [dict(zip(names, combo)) for combo in itertools.product(*(list(params[n]) for n in names))]
+
+
+def _jsonable(v: Any) -> Any:
+    """numpy scalars and arrays as plain Python values (for the case's JSON)."""
+    if hasattr(v, "tolist"):
+        return v.tolist()
+    if isinstance(v, (list, tuple)):
+        return [_jsonable(x) for x in v]
+    return v
+
+
+def _scene_of(base: Base, values: Mapping[str, Any]) -> Scene:
+    """The case's scene: ``base(**values)``, or ``base`` with the values set at paths."""
+    if callable(base) and not isinstance(base, Scene):
+        s = base(**values)
+        if not isinstance(s, Scene):
+            raise FlexmbError(f"sweep: base(**{values!r}) returned {type(s).__name__}, not a flexmb.Scene")
+        return s
+    if isinstance(base, Mapping):
+        scene = Scene.from_dict(dict(base), ".")
+    elif isinstance(base, Scene):
+        scene = base
+    else:
+        scene = Scene.from_file(os.fspath(base))
+    return scene.with_values(json.dumps({k: _jsonable(v) for k, v in values.items()}))
+
+
+def _run_case(text: str, base_dir: str, params_json: str, cache: str) -> dict:
+    """One case on a worker (a top-level function: it pickles by name). Never raises: a
+    failure is the row ``{"status": "failed", "error": ...}``."""
+    t0 = time.perf_counter()
+    try:
+        scene = Scene.from_toml(text, os.path.join(base_dir, "scene.toml"))
+        row = json.loads(_flexmb.run_case(scene, params_json, cache))
+        row["status"] = "ok"
+    except Exception as e:  # noqa: BLE001 - every failure becomes the case's row
+        row = {"status": "failed", "error": f"{type(e).__name__}: {e}", "params": json.loads(params_json)}
+    row["case_wall_s"] = time.perf_counter() - t0
+    return row
+
+
+def _flatten(row: Mapping[str, Any]) -> dict:
+    """One tidy table row: parameters, status, then ``peak_force.JOINT``,
+    ``peak_torque.JOINT``, ``latch_time.JOINT``, ``yaw_deg.BODY``, ``pitch_deg.BODY``,
+    ``roll_deg.BODY`` and the run's counts."""
+    out = dict(row.get("params", {}))
+    for k in ("status", "error", "key", "reused", "case_wall_s", "run_wall_s", "wall_s",
+              "completed", "steps", "evaluations", "end_time", "max_constraint_violation", "dir"):
+        if k in row:
+            out[k] = row[k]
+    for group in ("peak_force", "peak_torque", "latch_time"):
+        for name, v in row.get(group, {}).items():
+            out[f"{group}.{name}"] = v
+    for body, (yaw, pitch, roll) in row.get("final_attitude_deg", {}).items():
+        out[f"yaw_deg.{body}"] = yaw
+        out[f"pitch_deg.{body}"] = pitch
+        out[f"roll_deg.{body}"] = roll
+    return out
+
+
+@dataclass
+class SweepResult:
+    """``rows``: one dict per case in the cases' order (the tidy table's rows);
+    ``failed``: those with ``status == "failed"``; ``table``: a pandas DataFrame of the
+    rows (None without pandas); ``cache``: the cache folder."""
+
+    rows: List[dict]
+    cache: Path
+
+    @property
+    def failed(self) -> List[dict]:
+        return [r for r in self.rows if r.get("status") != "ok"]
+
+    @property
+    def table(self):
+        try:
+            import pandas as pd
+        except ImportError:
+            return None
+        return pd.DataFrame(self.rows)
+
+
+class _Progress:
+    """A progress bar: tqdm where installed, else a counter line on stderr."""
+
+    def __init__(self, total: int, enabled: bool):
+        self.bar = None
+        self.done, self.total, self.enabled = 0, total, enabled
+        if enabled:
+            try:
+                from tqdm.auto import tqdm
+
+                self.bar = tqdm(total=total, desc="flexmb sweep", unit="case")
+            except ImportError:
+                pass
+
+    def step(self, row: dict) -> None:
+        self.done += 1
+        if self.bar is not None:
+            self.bar.update(1)
+            if row.get("status") != "ok":
+                self.bar.write(f"case {row.get('params')}: {row.get('error')}")
+        elif self.enabled:
+            print(f"\rflexmb sweep: {self.done}/{self.total} cases", end="", file=sys.stderr)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+        elif self.enabled:
+            print(file=sys.stderr)
+
+
+def sweep(base: Base, params: Optional[Mapping[str, Sequence[Any]]] = None, *,
+          cases: Optional[Iterable[Mapping[str, Any]]] = None, cache: PathLike = "out/sweep",
+          client: Any = None, n_workers: int = 2, progress: bool = True) -> SweepResult:
+    """Runs every case of ``params`` (a grid: name -> values) or ``cases`` (a list of
+    dicts) on Dask and returns the tidy table (``SweepResult``). ``client``: a
+    ``distributed.Client`` (default: a ``LocalCluster`` of ``n_workers`` processes, one
+    thread each, closed at the end). Cases whose scene cannot be built fail at once with
+    their error; the others run."""
+    cache = Path(cache).absolute()
+    cache.mkdir(parents=True, exist_ok=True)
+    values = _cases(params, cases)
+    rows: List[Optional[dict]] = [None] * len(values)
+    jobs = []  # (index, key, text, base_dir, params_json)
+    for i, v in enumerate(values):
+        pj = json.dumps({k: _jsonable(x) for k, x in v.items()})
+        try:
+            s = _scene_of(base, v)
+            jobs.append((i, s.case_key(), s.to_toml(), os.path.abspath(os.fspath(s.base_dir)), pj))
+        except Exception as e:  # noqa: BLE001 - a case that cannot be built is a failed row
+            rows[i] = _flatten({"status": "failed", "error": f"{type(e).__name__}: {e}", "params": json.loads(pj)})
+    bar = _Progress(len(values), progress)
+    for r in rows:
+        if r is not None:
+            bar.step(r)
+    own = client is None
+    if own:
+        from distributed import Client, LocalCluster
+
+        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        client = Client(cluster)
+    try:
+        from distributed import as_completed
+
+        futures = {}
+        for i, key, text, base_dir, pj in jobs:
+            # The case's params are part of the task key: two cases of one scene (the same
+            # content address) are two rows, the second read back from the cache.
+            f = client.submit(_run_case, text, base_dir, pj, os.fspath(cache), pure=False,
+                              key=f"flexmb-case-{key}-{i}")
+            futures[f] = i
+        for f in as_completed(list(futures)):
+            try:
+                row = _flatten(f.result())
+            except Exception as e:  # noqa: BLE001 - a lost worker: the case's row says so
+                row = _flatten({"status": "failed", "error": f"{type(e).__name__}: {e}",
+                                "params": values[futures[f]]})
+            rows[futures[f]] = row
+            bar.step(row)
+    finally:
+        bar.close()
+        if own:
+            client.close()
+            cluster.close()
+    return SweepResult([r for r in rows if r is not None], cache)
+
+
+def run_serial(base: Base, params: Optional[Mapping[str, Sequence[Any]]] = None, *,
+               cases: Optional[Iterable[Mapping[str, Any]]] = None, cache: PathLike = "out/sweep") -> SweepResult:
+    """The same cases one by one in this process, without Dask (same cache, same rows)."""
+    cache = Path(cache).absolute()
+    rows = []
+    for v in _cases(params, cases):
+        pj = json.dumps({k: _jsonable(x) for k, x in v.items()})
+        try:
+            s = _scene_of(base, v)
+            row = _run_case(s.to_toml(), os.path.abspath(os.fspath(s.base_dir)), pj, os.fspath(cache))
+        except Exception as e:  # noqa: BLE001
+            row = {"status": "failed", "error": f"{type(e).__name__}: {e}", "params": json.loads(pj)}
+        rows.append(_flatten(row))
+    return SweepResult(rows, cache)
+
+
+def collect(cache: PathLike) -> SweepResult:
+    """Every case in a cache folder (``runs/case-*/case.json``), e.g. after a Slurm
+    array of ``flexmb sweep`` tasks."""
+    cache = Path(cache)
+    rows = []
+    for p in sorted((cache / "runs").glob("case-*/case.json")):
+        row = json.loads(p.read_text())
+        row.setdefault("status", "ok")
+        rows.append(_flatten(row))
+    return SweepResult(rows, cache)
+
+
+def write_manifest(base: Base, params: Optional[Mapping[str, Sequence[Any]]] = None, path: PathLike = "manifest.csv",
+                   *, cases: Optional[Iterable[Mapping[str, Any]]] = None) -> Path:
+    """Writes a manifest for ``flexmb sweep MANIFEST.csv --index N`` (a Slurm array:
+    ``sbatch --array=0-K``): each case's scene is written to ``scenes/case-KEY.toml``
+    beside the manifest (modal paths absolute), one row per case: ``scene`` then the
+    case's values in ``@NAME`` columns (reported in the case's row, not set again)."""
+    import csv
+
+    path = Path(path)
+    scenes = path.parent / "scenes"
+    scenes.mkdir(parents=True, exist_ok=True)
+    values = _cases(params, cases)
+    names = list(dict.fromkeys(k for v in values for k in v))
+    lines = []
+    for v in values:
+        s = _scene_of(base, v)
+        d = s.to_dict()
+        for b in d.get("body", []):
+            if b.get("modal"):
+                b["modal"] = os.path.abspath(os.path.join(os.fspath(s.base_dir), b["modal"]))
+        s = Scene.from_dict(d, os.fspath(scenes))
+        f = scenes / f"case-{s.case_key()}.toml"
+        s.to_file(os.fspath(f))
+        lines.append([f"scenes/{f.name}"] + [json.dumps(_jsonable(v[n])) if n in v else "" for n in names])
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    with open(tmp, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["scene"] + [f"@{n}" for n in names])
+        w.writerows(lines)
+    os.replace(tmp, path)
+    return path
