@@ -153,25 +153,27 @@ pub fn run_case(
         .map_err(|e| e.to_string())?;
     let reused = ws.cache.hits > 0;
     let dir = cache.join("runs").join(&name);
+    let case_json = dir.join("case.json");
+    // A reused run reports the row its run recorded (computed from the rows in memory,
+    // at full precision, not from results.csv's 13 digits): the same row either way.
+    if reused {
+        if let Some(mut old) = std::fs::read_to_string(&case_json)
+            .ok()
+            .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+            .filter(|old| old.get("key") == Some(&json!(key)))
+        {
+            old["params"] = json!(params);
+            old["reused"] = json!(true);
+            old["dir"] = json!(dir.display().to_string());
+            return Ok(old);
+        }
+    }
     let mut row = case_row(&run, params);
     row["key"] = json!(key);
     row["dir"] = json!(dir.display().to_string());
     row["reused"] = json!(reused);
-    if !reused {
-        row["run_wall_s"] = json!(t0.elapsed().as_secs_f64());
-    }
-    // The row of the run that made the results is kept (its wall time); a reuse reports
-    // its own `reused` flag over it.
-    let case_json = dir.join("case.json");
-    match std::fs::read_to_string(&case_json)
-        .ok()
-        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
-    {
-        Some(old) if reused && old.get("key") == row.get("key") => {
-            row["run_wall_s"] = old["run_wall_s"].clone();
-        }
-        _ => crate::util::write_text(&case_json, &serde_json::to_string_pretty(&row)?)?,
-    }
+    row["run_wall_s"] = json!(t0.elapsed().as_secs_f64());
+    crate::util::write_text(&case_json, &serde_json::to_string_pretty(&row)?)?;
     Ok(row)
 }
 

@@ -279,9 +279,23 @@ fn eigen_matrices<'py>(
 /// errors.
 #[pyfunction]
 pub fn toml_from_json(json: &str) -> PyResult<String> {
-    let v: serde_json::Value = serde_json::from_str(json).map_err(crate::error)?;
+    let mut v: serde_json::Value = serde_json::from_str(json).map_err(crate::error)?;
+    drop_nulls(&mut v);
     let t: toml::Value = serde_json::from_value(v).map_err(crate::error)?;
     toml::to_string(&t).map_err(crate::error)
+}
+
+/// Removes the `null` members of objects (Python's None: the key absent, as TOML has no
+/// null); a null inside an array stays and is an error.
+fn drop_nulls(v: &mut serde_json::Value) {
+    match v {
+        serde_json::Value::Object(m) => {
+            m.retain(|_, x| !x.is_null());
+            m.values_mut().for_each(drop_nulls);
+        }
+        serde_json::Value::Array(a) => a.iter_mut().for_each(drop_nulls),
+        _ => {}
+    }
 }
 
 /// The TOML text of a dict (through `json.dumps`, so only JSON values: numbers, strings,

@@ -60,7 +60,8 @@ fn config(path: Option<PathBuf>) -> Result<Config, String> {
 }
 
 /// The satellite's panel reduced with `modes` fixed-interface normal modes (its four
-/// hinge fittings as interfaces R1..R4, no static modes) into `out/panel_normal.modal`
+/// hinge fittings as interfaces R1..R4, no static modes; stress modes with the
+/// configuration's `[stress]`) into `out/panel_normal.modal`
 /// (cached by content, as the pipeline's reductions are). Returns the modal file.
 #[pyfunction]
 #[pyo3(signature = (out, modes, config = None, mesh = "built-in".to_string()))]
@@ -80,7 +81,16 @@ fn satellite_panel(
         });
         let model = std::path::absolute(&model).map_err(|e| e.to_string())?;
         let bytes = std::fs::read(&model).map_err(|e| format!("{}: {e}", model.display()))?;
-        let body = satellite::body_file(&model.display().to_string(), modes, &[]);
+        // With the configuration's `[stress]`, the stress modes of every element: its
+        // flexible scenes recover the panels' stresses, as the pipeline's do.
+        let stress = c.stress.as_ref().map(|_| "all");
+        let body = ::procedure::body_file_with_stress(
+            &model.display().to_string(),
+            &satellite::interfaces(),
+            modes,
+            &[],
+            stress,
+        );
         let mut ws = ::procedure::Workspace::new(&out)
             .map_err(|e| e.to_string())?
             .with_stop(stop);

@@ -64,9 +64,11 @@ impl PyScene {
         toml::to_string(&self.inner).map_err(crate::error)
     }
 
-    /// The scene as JSON text (the Python layer's `to_dict`).
+    /// The scene as JSON text (the Python layer's `to_dict`): the scene file's keys, an
+    /// absent value left out (as in TOML, not null).
     fn to_json(&self) -> PyResult<String> {
-        serde_json::to_string(&self.inner).map_err(crate::error)
+        let t = toml::Value::try_from(&self.inner).map_err(crate::error)?;
+        serde_json::to_string(&t).map_err(crate::error)
     }
 
     /// The folder `modal` paths are relative to.

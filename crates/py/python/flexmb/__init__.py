@@ -21,6 +21,7 @@ from ._api import (
     read_modal,
     read_results,
     reduce,
+    shell_model,
     simulate,
 )
 from . import satellite
@@ -35,6 +36,7 @@ __all__ = [
     "Results",
     "Report",
     "SweepResult",
+    "shell_model",
     "eigen",
     "reduce",
     "read_modal",

@@ -51,6 +51,35 @@ def _triplets(a: Any, name: str):
     )
 
 
+def shell_model(mesh: Union[PathLike, Mapping[str, Any]], sections: Sequence[Mapping[str, Any]], *,
+                units: str = "unspecified", fix: Sequence[Mapping[str, Any]] = (),
+                node_sets: Sequence[Mapping[str, Any]] = (), loads: Sequence[Mapping[str, Any]] = (),
+                pressures: Sequence[Mapping[str, Any]] = (), mass: Optional[str] = None,
+                drilling: Optional[float] = None) -> Model:
+    """A shell model from arguments: ``mesh`` a gmsh ``.msh`` file (its physical groups
+    are the sets) or a NASTRAN deck path, or the built-in mesher's rectangle
+    ``{"lx": .., "ly": .., "nx": .., "ny": ..}``; ``sections`` the ``[[section]]``
+    tables, ``fix``, ``node_sets``, ``loads``, ``pressures`` the model file's other
+    arrays (docs/model-file.md; the same keys, the same checks)."""
+    d: dict = {"units": units}
+    if isinstance(mesh, Mapping):
+        d["mesh"] = {"rect": dict(mesh)}
+        base = Path(".")
+    else:
+        p = Path(mesh).absolute()
+        d["mesh"] = {"file": p.name}
+        base = p.parent
+    if mass is not None:
+        d["mass"] = mass
+    if drilling is not None:
+        d["drilling"] = drilling
+    for key, rows in (("node_set", node_sets), ("section", sections), ("fix", fix),
+                      ("load", loads), ("pressure", pressures)):
+        if rows:
+            d[key] = [dict(r) for r in rows]
+    return Model.from_dict(d, os.fspath(base))
+
+
 def eigen(
     model_or_k: Any,
     m: Any = None,

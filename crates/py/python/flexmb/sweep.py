@@ -187,7 +187,7 @@ def sweep(base: Base, params: Optional[Mapping[str, Sequence[Any]]] = None, *,
         from distributed import Client, LocalCluster
 
         cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+                               dashboard_address=":0")
         client = Client(cluster)
     try:
         from distributed import as_completed

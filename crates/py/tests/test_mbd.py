@@ -1,0 +1,141 @@
+"""modes and mbd from Python: a pendulum from a dict against its closed form, the same
+results as the command line bit for bit, a reduced body as `flexmb modes` writes it,
+errors, and Ctrl-C."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+import flexmb
+from conftest import FIXTURES, run_cli
+
+
+def pendulum(amplitude_deg=5.0, end_time=4.0):
+    """A point-mass pendulum: 1.5 kg bob (inertia 1e-9) on a 0.8 m massless arm, released
+    at rest `amplitude_deg` from the vertical, revolute about y."""
+    a = np.radians(amplitude_deg)
+    length = 0.8
+    return {
+        "units": "SI",
+        "simulation": {"end_time": end_time, "output_step": 0.005, "integrator": "dopri5",
+                       "rtol": 1e-10, "atol": 1e-12},
+        "effects": {"gravity": [0.0, 0.0, -9.81]},
+        "body": [{"name": "bob", "kind": "rigid", "mass": 1.5, "inertia": [1e-9, 1e-9, 1e-9],
+                  "position": [length * np.sin(a), 0.0, -length * np.cos(a)]}],
+        "joint": [{"name": "pivot", "kind": "revolute", "body1": "ground", "body2": "bob",
+                   "point": [0.0, 0.0, 0.0], "axis": [0.0, 1.0, 0.0]}],
+    }
+
+
+def period(t, x):
+    """The mean period from the upward zero crossings of x(t) (linear interpolation)."""
+    i = np.nonzero((x[:-1] < 0) & (x[1:] >= 0))[0]
+    tc = t[i] - x[i] * (t[i + 1] - t[i]) / (x[i + 1] - x[i])
+    return np.mean(np.diff(tc))
+
+
+def test_a_pendulum_from_a_dict_has_the_closed_form_period():
+    # Closed form of the simple pendulum: T = 2 pi sqrt(L/g) (1 + a^2/16 + 11 a^4/3072 + ...);
+    # at 5 degrees the series' next term is below 1e-8 of T. Tolerance 1e-6 relative.
+    r = flexmb.simulate(pendulum(5.0))
+    a, length, g = np.radians(5.0), 0.8, 9.81
+    t_ref = 2 * np.pi * np.sqrt(length / g) * (1 + a**2 / 16 + 11 * a**4 / 3072)
+    t = r["time"]
+    assert abs(period(t, r["bob.x"]) / t_ref - 1) < 1e-6
+    # The pivot carries the bob's weight plus the centripetal load: at the bottom
+    # m g (3 - 2 cos a) (energy conservation), within 1e-6 relative.
+    peak = np.max(np.hypot(r["pivot.fx"], r["pivot.fz"]))
+    assert abs(peak / (1.5 * g * (3 - 2 * np.cos(a))) - 1) < 1e-6
+    # Structured array and DataFrame views of the same rows.
+    assert r.array["bob.z"].tolist() == r["bob.z"].tolist()
+    df = r.to_pandas()
+    assert list(df.columns) == r.columns and len(df) == len(r) == 801
+    assert r.summary["completed"] and r.summary["events"] == []
+
+
+def test_simulate_equals_the_command_line_bit_for_bit(cli, tmp_path):
+    scene = FIXTURES / "scenes" / "pendulum.toml"
+    r = flexmb.simulate(scene, out=tmp_path / "py")
+    out = run_cli(cli, "simulate", scene, "--out", tmp_path / "cli")
+    assert out.returncode == 0, out.stderr
+    a = (tmp_path / "py" / "results.csv").read_bytes()
+    b = (tmp_path / "cli" / "results.csv").read_bytes()
+    assert a == b
+    sa = json.loads((tmp_path / "py" / "summary.json").read_text())
+    sb = json.loads((tmp_path / "cli" / "summary.json").read_text())
+    for s in (sa, sb):
+        s.pop("wall_s")
+        s.pop("effects_wall_s")
+    assert sa == sb
+    # And the values themselves: the CSV's 13 digits of every number in the array.
+    back = flexmb.read_results(tmp_path / "cli")
+    np.testing.assert_allclose(back.data, r.data, rtol=1e-12, atol=1e-300)
+
+
+def test_a_flexible_body_reduced_in_python_is_the_file_flexmb_modes_writes(cli, tmp_path):
+    body = FIXTURES / "flexible" / "panel.body.toml"
+    b = flexmb.reduce(body, out=tmp_path / "py.modal")
+    out = run_cli(cli, "modes", body, "--out", tmp_path / "cli.modal")
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "py.modal").read_bytes() == (tmp_path / "cli.modal").read_bytes()
+    back = flexmb.read_modal(tmp_path / "cli.modal")
+    assert back.frequencies_hz.tolist() == b.frequencies_hz.tolist()
+    s = json.loads(b.summary_json())
+    assert len(s["modes"]) == len(b.frequencies_hz) == 7
+    assert b.shapes.shape == (7, 55, 6)
+    # The flexible pendulum on it, from the fixture scene with its modal path replaced.
+    d = flexmb.Scene.from_file(FIXTURES / "flexible" / "pendulum.toml").to_dict()
+    d["body"][0]["modal"] = "py.modal"
+    d["simulation"]["end_time"] = 0.2
+    r = flexmb.simulate(d, base_dir=tmp_path)
+    assert r.summary["completed"] and "panel.q1" in r.columns
+
+
+def test_errors_carry_the_command_lines_message(cli, tmp_path):
+    bad = pendulum()
+    bad["joint"][0]["body2"] = "nobody"
+    with pytest.raises(flexmb.FlexmbError) as e:
+        flexmb.simulate(bad)
+    flexmb.Scene.from_dict(bad).to_file(os.fspath(tmp_path / "bad.toml"))
+    out = run_cli(cli, "simulate", tmp_path / "bad.toml", "--out", tmp_path / "o")
+    assert out.returncode == 1
+    # The same message, but for the file label (a dict has none).
+    msg = str(e.value).split(": ", 1)[1]
+    assert msg in out.stderr and "nobody" in msg
+    with pytest.raises(flexmb.FlexmbError, match=r'no key "nope"'):
+        flexmb.Scene.from_dict(pendulum()).with_values(json.dumps({"simulation.nope.x": 1}))
+    with pytest.raises(flexmb.FlexmbError, match=r'has no element "elbow"'):
+        flexmb.Scene.from_dict(pendulum()).with_values(json.dumps({"joint.elbow.axis": [1, 0, 0]}))
+
+
+def test_ctrl_c_stops_a_long_simulation_with_keyboard_interrupt(tmp_path):
+    # A child process simulates 10^4 s of pendulum at tight tolerances (minutes of work);
+    # SIGINT after it has started must raise KeyboardInterrupt within a second or two.
+    script = textwrap.dedent(f"""
+        import sys, time
+        sys.path.insert(0, {os.fspath(os.path.dirname(__file__))!r})
+        import flexmb
+        from test_mbd import pendulum
+        print("started", flush=True)
+        t0 = time.time()
+        try:
+            flexmb.simulate(pendulum(30.0, end_time=1e4))
+            print("finished", flush=True)
+        except KeyboardInterrupt:
+            print("interrupted", round(time.time() - t0, 2), flush=True)
+    """)
+    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    assert p.stdout.readline().strip() == "started"
+    time.sleep(1.0)
+    t = time.time()
+    p.send_signal(signal.SIGINT)
+    out, _ = p.communicate(timeout=30)
+    assert out.startswith("interrupted"), out
+    assert time.time() - t < 5.0
