@@ -15,4 +15,4 @@ fi
 "$venv/bin/python" -m pip install -q "$root/crates/py[test]"
 cargo build --release -q -p flexmb-cli --manifest-path "$root/Cargo.toml"
 cd "$root/crates/py"
-FLEXMB_CLI="$root/target/release/flexmb" "$venv/bin/python" -m pytest -q tests
+FLEXMB_CLI="${CARGO_TARGET_DIR:-$root/target}/release/flexmb" "$venv/bin/python" -m pytest -q tests

@@ -101,20 +101,37 @@ pub fn scene_with(scene: &Scene, params: &[(String, toml::Value)]) -> AnyResult<
     Ok(s)
 }
 
-/// The scene with its bodies' modal paths absolute (a case is run from the cache folder,
-/// not from the scene's own), and the files it reads.
-fn resolved(scene: &Scene) -> (Scene, Vec<PathBuf>) {
+/// The scene with its bodies' modal paths absolute and normalised (a case is run from the
+/// cache folder, not from the scene's own; `a/../b` and `b` are one file, one key), and
+/// the files it reads.
+pub fn resolved(scene: &Scene) -> (Scene, Vec<PathBuf>) {
     let mut s = scene.clone();
     let mut deps = Vec::new();
     for b in &mut s.body {
         if let Some(m) = &mut b.modal {
             let p = scene.base_dir.join(&*m);
-            let p = std::path::absolute(&p).unwrap_or(p);
+            let p = normalised(&std::path::absolute(&p).unwrap_or(p));
             *m = p.display().to_string();
             deps.push(p);
         }
     }
     (s, deps)
+}
+
+/// `p` without `.` and `..` components (lexically, as Python's `os.path.abspath`).
+fn normalised(p: &Path) -> PathBuf {
+    use std::path::Component;
+    let mut out = PathBuf::new();
+    for c in p.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir => {
+                out.pop();
+            }
+            c => out.push(c),
+        }
+    }
+    out
 }
 
 /// The case's content address: a hash of the scene text (modal paths absolute), the
@@ -250,17 +267,19 @@ fn attitudes(run: &Run) -> Map<String, Value> {
     out
 }
 
-/// One manifest row: the scene file it starts from, the values to set, and the labels
-/// (`@NAME` columns: reported in the row, not set).
+/// One manifest row: the scene (or procedure) file it starts from, the values to set,
+/// and the labels (`@NAME` columns: reported in the row, not set).
 pub struct ManifestCase {
     pub scene: PathBuf,
+    /// The first column is `procedure`: `scene` is a procedure file.
+    pub procedure: bool,
     pub params: Vec<(String, toml::Value)>,
     pub labels: Vec<(String, toml::Value)>,
 }
 
 /// Reads row `index` (0-based, after the header) of a manifest: a CSV file whose first
-/// column `scene` names a scene file (relative to the manifest) and whose other columns
-/// are paths into it, each cell a TOML value or empty (left as the scene has it). A
+/// column `scene` (or `procedure`) names a scene (or procedure) file, relative to the
+/// manifest, and whose other columns are paths into it, each cell a TOML value or empty (left as the scene has it). A
 /// column `@NAME` is a label: the case's row reports it as parameter NAME, the scene is
 /// not changed (the Python package writes its generated scenes' values so).
 pub fn manifest_case(manifest: &Path, index: usize) -> AnyResult<ManifestCase> {
@@ -270,22 +289,28 @@ pub fn manifest_case(manifest: &Path, index: usize) -> AnyResult<ManifestCase> {
         .headers()
         .map_err(|e| at(e.to_string()))?
         .iter()
-        .map(str::to_string)
+        .map(|h| h.trim().to_string())
         .collect();
-    if header.first().map(String::as_str) != Some("scene") {
-        return Err(at("the first column must be `scene` (a scene file per case)".into()).into());
-    }
+    let procedure = match header.first().map(String::as_str) {
+        Some("scene") => false,
+        Some("procedure") => true,
+        _ => {
+            return Err(at(
+                "the first column must be `scene` (a scene file per case) or `procedure` (a procedure file)".into(),
+            )
+            .into())
+        }
+    };
     let recs: Vec<csv::StringRecord> = r
         .records()
         .collect::<Result<_, _>>()
         .map_err(|e| at(e.to_string()))?;
     let Some(rec) = recs.get(index) else {
-        return Err(at(format!(
-            "--index {index}: the manifest has {} cases (indices 0 to {})",
-            recs.len(),
-            recs.len() as i64 - 1
-        ))
-        .into());
+        let range = match recs.len() {
+            0 => "no case rows".to_string(),
+            n => format!("{n} cases (indices 0 to {})", n - 1),
+        };
+        return Err(at(format!("--index {index}: the manifest has {range}")).into());
     };
     let line = rec.position().map_or(0, |p| p.line());
     let dir = manifest.parent().unwrap_or(Path::new("."));
@@ -303,11 +328,97 @@ pub fn manifest_case(manifest: &Path, index: usize) -> AnyResult<ManifestCase> {
         .collect();
     let scene = rec.get(0).unwrap_or("").trim();
     if scene.is_empty() {
-        return Err(at(format!("line {line}: the `scene` cell is empty")).into());
+        return Err(at(format!("line {line}: the `{}` cell is empty", header[0])).into());
     }
     Ok(ManifestCase {
         scene: dir.join(scene),
+        procedure,
         params,
         labels,
     })
+}
+
+/// The procedure's observer of a sweep case: nothing shown.
+struct Quiet;
+impl procedure::steps::Observer for Quiet {}
+
+/// Runs one procedure case: the procedure file at `path` with every `(path, value)` of
+/// `params` set (paths into the procedure file: `flexible.normal_modes`,
+/// `thresholds.static_threshold`, `primary.end_time`), its relative paths still relative
+/// to `path`'s folder, into `cache/runs/procedure-KEY/` (the case's `procedure.toml`, the
+/// procedure's reductions and runs, `case.json`). The key hashes the case's text and
+/// `path`; the procedure's own cache re-checks every reduction and run by content, so an
+/// edited model or scene file is recomputed. `report` is what the row reports as its
+/// parameters. The row: the convergence pick (under every criterion), the static-mode
+/// components, and per final run (the primary, each final case flexible and rigid) the
+/// scene row of [`case_row`].
+pub fn run_procedure_case(
+    path: &Path,
+    params: &[(String, toml::Value)],
+    report: &Map<String, Value>,
+    cache: &Path,
+    stop: Arc<AtomicBool>,
+) -> AnyResult<Value> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut doc: toml::Value = toml::from_str(&text)
+        .map_err(|e| format!("{}: {}", path.display(), e.to_string().trim_end()))?;
+    for (p, v) in params {
+        set_path(&mut doc, p, v.clone()).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    let case_text = toml::to_string(&doc)?;
+    let abs = std::path::absolute(path)?;
+    let version = concat!(env!("CARGO_PKG_VERSION"), " sweep procedure case 1");
+    let key = format!(
+        "{:016x}",
+        modes::modal_file::fnv1a64(&[
+            version.as_bytes(),
+            abs.display().to_string().as_bytes(),
+            case_text.as_bytes()
+        ])
+    );
+    let pf = procedure::file::from_toml(&case_text, &abs).map_err(|e| e.to_string())?;
+    let dir = cache.join("runs").join(format!("procedure-{key}"));
+    let mut ws = Workspace::new(&dir)
+        .map_err(|e| e.to_string())?
+        .with_stop(stop);
+    crate::util::write_text(&dir.join("procedure.toml"), &case_text)?;
+    let t0 = std::time::Instant::now();
+    let normal = pf.procedure.flexible.normal_modes;
+    let r = procedure::steps::run(&mut ws, &pf.procedure, &pf.scenes, normal, None, &mut Quiet)
+        .map_err(|e| e.to_string())?;
+    let mut runs = Map::new();
+    let mut add = |name: String, run: &Run| {
+        let mut row = case_row(run, &Map::new());
+        row.as_object_mut().map(|o| o.remove("params"));
+        runs.insert(name, row);
+    };
+    add(pf.procedure.primary.clone(), &r.finals.primary);
+    for (case, pair) in pf.procedure.final_cases.iter().zip(&r.finals.cases) {
+        add(format!("{}_flexible", case.name), &pair.flexible);
+        add(format!("{}_rigid", case.name), &pair.rigid);
+    }
+    let picks: Map<String, Value> = procedure::Criterion::ALL
+        .iter()
+        .zip(r.convergence.picks)
+        .map(|(c, n)| (c.name().to_string(), json!(n)))
+        .collect();
+    let chosen: Vec<&str> = r
+        .selection
+        .chosen
+        .iter()
+        .map(|&c| procedure::COMPONENTS[c])
+        .collect();
+    let row = json!({
+        "params": report,
+        "key": key,
+        "dir": dir.display().to_string(),
+        "reused": r.cache.misses == 0,
+        "picked_modes": r.convergence.picked,
+        "picks": picks,
+        "static_components": chosen,
+        "runs": runs,
+        "run_wall_s": t0.elapsed().as_secs_f64(),
+    });
+    crate::util::write_text(&dir.join("case.json"), &serde_json::to_string_pretty(&row)?)?;
+    Ok(row)
 }

@@ -3,7 +3,7 @@
 //! `$SLURM_ARRAY_TASK_ID` when not given). The case runs through [`crate::sweep`], as
 //! the Python package's `flexmb.sweep` runs it: same cache, same row (docs/sweeps.md).
 
-use crate::sweep::{manifest_case, run_case, scene_with};
+use crate::sweep::{manifest_case, run_case, run_procedure_case, scene_with};
 use crate::util::AnyResult;
 use clap::Args;
 use mbd::scene::Scene;
@@ -14,7 +14,8 @@ use std::sync::Arc;
 #[derive(Args, Debug)]
 pub struct SweepArgs {
     /// The manifest: a CSV file, first column `scene` (a scene file, relative to the
-    /// manifest), the others paths into the scene with a TOML value per case.
+    /// manifest) or `procedure` (a procedure file), the others paths into it with a TOML
+    /// value per case.
     pub manifest: PathBuf,
     /// The case: its row after the header, from 0 (default: $SLURM_ARRAY_TASK_ID).
     #[arg(long)]
@@ -42,9 +43,6 @@ fn index(a: &SweepArgs) -> AnyResult<usize> {
 pub fn run(a: SweepArgs) -> AnyResult<()> {
     let i = index(&a)?;
     let case = manifest_case(&a.manifest, i)?;
-    let base = Scene::from_file(&case.scene)?;
-    let scene = scene_with(&base, &case.params)
-        .map_err(|e| format!("{} case {i}: {e}", a.manifest.display()))?;
     let cache = a.cache.clone().unwrap_or_else(|| {
         a.manifest
             .parent()
@@ -52,7 +50,8 @@ pub fn run(a: SweepArgs) -> AnyResult<()> {
             .join("cache")
     });
     let mut params = serde_json::Map::new();
-    params.insert("scene".into(), case.scene.display().to_string().into());
+    let first = if case.procedure { "procedure" } else { "scene" };
+    params.insert(first.into(), case.scene.display().to_string().into());
     for (k, v) in case.labels.iter().chain(&case.params) {
         params.insert(k.clone(), serde_json::to_value(v)?);
     }
@@ -61,8 +60,14 @@ pub fn run(a: SweepArgs) -> AnyResult<()> {
         let stop = stop.clone();
         let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
     }
-    let row = run_case(&scene, &params, &cache, stop)
-        .map_err(|e| format!("{} case {i}: {e}", a.manifest.display()))?;
+    let at = |e: &dyn std::fmt::Display| format!("{} case {i}: {e}", a.manifest.display());
+    let row = if case.procedure {
+        run_procedure_case(&case.scene, &case.params, &params, &cache, stop).map_err(|e| at(&e))?
+    } else {
+        let base = Scene::from_file(&case.scene)?;
+        let scene = scene_with(&base, &case.params).map_err(|e| at(&e))?;
+        run_case(&scene, &params, &cache, stop).map_err(|e| at(&e))?
+    };
     if a.json {
         println!("{row}");
     } else {

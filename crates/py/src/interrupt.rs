@@ -1,8 +1,9 @@
 //! Long calls (eigen, reduce, simulate, the procedure) run off the GIL on a worker
-//! thread while the calling thread waits in short slices and checks for signals: Ctrl-C
-//! raises `KeyboardInterrupt` at once and sets the work's stop flag, which the
-//! simulation checks after every step and the procedure before every run and reduction.
-//! Work without a stop check (one eigen solve) finishes before the exception returns.
+//! thread while the calling thread waits in 50 ms slices and checks for signals: Ctrl-C
+//! sets the work's stop flag, which the simulation checks after every step and the
+//! procedure before every run and reduction, and `KeyboardInterrupt` is raised as soon
+//! as the work has stopped. Work without a stop check (one eigen solve, one reduction)
+//! runs to its end first (seconds). A panic in the work is a `FlexmbError`.
 
 use pyo3::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -21,7 +22,20 @@ pub fn run<T: Send>(
     std::thread::scope(|s| {
         let flag = stop.clone();
         s.spawn(move || {
-            let _ = tx.send(work(flag));
+            // A panic is caught here, so the scope never re-raises it: it becomes the
+            // call's FlexmbError with the panic's message.
+            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| work(flag)))
+                .unwrap_or_else(|p| {
+                    let what = p
+                        .downcast_ref::<&str>()
+                        .map(|s| s.to_string())
+                        .or_else(|| p.downcast_ref::<String>().cloned())
+                        .unwrap_or_default();
+                    Err(format!(
+                        "flexmb: internal error (a panic, please report it): {what}"
+                    ))
+                });
+            let _ = tx.send(r);
         });
         let mut signal: Option<PyErr> = None;
         let mut rx = rx;

@@ -301,12 +301,34 @@ fn drop_nulls(v: &mut serde_json::Value) {
 /// The TOML text of a dict (through `json.dumps`, so only JSON values: numbers, strings,
 /// booleans, lists, dicts).
 pub fn toml_of_dict(d: &Bound<'_, PyAny>) -> PyResult<String> {
-    let json: String = d
-        .py()
-        .import("json")?
-        .call_method1("dumps", (d,))?
-        .extract()?;
-    toml_from_json(&json)
+    toml_from_json(&json_of(d)?)
+}
+
+/// `json.dumps(v)` with numpy scalars and arrays as their values (`.tolist()`); NaN and
+/// infinities are refused (TOML and the readers take finite numbers only).
+pub fn json_of(v: &Bound<'_, PyAny>) -> PyResult<String> {
+    let py = v.py();
+    let default = pyo3::types::PyCFunction::new_closure(py, None, None, |args, _kw| {
+        let o = args.get_item(0)?;
+        if o.hasattr("tolist")? {
+            return Ok(o.call_method0("tolist")?.unbind());
+        }
+        let t = o.get_type().name()?.to_string();
+        Err(crate::error(format!(
+            "a {t} value: expected numbers, strings, booleans, lists and dicts"
+        )))
+    })?;
+    let kw = pyo3::types::PyDict::new(py);
+    kw.set_item("default", default)?;
+    kw.set_item("allow_nan", false)?;
+    let dumps = py.import("json")?.getattr("dumps")?;
+    match dumps.call((v,), Some(&kw)) {
+        Ok(s) => s.extract(),
+        Err(e) if e.is_instance_of::<pyo3::exceptions::PyValueError>(py) => Err(crate::error(
+            "a value is NaN or infinite: every number must be finite",
+        )),
+        Err(e) => Err(e),
+    }
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

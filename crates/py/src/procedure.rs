@@ -72,6 +72,11 @@ fn satellite_panel(
     config: Option<PathBuf>,
     mesh: String,
 ) -> PyResult<PathBuf> {
+    if mesh != "built-in" && mesh != "gmsh" {
+        return Err(crate::error(format!(
+            "mesh = \"{mesh}\": expected \"built-in\" or \"gmsh\""
+        )));
+    }
     interrupt::run(py, move |stop| {
         let c = config_and_check(config, modes)?;
         let model = c.dir.join(if mesh == "gmsh" {
@@ -172,8 +177,37 @@ fn satellite_scene(
     })
 }
 
+/// Runs one procedure sweep case (flexmb_cli::sweep::run_procedure_case): the procedure
+/// file at `path` with the values of `params_json` (`[[path, value], ...]`) set in that
+/// order, into `cache`;
+/// its row as JSON.
+#[pyfunction]
+fn run_procedure_case(
+    py: Python<'_>,
+    path: PathBuf,
+    params_json: &str,
+    cache: PathBuf,
+) -> PyResult<String> {
+    // `[[path, value], ...]`: the values are set in the order given.
+    let pairs: Vec<(String, serde_json::Value)> =
+        serde_json::from_str(params_json).map_err(crate::error)?;
+    let mut params = Vec::new();
+    for (k, v) in &pairs {
+        let t: toml::Value = serde_json::from_value(v.clone())
+            .map_err(|e| crate::error(format!("value of \"{k}\": {e}")))?;
+        params.push((k.clone(), t));
+    }
+    let report: serde_json::Map<String, serde_json::Value> = pairs.into_iter().collect();
+    interrupt::run(py, move |stop| {
+        let row = flexmb_cli::sweep::run_procedure_case(&path, &params, &report, &cache, stop)
+            .map_err(|e| e.to_string())?;
+        Ok(row.to_string())
+    })
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_procedure, m)?)?;
+    m.add_function(wrap_pyfunction!(run_procedure_case, m)?)?;
     m.add_function(wrap_pyfunction!(pipeline, m)?)?;
     m.add_function(wrap_pyfunction!(satellite_panel, m)?)?;
     m.add_function(wrap_pyfunction!(satellite_scene, m)?)?;

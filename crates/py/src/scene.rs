@@ -77,12 +77,35 @@ impl PyScene {
         self.inner.base_dir.clone()
     }
 
-    /// This scene with the values of `params_json` (a JSON object: path -> value) set
-    /// (flexmb_cli::sweep's paths: `joint.hinge.stiffness`, `force.0.length`).
-    fn with_values(&self, params_json: &str) -> PyResult<Self> {
-        let params = params(params_json)?;
+    /// This scene with values set at paths (flexmb_cli::sweep's paths:
+    /// `joint.hinge.stiffness`, `force.0.length`), in the order given: `values` a dict
+    /// (path -> value; numpy values taken as their values).
+    fn with_values(&self, values: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let pairs = values.call_method0("items")?.try_iter()?;
+        let mut params = Vec::new();
+        for item in pairs {
+            let (k, v): (String, Bound<'_, PyAny>) = item?.extract()?;
+            params.push((k, v));
+        }
+        let params = params
+            .into_iter()
+            .map(|(k, v)| {
+                let j: serde_json::Value =
+                    serde_json::from_str(&crate::model::json_of(&v)?).map_err(crate::error)?;
+                let t: toml::Value = serde_json::from_value(j)
+                    .map_err(|e| crate::error(format!("value of \"{k}\": {e}")))?;
+                Ok((k, t))
+            })
+            .collect::<PyResult<Vec<_>>>()?;
         let s = flexmb_cli::sweep::scene_with(&self.inner, &params).map_err(crate::error)?;
         Ok(Self { inner: s })
+    }
+
+    /// This scene with its bodies' modal paths absolute (what a sweep case runs).
+    fn resolved(&self) -> Self {
+        Self {
+            inner: flexmb_cli::sweep::resolved(&self.inner).0,
+        }
     }
 
     /// The content address of this scene as a sweep case (scene text, modal bytes).
@@ -107,19 +130,6 @@ impl PyScene {
             s.simulation.end_time
         )
     }
-}
-
-/// A JSON object of path -> value as (path, TOML value) pairs, in the object's order.
-fn params(json: &str) -> PyResult<Vec<(String, toml::Value)>> {
-    let v: serde_json::Map<String, serde_json::Value> =
-        serde_json::from_str(json).map_err(crate::error)?;
-    v.into_iter()
-        .map(|(k, v)| {
-            let t: toml::Value = serde_json::from_value(v)
-                .map_err(|e| crate::error(format!("value of \"{k}\": {e}")))?;
-            Ok((k, t))
-        })
-        .collect()
 }
 
 /// Simulates `scene`: `(columns, rows, summary_json)`, rows a (rows, columns) array of

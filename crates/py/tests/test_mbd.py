@@ -55,6 +55,7 @@ def test_a_pendulum_from_a_dict_has_the_closed_form_period():
     assert abs(peak / (1.5 * g * (3 - 2 * np.cos(a))) - 1) < 1e-6
     # Structured array and DataFrame views of the same rows.
     assert r.array["bob.z"].tolist() == r["bob.z"].tolist()
+    assert np.shares_memory(r.array, r.data)
     df = r.to_pandas()
     assert list(df.columns) == r.columns and len(df) == len(r) == 801
     assert r.summary["completed"] and r.summary["events"] == []
@@ -110,9 +111,22 @@ def test_errors_carry_the_command_lines_message(cli, tmp_path):
     msg = str(e.value).split(": ", 1)[1]
     assert msg in out.stderr and "nobody" in msg
     with pytest.raises(flexmb.FlexmbError, match=r'no key "nope"'):
-        flexmb.Scene.from_dict(pendulum()).with_values(json.dumps({"simulation.nope.x": 1}))
+        flexmb.Scene.from_dict(pendulum()).with_values({"simulation.nope.x": 1})
     with pytest.raises(flexmb.FlexmbError, match=r'has no element "elbow"'):
-        flexmb.Scene.from_dict(pendulum()).with_values(json.dumps({"joint.elbow.axis": [1, 0, 0]}))
+        flexmb.Scene.from_dict(pendulum()).with_values({"joint.elbow.axis": [1, 0, 0]})
+    # Values are set in the order given: rename the joint, then reach it by its new name.
+    s = flexmb.Scene.from_dict(pendulum()).with_values({"joint.pivot.name": "hinge", "joint.hinge.axis": [0, 1.0, 0]})
+    assert s.to_dict()["joint"][0]["name"] == "hinge"
+    # numpy values are their values; NaN is refused with a clear error.
+    d = pendulum()
+    d["body"][0]["mass"] = np.float64(2.5)
+    d["body"][0]["position"] = np.array(d["body"][0]["position"])
+    assert flexmb.Scene.from_dict(d).to_dict()["body"][0]["mass"] == 2.5
+    d["body"][0]["mass"] = float("nan")
+    with pytest.raises(flexmb.FlexmbError, match="finite"):
+        flexmb.Scene.from_dict(d)
+    with pytest.raises(flexmb.FlexmbError, match="finite"):
+        flexmb.Scene.from_dict(pendulum()).with_values({"body.bob.mass": np.inf})
 
 
 def test_ctrl_c_stops_a_long_simulation_with_keyboard_interrupt(tmp_path):

@@ -52,6 +52,8 @@ def test_satellite_orbit_deployment_keeps_zero_momentum(satellite_coarse, tmp_pa
         assert np.max(np.abs(r[c])) < 1e-6 * 12.0, c
     with pytest.raises(flexmb.FlexmbError, match="cable_length"):
         flexmb.satellite.ground_test(-1.0, modal, config=satellite_coarse)
+    flexmb.reduce(FIXTURES / "flexible" / "panel.body.toml", out=tmp_path / "p.modal")
     with pytest.raises(flexmb.FlexmbError, match="no interface R1"):
-        flexmb.reduce(FIXTURES / "flexible" / "panel.body.toml", out=tmp_path / "p.modal")
         flexmb.satellite.orbit(tmp_path / "p.modal", config=satellite_coarse)
+    with pytest.raises(flexmb.FlexmbError, match="mesh"):
+        flexmb.satellite.panel(tmp_path, 2, config=satellite_coarse, mesh="fine")

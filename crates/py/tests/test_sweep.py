@@ -11,7 +11,7 @@ from distributed import Client, LocalCluster
 
 import flexmb
 from flexmb import satellite
-from flexmb.sweep import collect, run_serial
+from flexmb.sweep import _flatten, collect, run_serial
 from conftest import FIXTURES, run_cli
 
 VOLATILE = {"case_wall_s", "run_wall_s", "wall_s", "reused", "dir"}
@@ -52,6 +52,23 @@ def test_pendulum_sweep_on_two_workers_equals_the_cases_one_by_one(client, tmp_p
     assert same_rows(again.rows, dist.rows)
     assert dist.table.shape[0] == 6
     assert list(dist.table.columns[:3]) == ["body.rod.mass", "force.0.damping", "status"]
+
+
+def test_one_scene_is_one_case_and_one_key(client, tmp_path):
+    # Two values that make the same scene (2.0 and numpy's 2.0) are one task on the
+    # cluster and two rows; a modal path spelt with ".." is the same file and the same key.
+    base = FIXTURES / "scenes" / "pendulum.toml"
+    res = flexmb.sweep(base, {"body.rod.mass": [2.0, np.float64(2.0), 3.0]}, client=client, cache=tmp_path,
+                       progress=False)
+    assert [r["status"] for r in res.rows] == ["ok"] * 3
+    assert res.rows[0]["key"] == res.rows[1]["key"] != res.rows[2]["key"]
+    assert len(list((tmp_path / "runs").glob("case-*"))) == 2
+    d = flexmb.Scene.from_file(FIXTURES / "flexible" / "pendulum.toml").to_dict()
+    flexmb.reduce(FIXTURES / "flexible" / "panel.body.toml", out=tmp_path / "m" / "panel.modal")
+    a = flexmb.Scene.from_dict({**d, "body": [{**d["body"][0], "modal": "panel.modal"}]}, tmp_path / "m")
+    b = flexmb.Scene.from_dict({**d, "body": [{**d["body"][0], "modal": "../m/panel.modal"}]}, tmp_path / "m")
+    assert a.case_key() == b.case_key()
+    assert a.resolved().to_dict()["body"][0]["modal"] == str(tmp_path / "m" / "panel.modal")
 
 
 def test_a_failed_case_is_a_row_with_its_error_and_the_others_go_on(client, tmp_path):
@@ -122,4 +139,38 @@ def test_the_cable_sweep_example_runs_and_plots(satellite_coarse, tmp_path):
                           "--config", satellite_coarse], capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     assert (tmp_path / "cable_sweep.png").read_bytes()[1:4] == b"PNG"
-    assert "18" in out.stdout and "ok" in out.stdout
+    # The table it prints: one ok row per cable length, 12, 15 and 18 m.
+    rows = [line.split() for line in out.stdout.splitlines() if line.split()[1:2] == ["ok"]]
+    assert [float(r[0]) for r in rows] == [12.0, 15.0, 18.0]
+
+
+def test_procedure_sweep_over_procedure_file_values(cli, client, tmp_path):
+    # A sweep of the boom's whole procedure over its normal-mode count and static-mode
+    # threshold: on Dask, one by one and through the manifest route the same rows.
+    proc = FIXTURES / "boom" / "boom.procedure.toml"
+    # (4 normal modes with threshold 0.5 stops in the convergence run at a near-singular
+    # constraint Jacobian: an mbd hard case, noticed in this session and left open.)
+    params = {"flexible.normal_modes": [3, 6], "thresholds.static_threshold": [0.1, 0.5]}
+    dist = flexmb.sweep(proc, params, kind="procedure", client=client, cache=tmp_path / "d", progress=False)
+    assert not dist.failed, dist.failed
+    serial = run_serial(proc, params, kind="procedure", cache=tmp_path / "s")
+    assert same_rows(dist.rows, serial.rows)
+    r = dist.rows[0]
+    assert r["flexible.normal_modes"] == 3 and r["picked_modes"] <= 3
+    assert "deploy.latch_time.h0" in r and "deploy.peak_force.h0+h1" in r
+    # A higher threshold chooses no more static-mode components than a lower one.
+    by = {(x["flexible.normal_modes"], x["thresholds.static_threshold"]): x for x in dist.rows}
+    for n in (3, 6):
+        assert len(by[(n, 0.5)]["static_components"].split()) <= len(by[(n, 0.1)]["static_components"].split())
+    (tmp_path / "m").mkdir()
+    (tmp_path / "m" / "manifest.csv").write_text(
+        f"procedure,flexible.normal_modes,thresholds.static_threshold\n{proc},3,0.1\n")
+    out = run_cli(cli, "sweep", tmp_path / "m" / "manifest.csv", "--index", "0", "--json")
+    assert out.returncode == 0, out.stderr
+    row = json.loads(out.stdout)
+    flat = _flatten({**row, "status": "ok"})
+    for k, v in dist.rows[0].items():
+        if k not in VOLATILE | {"status"}:
+            assert flat[k] == v, k
+    with pytest.raises(flexmb.FlexmbError, match="procedure file"):
+        flexmb.sweep(lambda: None, {"a": [1]}, kind="procedure", client=client, cache=tmp_path)
