@@ -8,6 +8,7 @@
 //! shared parts in [`procedure_cmd`]).
 
 pub mod eigen_cmd;
+pub mod linearize_cmd;
 pub mod modes_cmd;
 pub mod procedure_cmd;
 pub mod simulate_cmd;
@@ -34,6 +35,8 @@ pub enum Command {
     Static(static_cmd::StaticArgs),
     /// The paper's Fig. 2 procedure on the structure of a procedure file (docs/procedure-file.md).
     Procedure(procedure_cmd::ProcedureArgs),
+    /// Small-motion modes of a scene about its state at rest at a time (docs/linearize.md).
+    Linearize(linearize_cmd::LinearizeArgs),
     /// One case of a sweep manifest (a Slurm array task), into the sweep's cache.
     Sweep(sweep_cmd::SweepArgs),
 }
@@ -49,6 +52,7 @@ impl Command {
             Command::Simulate(a) => simulate_cmd::run_simulate(a),
             Command::Procedure(a) => procedure_cmd::run(a),
             Command::Sweep(a) => sweep_cmd::run(a),
+            Command::Linearize(a) => linearize_cmd::run(a),
         }
     }
 }

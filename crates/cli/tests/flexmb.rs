@@ -41,6 +41,8 @@ fn help_lists_the_user_commands_only() {
         "simulate",
         "static",
         "procedure",
+        "sweep",
+        "linearize",
     ] {
         assert!(
             help.lines().any(|l| l.trim_start().starts_with(c)),

@@ -70,6 +70,7 @@ pub mod force;
 pub mod integrate;
 pub mod joint;
 pub mod kinematics;
+pub mod linearize;
 pub mod model;
 pub mod reactions;
 pub mod redundancy;

@@ -205,7 +205,37 @@ fn run_case(
     })
 }
 
+/// The linearised system about the scene's state at time `at` (at rest):
+/// `(result_json, A, N)` as `flexmb linearize --json` and its `A.mtx`, `N.mtx`.
+#[pyfunction]
+#[pyo3(signature = (scene, at = 0.0))]
+#[allow(clippy::type_complexity)] // the JSON and the two matrices
+fn linearize<'py>(
+    py: Python<'py>,
+    scene: &PyScene,
+    at: f64,
+) -> PyResult<(String, Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+    let scene = scene.inner.clone();
+    let (json, a, n) = interrupt::run(py, move |_| {
+        if !(at >= 0.0) {
+            return Err(format!("at = {at}: expected a time >= 0"));
+        }
+        let label = scene.base_dir.join("scene.toml").display().to_string();
+        let (model, init) = scene.build(&label).map_err(|e| e.to_string())?;
+        let settings = Settings::from_spec(&scene.simulation);
+        let (st, y) =
+            mbd::simulate::state_at(&model, &init, &settings, at).map_err(|e| e.to_string())?;
+        let lin = mbd::linearize::linearize(&model, &st, at, &y).map_err(|e| e.to_string())?;
+        let dense =
+            |m: &faer::Mat<f64>| Array2::from_shape_fn((m.nrows(), m.ncols()), |(i, j)| m[(i, j)]);
+        let json = flexmb_cli::linearize_cmd::to_json(&lin).to_string();
+        Ok((json, dense(&lin.a), dense(&lin.null_space)))
+    })?;
+    Ok((json, a.into_pyarray(py), n.into_pyarray(py)))
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(linearize, m)?)?;
     m.add_class::<PyScene>()?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(write_results, m)?)?;

@@ -153,3 +153,32 @@ def test_ctrl_c_stops_a_long_simulation_with_keyboard_interrupt(tmp_path):
     out, _ = p.communicate(timeout=30)
     assert out.startswith("interrupted"), out
     assert time.time() - t < 5.0
+
+
+def test_linearize_a_double_pendulum_from_a_dict_matches_the_closed_form_and_the_cli(cli, tmp_path):
+    # Closed form of the double pendulum's small oscillations (point masses m1, m2, arms
+    # l1, l2): w^2 = g [(m1+m2)(l1+l2) -+ sqrt((m1+m2)((m1+m2)(l1+l2)^2 - 4 m1 l1 l2))] / (2 m1 l1 l2).
+    m1, m2, l1, l2, g = 1.5, 0.7, 0.8, 0.5, 9.81
+    d = {
+        "simulation": {"end_time": 1.0, "output_step": 0.01},
+        "effects": {"gravity": [0.0, 0.0, -g]},
+        "body": [{"name": "bob1", "mass": m1, "inertia": [1e-9] * 3, "position": [0.0, 0.0, -l1]},
+                 {"name": "bob2", "mass": m2, "inertia": [1e-9] * 3, "position": [0.0, 0.0, -l1 - l2]}],
+        "joint": [{"name": "pivot", "kind": "revolute", "body1": "ground", "body2": "bob1",
+                   "point": [0.0, 0.0, 0.0], "axis": [0.0, 1.0, 0.0]},
+                  {"name": "elbow", "kind": "revolute", "body1": "bob1", "body2": "bob2",
+                   "point": [0.0, 0.0, -l1], "axis": [0.0, 1.0, 0.0]}],
+    }
+    lin = flexmb.linearize(d)
+    m, l = m1 + m2, l1 + l2
+    root = np.sqrt(m * (m * l * l - 4 * m1 * l1 * l2))
+    w = np.sqrt(g * np.array([m * l - root, m * l + root]) / (2 * m1 * l1 * l2))
+    np.testing.assert_allclose(lin.frequencies_hz, w / (2 * np.pi), rtol=1e-6)
+    assert lin.a.shape == (4, 4) and lin.null_space.shape == (12, 2)
+    # The eigenvalues of A are the modes' (numpy's own eigen solve of the same matrix).
+    ev = np.linalg.eigvals(lin.a)
+    np.testing.assert_allclose(sorted(np.abs(ev))[::2], 2 * np.pi * lin.frequencies_hz, rtol=1e-9)
+    flexmb.Scene.from_dict(d).to_file(tmp_path / "dp.toml")
+    out = run_cli(cli, "linearize", tmp_path / "dp.toml", "--json")
+    assert out.returncode == 0, out.stderr
+    assert [x["frequency_hz"] for x in json.loads(out.stdout)["modes"]] == lin.frequencies_hz.tolist()

@@ -7,12 +7,14 @@ mod consistency;
 mod events;
 mod projection;
 mod recorder;
+mod snapshot;
 mod step_stress;
 mod summary;
 mod trajectory;
 
 pub use crate::reactions::{reaction, reaction_for};
 pub use recorder::{columns, group_name};
+pub use snapshot::state_at;
 pub use summary::{Event, StressPeak, Summary, PEAK_SAMPLES};
 pub use trajectory::{read_csv, write_csv_header, write_csv_row, Trajectory};
 

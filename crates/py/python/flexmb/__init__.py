@@ -13,6 +13,8 @@ from __future__ import annotations
 from ._flexmb import FlexmbError, ModalBody, Model, Scene, __version__
 from ._api import (
     EigenResult,
+    Linearization,
+    linearize,
     Report,
     Results,
     eigen,
@@ -33,6 +35,8 @@ __all__ = [
     "ModalBody",
     "Scene",
     "EigenResult",
+    "Linearization",
+    "linearize",
     "Results",
     "Report",
     "SweepResult",

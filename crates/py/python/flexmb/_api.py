@@ -189,6 +189,39 @@ def simulate(scene: Union[Scene, PathLike, Mapping[str, Any]], out: Optional[Pat
     return r
 
 
+@dataclass(frozen=True)
+class Linearization:
+    """The small-motion modes about a state at rest (``flexmb linearize``): ``a`` the
+    state matrix of ``[z; z_dot]``, ``null_space`` N (generalised velocities = N z_dot),
+    ``modes`` (each: ``frequency_hz``, ``damped_frequency_hz``, ``damping_ratio``,
+    ``re``, ``im``, ``shape``), ``rigid_modes``, ``residual_acceleration``."""
+
+    a: np.ndarray
+    null_space: np.ndarray
+    modes: list
+    rigid_modes: int
+    residual_acceleration: float
+    t: float
+
+    @property
+    def frequencies_hz(self) -> np.ndarray:
+        return np.array([m["frequency_hz"] for m in self.modes])
+
+
+def linearize(scene: Union[Scene, PathLike, Mapping[str, Any]], at: float = 0.0, *,
+              base_dir: PathLike = ".") -> Linearization:
+    """The linearised system about the scene's state at time ``at`` (simulated to it; it
+    must be at rest: a static equilibrium), in independent coordinates through the
+    constraint null space (docs/linearize.md)."""
+    if isinstance(scene, Mapping):
+        scene = Scene.from_dict(dict(scene), os.fspath(base_dir))
+    elif not isinstance(scene, Scene):
+        scene = Scene.from_file(os.fspath(scene))
+    j, a, n = _flexmb.linearize(scene, at)
+    d = json.loads(j)
+    return Linearization(a, n, d["modes"], d["rigid_modes"], d["residual_acceleration"], d["t"])
+
+
 def read_results(run_dir: PathLike) -> Results:
     """Reads a run folder (``results.csv``, ``summary.json``) back."""
     d = Path(run_dir)

@@ -1,0 +1,138 @@
+//! The linearised system (mbd::linearize) against closed forms and the fem eigen solve:
+//! a double pendulum's two frequencies, a free body's six rigid modes, a clamped
+//! flexible panel's frequencies and damping ratios.
+
+use mbd::scene::{BodySpec, JointSpec, Scene, SimulationSpec};
+use mbd::simulate::{state_at, Settings};
+use std::path::PathBuf;
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("flexmb-lin-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn linearize(scene: &Scene) -> mbd::linearize::Linearization {
+    let (model, init) = scene.build("test").unwrap();
+    let settings = Settings::from_spec(&scene.simulation);
+    let (st, y) = state_at(&model, &init, &settings, 0.0).unwrap();
+    mbd::linearize::linearize(&model, &st, 0.0, &y).unwrap()
+}
+
+#[test]
+fn a_double_pendulum_has_the_closed_form_frequencies() {
+    // Point masses m1, m2 on massless arms l1, l2, hanging at rest. Closed form of the
+    // linearised equations (e.g. Meirovitch, Elements of Vibration Analysis, 2nd ed.):
+    // w^2 = g [ (m1+m2)(l1+l2) -+ sqrt((m1+m2)((m1+m2)(l1+l2)^2 - 4 m1 l1 l2)) ] / (2 m1 l1 l2).
+    // The bobs' inertia 1e-9 kg m^2 shifts them by about 1e-9; tolerance 1e-6 relative.
+    let (m1, m2, l1, l2, g) = (1.5, 0.7, 0.8, 0.5, 9.81);
+    let j = [1e-9, 1e-9, 1e-9];
+    let scene = Scene::new(SimulationSpec::new(1.0, 0.01))
+        .gravity([0.0, 0.0, -g])
+        .body(BodySpec::rigid("bob1", m1, j, [0.0, 0.0, -l1]))
+        .body(BodySpec::rigid("bob2", m2, j, [0.0, 0.0, -l1 - l2]))
+        .joint(
+            JointSpec::new("pivot", "revolute", "ground", "bob1")
+                .point([0.0; 3])
+                .axis([0.0, 1.0, 0.0]),
+        )
+        .joint(
+            JointSpec::new("elbow", "revolute", "bob1", "bob2")
+                .point([0.0, 0.0, -l1])
+                .axis([0.0, 1.0, 0.0]),
+        );
+    let lin = linearize(&scene);
+    assert_eq!((lin.dofs, lin.coordinates, lin.rigid_modes), (12, 2, 0));
+    let (m, l) = (m1 + m2, l1 + l2);
+    let root = (m * (m * l * l - 4.0 * m1 * l1 * l2)).sqrt();
+    let w = [(m * l - root), (m * l + root)].map(|x| (g * x / (2.0 * m1 * l1 * l2)).sqrt());
+    assert_eq!(lin.modes.len(), 2);
+    for (mode, w) in lin.modes.iter().zip(w) {
+        let f = w / (2.0 * std::f64::consts::PI);
+        assert!(
+            (mode.frequency_hz / f - 1.0).abs() < 1e-6,
+            "{} vs {f}",
+            mode.frequency_hz
+        );
+        assert!(mode.damping_ratio.abs() < 1e-8, "{}", mode.damping_ratio);
+    }
+    assert!(lin.residual_acceleration < 1e-9);
+}
+
+#[test]
+fn a_free_body_has_six_rigid_modes_and_a_moving_state_is_refused() {
+    let scene = Scene::new(SimulationSpec::new(1.0, 0.01)).body(
+        BodySpec::rigid(
+            "box",
+            3.0,
+            [0.5, 0.6, 0.9, 0.01, -0.02, 0.03],
+            [0.3, -0.2, 1.1],
+        )
+        .orientation([0.9, 0.1, -0.3, 0.2]),
+    );
+    let lin = linearize(&scene);
+    assert_eq!(
+        (lin.coordinates, lin.rigid_modes, lin.modes.len()),
+        (6, 6, 0)
+    );
+    let moving = Scene::new(SimulationSpec::new(1.0, 0.01)).body(
+        BodySpec::rigid("box", 3.0, [0.5, 0.6, 0.9], [0.0; 3]).angular_velocity([0.0, 0.0, 2.0]),
+    );
+    let (model, init) = moving.build("test").unwrap();
+    let (st, y) = state_at(&model, &init, &Settings::from_spec(&moving.simulation), 0.0).unwrap();
+    let e = mbd::linearize::linearize(&model, &st, 0.0, &y)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("only a state at rest"), "{e}");
+}
+
+#[test]
+fn a_clamped_flexible_panel_has_the_fe_frequencies_and_its_modal_damping() {
+    // Reference: fem's eigen solve of the same plate clamped along x = 0. The body's
+    // fixed-interface normal modes (root edge held by a rigid spider) clamped at that
+    // interface are those modes exactly: frequencies to 1e-6 (the finite differences'
+    // and the orthonormalisation's roundoff), damping ratios the body file's 0.02.
+    let dir = temp_dir("panel");
+    let plate = "units = \"SI\"\n[mesh]\nrect = { lx = 1.0, ly = 0.4, nx = 10, ny = 4 }\n[[section]]\nelements = \"all\"\nkind = \"isotropic\"\nE = 7e10\nnu = 0.3\ndensity = 2700.0\nthickness = 0.005\n";
+    std::fs::write(dir.join("plate.toml"), plate).unwrap();
+    let body = "model = \"plate.toml\"\n[[interface]]\nname = \"root\"\nnodes = \"x0\"\nspider = \"rigid\"\n[normal_modes]\ncount = 6\n[damping]\nratio = 0.02\n";
+    std::fs::write(dir.join("panel.body.toml"), body).unwrap();
+    let spec = modes::BodySpec::from_file(dir.join("panel.body.toml")).unwrap();
+    let r = modes::reduce(&spec).unwrap();
+    modes::modal_file::codec::write(&dir.join("panel.modal"), &r.body).unwrap();
+    let scene = Scene::new(SimulationSpec::new(1.0, 0.01))
+        .base_dir(&dir)
+        .body(BodySpec::flexible("panel", "panel.modal", [0.0; 3]))
+        .joint(JointSpec::new("clamp", "fixed", "ground", "panel").interface2("root"));
+    let lin = linearize(&scene);
+    assert_eq!(
+        (lin.coordinates, lin.rigid_modes, lin.modes.len()),
+        (6, 0, 6)
+    );
+    let clamped = fem::Model::from_toml(
+        &format!("{plate}[[fix]]\nnodes = \"x0\"\ndofs = [1, 2, 3, 4, 5, 6]\n"),
+        &dir.join("clamped.toml"),
+    )
+    .unwrap();
+    let opts = fem::eigen::EigenOptions {
+        modes: 6,
+        ..Default::default()
+    };
+    let fe = fem::analysis::modal_analysis(&clamped, &opts)
+        .unwrap()
+        .solution
+        .frequencies_hz();
+    for (mode, f) in lin.modes.iter().zip(&fe) {
+        assert!(
+            (mode.frequency_hz / f - 1.0).abs() < 1e-6,
+            "{} vs {f}",
+            mode.frequency_hz
+        );
+        assert!(
+            (mode.damping_ratio - 0.02).abs() < 1e-6,
+            "{}",
+            mode.damping_ratio
+        );
+    }
+}
