@@ -95,6 +95,41 @@ pub fn element_matrices(model: &Model, e: usize) -> (ElementMatrix, ElementMatri
     )
 }
 
+/// The geometric stiffness `K_G` of the membrane stress resultants `n[e] = [Nxx, Nyy,
+/// Nxy]` of each element (element axes, force per length; `element::geometric_stiffness`),
+/// on the free DOFs and the pattern of [`assemble`]'s K: `K + K_G` is the prestressed
+/// stiffness, and `K phi = lambda (-K_G) phi` gives the buckling load factors.
+pub fn assemble_geometric(model: &Model, n: &[[f64; 3]]) -> SparseColMat<usize, f64> {
+    assert_eq!(
+        n.len(),
+        model.mesh.elements.len(),
+        "one resultant per element"
+    );
+    let conn: Vec<[usize; 4]> = model.mesh.elements.iter().map(|e| e.nodes).collect();
+    let pattern = BlockPattern::new(model.mesh.nodes.len(), &conn);
+    let mut gb = vec![0.0; 36 * pattern.nbr.len()];
+    for (e, nodes) in conn.iter().enumerate() {
+        let f = &model.frames[e];
+        let mut kg = element::geometric_stiffness(&f.xy, n[e]);
+        if f.warp.iter().any(|&h| h != 0.0) {
+            kg = element::warp_correction(&kg, &f.warp);
+        }
+        let kg = element::to_global(&kg, &f.r_ew);
+        for (lb, &b) in nodes.iter().enumerate() {
+            for (la, &a) in nodes.iter().enumerate() {
+                let off = 36 * pattern.block(a, b);
+                for c in 0..6 {
+                    for r in 0..6 {
+                        gb[off + 6 * c + r] += kg[6 * la + r][6 * lb + c];
+                    }
+                }
+            }
+        }
+    }
+    let dofs = DofMap::new(&model.fixed);
+    compress(&pattern, &gb, &gb, &dofs).0
+}
+
 /// Node adjacency in block-CSC form: `nbr[ptr[b]..ptr[b + 1]]` are the nodes coupled to
 /// node b (sorted, including b).
 struct BlockPattern {

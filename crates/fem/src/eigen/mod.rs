@@ -10,9 +10,11 @@
 //! `L D L^T` of `K - tau M`, tau just above the highest returned mode) must equal the
 //! number of modes returned.
 
+mod buckling;
 mod factor;
 pub mod lanczos;
 
+pub use buckling::buckling;
 pub use factor::{permute_symmetric, LltFactor, SymbolicFactor};
 pub use lanczos::{BlockOperator, LanczosSettings};
 

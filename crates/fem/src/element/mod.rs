@@ -1,5 +1,6 @@
 //! The 4-node flat shell element: frame, stiffness (MITC4 bending + bilinear membrane +
-//! drilling) and mass (consistent with rotary inertia, or lumped).
+//! drilling), mass (consistent with rotary inertia, or lumped) and the geometric
+//! stiffness of a membrane stress field.
 //!
 //! Each node has 6 DOFs: translations u, v, w and rotations theta_x, theta_y, theta_z.
 //! Element matrices are formed in the element frame `E` (x, y in the element's mean plane,
@@ -7,10 +8,12 @@
 //! block-diagonal of `R_EW` (rows: the element axes in W).
 
 mod frame;
+mod geometric;
 mod mass;
 mod stiffness;
 
 pub use frame::{ElementFrame, FrameError};
+pub use geometric::geometric_stiffness;
 pub use mass::{consistent_mass, lumped_mass};
 pub use stiffness::stiffness;
 pub(crate) use stiffness::{strain_rows, tying_rows};
