@@ -62,18 +62,26 @@ impl PyModalBody {
     }
 }
 
+/// The body of a read body file reduced, and written to `out` if given.
+fn reduce_spec(
+    spec: modes::Result<modes::BodySpec>,
+    out: Option<&std::path::Path>,
+) -> Result<ModalBody, String> {
+    let spec = spec.map_err(|e| e.to_string())?;
+    let r = modes::reduce(&spec).map_err(|e| e.to_string())?;
+    if let Some(o) = out {
+        modes::modal_file::codec::write(o, &r.body).map_err(|e| e.to_string())?;
+    }
+    Ok(r.body)
+}
+
 /// Reduces the body file at `path` (BODY.toml, docs/body-file.md); with `out`, writes
 /// the `.modal` file there too.
 #[pyfunction]
 #[pyo3(signature = (path, out = None))]
 fn reduce(py: Python<'_>, path: PathBuf, out: Option<PathBuf>) -> PyResult<PyModalBody> {
     let body = interrupt::run(py, move |_| {
-        let spec = modes::BodySpec::from_file(&path).map_err(|e| e.to_string())?;
-        let r = modes::reduce(&spec).map_err(|e| e.to_string())?;
-        if let Some(o) = &out {
-            modes::modal_file::codec::write(o, &r.body).map_err(|e| e.to_string())?;
-        }
-        Ok(r.body)
+        reduce_spec(modes::BodySpec::from_file(&path), out.as_deref())
     })?;
     Ok(PyModalBody {
         inner: Arc::new(body),
@@ -90,12 +98,7 @@ fn reduce_toml(
     out: Option<PathBuf>,
 ) -> PyResult<PyModalBody> {
     let body = interrupt::run(py, move |_| {
-        let spec = modes::BodySpec::from_toml(&text, &path).map_err(|e| e.to_string())?;
-        let r = modes::reduce(&spec).map_err(|e| e.to_string())?;
-        if let Some(o) = &out {
-            modes::modal_file::codec::write(o, &r.body).map_err(|e| e.to_string())?;
-        }
-        Ok(r.body)
+        reduce_spec(modes::BodySpec::from_toml(&text, &path), out.as_deref())
     })?;
     Ok(PyModalBody {
         inner: Arc::new(body),

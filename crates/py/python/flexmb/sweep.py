@@ -95,30 +95,30 @@ def _scene_of(base: Base, values: Mapping[str, Any]) -> Scene:
     return scene.with_values(dict(values))
 
 
-def _run_case(text: str, base_dir: str, params_json: str, cache: str) -> dict:
-    """One case on a worker (a top-level function: it pickles by name). Never raises: a
-    failure is the row ``{"status": "failed", "error": ...}``."""
+def _guarded(task: Callable[[], str], params_json: str) -> dict:
+    """A case's row from ``task`` (the native runner's JSON), or, if it raises, the row
+    ``{"status": "failed", "error": ...}``; with the task's wall time. Never raises."""
     t0 = time.perf_counter()
     try:
-        scene = Scene.from_toml(text, os.path.join(base_dir, "scene.toml"))
-        row = json.loads(_flexmb.run_case(scene, params_json, cache))
+        row = json.loads(task())
         row["status"] = "ok"
     except Exception as e:  # noqa: BLE001 - every failure becomes the case's row
         row = {"status": "failed", "error": f"{type(e).__name__}: {e}", "params": json.loads(params_json)}
     row["case_wall_s"] = time.perf_counter() - t0
     return row
+
+
+def _run_case(text: str, base_dir: str, params_json: str, cache: str) -> dict:
+    """One scene case on a worker (a top-level function: it pickles by name)."""
+    def task() -> str:
+        scene = Scene.from_toml(text, os.path.join(base_dir, "scene.toml"))
+        return _flexmb.run_case(scene, params_json, cache)
+    return _guarded(task, params_json)
 
 
 def _run_procedure_case(path: str, params_json: str, cache: str) -> dict:
-    """One procedure case on a worker; never raises (as ``_run_case``)."""
-    t0 = time.perf_counter()
-    try:
-        row = json.loads(_flexmb.run_procedure_case(path, params_json, cache))
-        row["status"] = "ok"
-    except Exception as e:  # noqa: BLE001 - every failure becomes the case's row
-        row = {"status": "failed", "error": f"{type(e).__name__}: {e}", "params": json.loads(params_json)}
-    row["case_wall_s"] = time.perf_counter() - t0
-    return row
+    """One procedure case on a worker."""
+    return _guarded(lambda: _flexmb.run_procedure_case(path, params_json, cache), params_json)
 
 
 def _flatten_run(prefix: str, row: Mapping[str, Any], out: dict) -> None:
