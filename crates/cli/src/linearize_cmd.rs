@@ -4,9 +4,8 @@
 
 use crate::util::{write_text, AnyResult};
 use clap::Args;
-use mbd::linearize::{linearize, Linearization};
+use mbd::linearize::{linearize_scene, Linearization};
 use mbd::scene::Scene;
-use mbd::simulate::{state_at, Settings};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -59,10 +58,7 @@ pub fn run(a: LinearizeArgs) -> AnyResult<()> {
         return Err(format!("--at {}: expected a time >= 0", a.at).into());
     }
     let scene = Scene::from_file(&a.scene)?;
-    let (model, init) = scene.build(&a.scene.display().to_string())?;
-    let settings = Settings::from_spec(&scene.simulation);
-    let (st, y) = state_at(&model, &init, &settings, a.at)?;
-    let lin = linearize(&model, &st, a.at, &y)?;
+    let lin = linearize_scene(&scene, &a.scene.display().to_string(), a.at)?;
     let v = to_json(&lin);
     if let Some(dir) = &a.out {
         std::fs::create_dir_all(dir)?;

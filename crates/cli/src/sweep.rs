@@ -143,10 +143,18 @@ pub fn case_key(scene: &Scene) -> AnyResult<String> {
     for d in &deps {
         bytes.push(std::fs::read(d).map_err(|e| format!("{}: {e}", d.display()))?);
     }
-    let version = concat!(env!("CARGO_PKG_VERSION"), " sweep case 1");
-    let mut parts: Vec<&[u8]> = vec![version.as_bytes(), text.as_bytes()];
+    let mut parts: Vec<&[u8]> = vec![text.as_bytes()];
     parts.extend(bytes.iter().map(|b| b.as_slice()));
-    Ok(format!("{:016x}", modes::modal_file::fnv1a64(&parts)))
+    Ok(key_of("sweep case 1", &parts))
+}
+
+/// A content address: the FNV-1a hash of this build's version, the kind of key and
+/// `parts`, as 16 hex digits.
+fn key_of(kind: &str, parts: &[&[u8]]) -> String {
+    let version = format!("{} {kind}", env!("CARGO_PKG_VERSION"));
+    let mut all: Vec<&[u8]> = vec![version.as_bytes()];
+    all.extend_from_slice(parts);
+    format!("{:016x}", modes::modal_file::fnv1a64(&all))
 }
 
 /// Runs one case into `cache/runs/case-KEY/` (scene.toml, results.csv, summary.json,
@@ -367,14 +375,9 @@ pub fn run_procedure_case(
     }
     let case_text = toml::to_string(&doc)?;
     let abs = std::path::absolute(path)?;
-    let version = concat!(env!("CARGO_PKG_VERSION"), " sweep procedure case 1");
-    let key = format!(
-        "{:016x}",
-        modes::modal_file::fnv1a64(&[
-            version.as_bytes(),
-            abs.display().to_string().as_bytes(),
-            case_text.as_bytes()
-        ])
+    let key = key_of(
+        "sweep procedure case 1",
+        &[abs.display().to_string().as_bytes(), case_text.as_bytes()],
     );
     let pf = procedure::file::from_toml(&case_text, &abs).map_err(|e| e.to_string())?;
     let dir = cache.join("runs").join(format!("procedure-{key}"));

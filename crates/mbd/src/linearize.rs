@@ -121,6 +121,21 @@ fn accelerations(
     Ok(dy[v0..v0 + model.dofs()].to_vec())
 }
 
+/// The linearisation of `scene` about its state at time `at` (the run integrated to it,
+/// [`crate::simulate::state_at`]); `file` labels errors. What `flexmb linearize` and the
+/// Python package call.
+pub fn linearize_scene(scene: &crate::scene::Scene, file: &str, at: f64) -> Result<Linearization> {
+    if !(at >= 0.0) {
+        return Err(MbdError::Integration(format!(
+            "linearize at t = {at}: expected a time >= 0"
+        )));
+    }
+    let (model, init) = scene.build(file)?;
+    let settings = crate::simulate::Settings::from_spec(&scene.simulation);
+    let (st, y) = crate::simulate::state_at(&model, &init, &settings, at)?;
+    linearize(&model, &st, at, &y)
+}
+
 /// The linearisation about the state `(st, y)` at time `t` (see the module's equations).
 /// Errors if the state is moving (velocities above 1e-9).
 pub fn linearize(model: &Model, st: &State, t: f64, y: &[f64]) -> Result<Linearization> {
@@ -154,13 +169,14 @@ pub fn linearize(model: &Model, st: &State, t: f64, y: &[f64]) -> Result<Lineari
         &mut ws.flex,
         w_gt.as_mut(),
     );
-    let s = &g * &w_gt;
+    // G M^-1 G^T, factored once for every column's projection.
+    let s_lu = (&g * &w_gt).full_piv_lu();
     let project = |da: &mut [f64]| {
         if m == 0 {
             return;
         }
         let gd = Mat::from_fn(m, 1, |i, _| (0..n).map(|d| g[(i, d)] * da[d]).sum::<f64>());
-        let mu = s.full_piv_lu().solve(&gd);
+        let mu = s_lu.solve(&gd);
         for d in 0..n {
             da[d] -= (0..m).map(|i| w_gt[(d, i)] * mu[(i, 0)]).sum::<f64>();
         }
@@ -180,7 +196,6 @@ pub fn linearize(model: &Model, st: &State, t: f64, y: &[f64]) -> Result<Lineari
         let vp = accelerations(model, st, t, &yp, &mut ws)?;
         let vm = accelerations(model, st, t, &ym, &mut ws)?;
         let mut dc: Vec<f64> = (0..n).map(|d| (vp[d] - vm[d]) / (2.0 * STEP)).collect();
-        dae::update_flexible_mass(model, y, &mut ws);
         project(&mut dk);
         project(&mut dc);
         for i in 0..k {

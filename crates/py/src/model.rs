@@ -298,6 +298,11 @@ fn drop_nulls(v: &mut serde_json::Value) {
     }
 }
 
+/// A parameter's value as TOML; the error names the parameter `name`.
+pub fn toml_value(name: &str, v: serde_json::Value) -> PyResult<toml::Value> {
+    serde_json::from_value(v).map_err(|e| crate::error(format!("value of \"{name}\": {e}")))
+}
+
 /// The TOML text of a dict (through `json.dumps`, so only JSON values: numbers, strings,
 /// booleans, lists, dicts).
 pub fn toml_of_dict(d: &Bound<'_, PyAny>) -> PyResult<String> {

@@ -193,9 +193,7 @@ fn run_procedure_case(
         serde_json::from_str(params_json).map_err(crate::error)?;
     let mut params = Vec::new();
     for (k, v) in &pairs {
-        let t: toml::Value = serde_json::from_value(v.clone())
-            .map_err(|e| crate::error(format!("value of \"{k}\": {e}")))?;
-        params.push((k.clone(), t));
+        params.push((k.clone(), crate::model::toml_value(k, v.clone())?));
     }
     let report: serde_json::Map<String, serde_json::Value> = pairs.into_iter().collect();
     interrupt::run(py, move |stop| {

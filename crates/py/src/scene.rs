@@ -92,8 +92,7 @@ impl PyScene {
             .map(|(k, v)| {
                 let j: serde_json::Value =
                     serde_json::from_str(&crate::model::json_of(&v)?).map_err(crate::error)?;
-                let t: toml::Value = serde_json::from_value(j)
-                    .map_err(|e| crate::error(format!("value of \"{k}\": {e}")))?;
+                let t = crate::model::toml_value(&k, j)?;
                 Ok((k, t))
             })
             .collect::<PyResult<Vec<_>>>()?;
@@ -221,11 +220,7 @@ fn linearize<'py>(
             return Err(format!("at = {at}: expected a time >= 0"));
         }
         let label = scene.base_dir.join("scene.toml").display().to_string();
-        let (model, init) = scene.build(&label).map_err(|e| e.to_string())?;
-        let settings = Settings::from_spec(&scene.simulation);
-        let (st, y) =
-            mbd::simulate::state_at(&model, &init, &settings, at).map_err(|e| e.to_string())?;
-        let lin = mbd::linearize::linearize(&model, &st, at, &y).map_err(|e| e.to_string())?;
+        let lin = mbd::linearize::linearize_scene(&scene, &label, at).map_err(|e| e.to_string())?;
         let dense =
             |m: &faer::Mat<f64>| Array2::from_shape_fn((m.nrows(), m.ncols()), |(i, j)| m[(i, j)]);
         let json = flexmb_cli::linearize_cmd::to_json(&lin).to_string();
