@@ -34,6 +34,8 @@ pub fn to_json(lin: &Linearization) -> serde_json::Value {
         "coordinates": lin.coordinates,
         "rigid_modes": lin.rigid_modes,
         "residual_acceleration": lin.residual_acceleration,
+        "unsteadiness": lin.unsteadiness,
+        "constraint_rate": lin.constraint_rate,
         "modes": lin.modes,
     })
 }
@@ -103,8 +105,11 @@ pub fn run(a: LinearizeArgs) -> AnyResult<()> {
             m.damping_ratio
         );
     }
-    if lin.residual_acceleration > 1e-6 {
-        eprintln!("warning: the state at t = {} is not an equilibrium (accelerations up to {:.3e}): the modes are those of the linearisation about a passing state", a.at, lin.residual_acceleration);
+    if lin.unsteadiness > 1e-6 * lin.residual_acceleration.max(1.0) {
+        eprintln!("warning: the state at t = {} is neither an equilibrium nor a steady motion (body-axes velocities changing at up to {:.3e}): the modes are those of the linearisation about a passing state", a.at, lin.unsteadiness);
+    }
+    if lin.constraint_rate > 1e-6 {
+        eprintln!("warning: at t = {} the velocities break the constraints (|Phi_dot| up to {:.3e}): initial velocities that do not match the joints and drivers (a driven body's angular_velocity), still settling", a.at, lin.constraint_rate);
     }
     Ok(())
 }

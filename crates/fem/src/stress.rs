@@ -128,6 +128,23 @@ pub fn centroid_stress(model: &Model, e: usize, u: &[f64]) -> PointStress {
     element_stress(model, e, &eps)
 }
 
+/// The membrane stress resultants `N = A eps0 + B kappa` (force per length, element axes,
+/// `[Nxx, Nyy, Nxy]`) of every element at its centroid in the nodal field `u` (six per
+/// model node, world axes): what [`crate::assembly::assemble_geometric`] takes.
+pub fn membrane_resultants(model: &Model, u: &[f64]) -> Vec<[f64; 3]> {
+    (0..model.mesh.elements.len())
+        .map(|e| {
+            let [eps] = strains_at(model, e, u, [(0.0, 0.0)]);
+            let (a, b, _, _) = model.element_section(e);
+            std::array::from_fn(|i| {
+                (0..3)
+                    .map(|j| a[i][j] * eps.membrane[j] + b[i][j] * eps.curvature[j])
+                    .sum()
+            })
+        })
+        .collect()
+}
+
 /// Engineering strains `[eps_x, eps_y, gamma_xy]` in axes turned by `psi` (Jones 2.83).
 fn rotate_strain(e: [f64; 3], psi: f64) -> [f64; 3] {
     let (s, c) = psi.sin_cos();

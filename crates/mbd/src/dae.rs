@@ -17,6 +17,7 @@
 //! nothing.
 
 pub use crate::data::{BodyView, Layout, Workspace};
+use crate::flexible::geometric;
 use crate::flexible::inertia::{self, dot, FlexWork};
 use crate::force;
 use crate::joint;
@@ -93,6 +94,9 @@ pub fn derivative(
     dy[ws.layout.dissipated()] = power_dissipated;
     let t0 = ws.timing.then(std::time::Instant::now);
     let mut ok = solve_accelerations(model, st, t, y, dy, ws);
+    if ok && add_acceleration_stiffening(model, y, dy, ws) {
+        ok = solve_accelerations(model, st, t, y, dy, ws);
+    }
     if ok && force::friction::present(model) {
         // Joint friction from the reactions: fixed-point re-solves (`force::friction`).
         ok = force::friction::resolve(model, y, dy, ws, |ws, dy| {
@@ -103,6 +107,35 @@ pub fn derivative(
         ws.constraint_time += t0.elapsed().as_secs_f64();
     }
     ok
+}
+
+/// The geometric stiffening of the acceleration load states (`flexible::geometric`)
+/// from the accelerations `dy` just solved: `a_O = A^T r_ddot`, `alpha = w_dot`, into
+/// `ws.tau`. Whether any body has such states (then the accelerations are solved again).
+fn add_acceleration_stiffening(model: &Model, y: &[f64], dy: &[f64], ws: &mut Workspace) -> bool {
+    let l = ws.layout;
+    let mut any = false;
+    for fb in &model.flexible {
+        let Some(gs) = fb.geometric.as_ref().filter(|g| g.acceleration_states) else {
+            continue;
+        };
+        let t0 = ws.timing.then(std::time::Instant::now);
+        let b = fb.body;
+        let a = rotation(&quat(y, l.p(b)).normalize());
+        let (v0, w0) = (l.v(b), l.w(b));
+        let a_o = a.transpose() * Vector3::new(dy[v0], dy[v0 + 1], dy[v0 + 2]);
+        let alpha = Vector3::new(dy[w0], dy[w0 + 1], dy[w0 + 2]);
+        let zero = Vector3::zeros();
+        let c = geometric::amplitudes(&a_o, &zero, &alpha, &zero);
+        let (eta, _) = l.modal(y, fb);
+        let c0 = 6 * l.bodies + fb.eta0;
+        gs.add_forces(&c, 0..6, eta, &mut ws.tau[c0..c0 + fb.modes()]);
+        any = true;
+        if let Some(t0) = t0 {
+            ws.effect_time[ws.flex_time] += t0.elapsed().as_secs_f64();
+        }
+    }
+    any
 }
 
 /// The position rates: `r_dot = v`, `p_dot = 1/2 L^T w_B` (Nikravesh 1988, eq. 6.95),
@@ -612,6 +645,14 @@ fn flexible_terms(model: &Model, y: &[f64], ws: &mut Workspace) -> Option<f64> {
             let fd = fb.damping[a] * eta_dot[a];
             q_eta[a] -= fb.stiffness[a] * eta[a] + fd;
             power += fd * eta_dot[a];
+        }
+        if let Some(gs) = &fb.geometric {
+            // The velocity and gravity states; the acceleration ones after the solve.
+            let g_b = model
+                .gravity
+                .map_or(Vector3::zeros(), |g| a.transpose() * g);
+            let c = geometric::amplitudes(&Vector3::zeros(), &g_b, &Vector3::zeros(), &w);
+            gs.add_forces(&c, 0..geometric::STATES, eta, q_eta);
         }
         let q_r = a * q_r;
         for k in 0..3 {

@@ -1,27 +1,42 @@
-//! The linearised system: the small-motion modes of a constrained system about a state
-//! at rest (a static equilibrium), in independent coordinates through the constraint
-//! null space.
+//! The linearised system: the small-motion modes of a constrained system about its state
+//! at a time, a static equilibrium or a steady motion (a spinning rotor, a body driven at
+//! constant rate), in independent coordinates through the constraint null space.
 //!
-//! With `v` the generalised velocities (per body `r_dot` in W and `w_B`, then the modal
-//! rates) and `G = Phi_q` the active constraint rows at the state, the motions the
-//! constraints allow to first order are `dx = N z`, `N` an orthonormal basis of the null
-//! space of `G` (its right singular vectors of zero singular value). Perturbing the
-//! positions along `N` (translations added, rotations composed in body axes
-//! `R_WB exp(dtheta_B~)`, modal coordinates added) and the velocities by `N z_dot`, the
-//! DAE's accelerations `a` are differenced centrally: `K = da/dz`, `C = da/dz_dot`
-//! (n x k). Their constraint part lies in the span of `M^-1 G^T`: the projection
-//! `P = I - M^-1 G^T (G M^-1 G^T)^-1 G` removes it (`G P = 0`), so
+//! The state is `y = (q, v)`: per body `r` (W) and the rotation `R_WB`, modal coordinates,
+//! and the generalised velocities v (per body `r_dot` in W and `w_B`, then the modal
+//! rates). A perturbation is `dq` (translations added, rotations composed in body axes
+//! `R_WB exp(dtheta_B~)`, modal coordinates added) and `dv`; its flow is
 //!
 //! ```text
-//! z_ddot = N^T P K z + N^T P C z_dot,     A = [ 0  I ; N^T P K   N^T P C ]
+//! dq' = dv + W dq,   W dq = (0, -w_B x dtheta_B, 0) per body        (R' = R w_B~)
+//! dv' = K dq + C dv,  K = da/dq, C = da/dv                           (central differences)
 //! ```
 //!
-//! and the eigenvalues `lambda` of A are the system's: undamped frequency `|lambda|`,
-//! damping ratio `-Re(lambda) / |lambda|`, damped frequency `|Im(lambda)|`. At rest the
-//! velocity-quadratic terms and `gamma` vanish to first order and the central difference
-//! cancels the Baumgarte terms (`Phi` is second order along `N`, `Phi_dot = G N z_dot = 0`).
-//! About steady motion (a spinning body) the moving null space adds terms this does not
-//! carry: [`linearize`] refuses a state that is not at rest.
+//! The perturbations that keep the constraints, `G dq = 0` and `G dv + H dq = 0` with
+//! `G = Phi_q` (active rows) and `H dq` the change of `Phi_dot = G v + Phi_t` along dq,
+//! form the tangent space spanned by the columns of
+//!
+//! ```text
+//! T = [ N   0 ]     N (n x k): orthonormal null space of G (right singular vectors)
+//!     [ c   N ]     c = -G^+ H N   (G^+ = G^T (G G^T)^-1)
+//! ```
+//!
+//! With `dy = T(t) z` and `dy' = J dy` the coordinates move by `T z' = (J T - T') z`, and
+//! `T^L = diag(N^T, N^T)` is a left inverse of T (`N^T c = 0`), so
+//!
+//! ```text
+//! A = T^L (J T - T'),   [z; z_dot]' = A [z; z_dot]
+//! ```
+//!
+//! `T'` is differenced along the motion: T at `y -+ h y'` (times `t -+ h`), with N carried
+//! by the least rotation (the polar factor of its projection on the moving null space),
+//! so that directions the constraints turn with the motion (a rotor's angle) stay the same
+//! coordinates. At rest (`v = 0`, `y' = 0`) W, c and T' vanish and
+//! `A = [0 I; N^T K N  N^T C N]`. In a steady motion the quantities of the rotating bodies
+//! (body axes, modal coordinates) are constant, so A is, and its eigenvalues `lambda` are
+//! those of the motion: undamped frequency `|lambda|`, damping ratio
+//! `-Re(lambda) / |lambda|`, damped frequency `|Im(lambda)|`. Geometric stiffening, when
+//! the scene has it, is in the accelerations and so in A.
 
 use crate::dae::{self, Workspace};
 use crate::model::Model;
@@ -66,6 +81,15 @@ pub struct Linearization {
     pub modes: Vec<SystemMode>,
     /// Largest acceleration at the state itself (0 at an equilibrium).
     pub residual_acceleration: f64,
+    /// Largest rate of change of the body-axes velocities at the state
+    /// (`A^T r_ddot - w_B x v_B`, `w_dot`, `eta_ddot`): 0 at an equilibrium and in a
+    /// steady motion (a relative equilibrium: every body's velocities constant in its own
+    /// axes), where the modes are those of the motion; otherwise those of a passing state.
+    pub unsteadiness: f64,
+    /// Largest `|Phi_dot|` of the active rows at the state: 0 on the constraints; a
+    /// state whose velocities the drivers or joints do not allow (initial velocities
+    /// that do not match a driver's rate, still settling) is not the motion linearised.
+    pub constraint_rate: f64,
 }
 
 /// Central-difference step in the independent coordinates (m, rad, unit-mass modal).
@@ -136,89 +160,253 @@ pub fn linearize_scene(scene: &crate::scene::Scene, file: &str, at: f64) -> Resu
     linearize(&model, &st, at, &y)
 }
 
-/// The linearisation about the state `(st, y)` at time `t` (see the module's equations).
-/// Errors if the state is moving (velocities above 1e-9).
-pub fn linearize(model: &Model, st: &State, t: f64, y: &[f64]) -> Result<Linearization> {
-    let mut ws = Workspace::new(model);
+/// The tangent space of the constraints at `(t, y)`: the active rows G, the null space
+/// N (carried from `from` by the least rotation when given, else G's own) and
+/// `c = -G^+ H N`.
+struct Tangent {
+    null: Mat<f64>,
+    c: Mat<f64>,
+}
+
+/// `Phi_dot = G v + Phi_t` of the active rows at `(t, y)`.
+fn constraint_rates(model: &Model, st: &State, t: f64, y: &[f64], ws: &mut Workspace) -> Vec<f64> {
+    dae::constraints(model, st, t, y, ws);
+    let v0 = ws.layout.vel0();
+    st.active()
+        .iter()
+        .map(|&r| {
+            ws.phi_t[r]
+                + (0..model.dofs())
+                    .map(|d| ws.phi_q[(r, d)] * y[v0 + d])
+                    .sum::<f64>()
+        })
+        .collect()
+}
+
+fn tangent(
+    model: &Model,
+    st: &State,
+    t: f64,
+    y: &[f64],
+    from: Option<&Mat<f64>>,
+    ws: &mut Workspace,
+) -> Result<Tangent> {
     let l = ws.layout;
     let n = model.dofs();
-    let vmax = y[l.vel0()..l.vel0() + n]
-        .iter()
-        .fold(0.0f64, |a, v| a.max(v.abs()));
-    if vmax > 1e-9 {
-        return Err(MbdError::Integration(format!(
-            "linearize at t = {t}: the state moves (velocities up to {vmax:.3e}); only a state at rest (a static equilibrium) is linearised so far"
-        )));
-    }
-    let a0 = accelerations(model, st, t, y, &mut ws)?;
-    let residual = a0.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-    dae::constraints(model, st, t, y, &mut ws);
+    dae::constraints(model, st, t, y, ws);
     let rows: Vec<usize> = st.active().to_vec();
     let m = rows.len();
     let g = Mat::from_fn(m, n, |i, d| ws.phi_q[(rows[i], d)]);
-    let null = null_space(&g)?;
-    let k = null.ncols();
-    // M^-1 G^T (n x m) at the state (the flexible mass factors are set by `accelerations`).
-    let mut w_gt = Mat::zeros(n, m);
-    dae::update_flexible_mass(model, y, &mut ws);
-    dae::minv_phi_t(
-        model,
-        &ws.phi_q,
-        &ws.row_bodies,
-        &rows,
-        &mut ws.flex,
-        w_gt.as_mut(),
-    );
-    // G M^-1 G^T, factored once for every column's projection.
-    let s_lu = (&g * &w_gt).full_piv_lu();
-    let project = |da: &mut [f64]| {
-        if m == 0 {
-            return;
-        }
-        let gd = Mat::from_fn(m, 1, |i, _| (0..n).map(|d| g[(i, d)] * da[d]).sum::<f64>());
-        let mu = s_lu.solve(&gd);
-        for d in 0..n {
-            da[d] -= (0..m).map(|i| w_gt[(d, i)] * mu[(i, 0)]).sum::<f64>();
-        }
+    let own = null_space(&g)?;
+    let null = match from {
+        Some(n0) => least_rotation(&own, n0)?,
+        None => own,
     };
-    let mut kz = Mat::zeros(k, k);
-    let mut cz = Mat::zeros(k, k);
+    let k = null.ncols();
+    let mut c = Mat::zeros(n, k);
+    if m == 0 {
+        return Ok(Tangent { null, c });
+    }
+    let ggt = (&g * g.transpose()).full_piv_lu();
     for j in 0..k {
         let dx: Vec<f64> = (0..n).map(|d| null[(d, j)]).collect();
-        let ap = accelerations(model, st, t, &perturbed(model, y, &dx, STEP, l), &mut ws)?;
-        let am = accelerations(model, st, t, &perturbed(model, y, &dx, -STEP, l), &mut ws)?;
-        let mut dk: Vec<f64> = (0..n).map(|d| (ap[d] - am[d]) / (2.0 * STEP)).collect();
-        let (mut yp, mut ym) = (y.to_vec(), y.to_vec());
+        let p = constraint_rates(model, st, t, &perturbed(model, y, &dx, STEP, l), ws);
+        let q = constraint_rates(model, st, t, &perturbed(model, y, &dx, -STEP, l), ws);
+        let h = Mat::from_fn(m, 1, |i, _| (p[i] - q[i]) / (2.0 * STEP));
+        let x = g.transpose() * ggt.solve(&h);
         for d in 0..n {
-            yp[l.vel0() + d] += STEP * dx[d];
-            ym[l.vel0() + d] -= STEP * dx[d];
-        }
-        let vp = accelerations(model, st, t, &yp, &mut ws)?;
-        let vm = accelerations(model, st, t, &ym, &mut ws)?;
-        let mut dc: Vec<f64> = (0..n).map(|d| (vp[d] - vm[d]) / (2.0 * STEP)).collect();
-        project(&mut dk);
-        project(&mut dc);
-        for i in 0..k {
-            kz[(i, j)] = (0..n).map(|d| null[(d, i)] * dk[d]).sum::<f64>();
-            cz[(i, j)] = (0..n).map(|d| null[(d, i)] * dc[d]).sum::<f64>();
+            c[(d, j)] = -x[(d, 0)];
         }
     }
-    let a = Mat::from_fn(2 * k, 2 * k, |i, j| match (i < k, j < k) {
-        (true, true) => 0.0,
-        (true, false) => f64::from(u8::from(j - k == i)),
-        (false, true) => kz[(i - k, j)],
-        (false, false) => cz[(i - k, j - k)],
-    });
-    let (rigid_modes, modes) = system_modes(&a, &null)?;
+    Ok(Tangent { null, c })
+}
+
+/// The orthonormal basis of span(`own`) nearest `n0`: `own Q` with Q the polar factor of
+/// `own^T n0` (`U V^T` of its SVD).
+fn least_rotation(own: &Mat<f64>, n0: &Mat<f64>) -> Result<Mat<f64>> {
+    if own.ncols() != n0.ncols() {
+        return Err(MbdError::Integration(format!(
+            "linearize: the number of independent coordinates changes along the motion ({} and {}): the state is at a singular configuration",
+            own.ncols(),
+            n0.ncols()
+        )));
+    }
+    if own.ncols() == 0 {
+        return Ok(own.clone());
+    }
+    let svd = (own.transpose() * n0).svd().map_err(|e| {
+        MbdError::Integration(format!(
+            "linearize: the SVD of the moving null space failed: {e:?}"
+        ))
+    })?;
+    Ok(own * (svd.U() * svd.V().transpose()))
+}
+
+/// `y` moved by `eps (dq, dv)`: positions by [`perturbed`], velocities added.
+fn displaced(
+    model: &Model,
+    y: &[f64],
+    dq: &[f64],
+    dv: &[f64],
+    eps: f64,
+    l: dae::Layout,
+) -> Vec<f64> {
+    let mut out = perturbed(model, y, dq, eps, l);
+    for (d, x) in dv.iter().enumerate() {
+        out[l.vel0() + d] += eps * x;
+    }
+    out
+}
+
+/// `J (dq, dv)`: the rate of the perturbation, `(dv + W dq, da)`, `da` differenced.
+fn flow(
+    model: &Model,
+    st: &State,
+    t: f64,
+    y: &[f64],
+    dq: &[f64],
+    dv: &[f64],
+    ws: &mut Workspace,
+) -> Result<(Vec<f64>, Vec<f64>)> {
+    let l = ws.layout;
+    let ap = accelerations(model, st, t, &displaced(model, y, dq, dv, STEP, l), ws)?;
+    let am = accelerations(model, st, t, &displaced(model, y, dq, dv, -STEP, l), ws)?;
+    let da = ap
+        .iter()
+        .zip(&am)
+        .map(|(p, m)| (p - m) / (2.0 * STEP))
+        .collect();
+    let mut rate = dv.to_vec();
+    for b in 0..model.bodies.len() {
+        let w = Vector3::new(y[l.w(b)], y[l.w(b) + 1], y[l.w(b) + 2]);
+        let th = Vector3::new(dq[6 * b + 3], dq[6 * b + 4], dq[6 * b + 5]);
+        let turn = w.cross(&th);
+        for k in 0..3 {
+            rate[6 * b + 3 + k] -= turn[k];
+        }
+    }
+    Ok((rate, da))
+}
+
+/// `T'` along the motion: the tangent at `y -+ h y'`, central difference.
+fn tangent_rate(
+    model: &Model,
+    st: &State,
+    t: f64,
+    y: &[f64],
+    at: &Tangent,
+    ws: &mut Workspace,
+) -> Result<Tangent> {
+    let l = ws.layout;
+    let n = model.dofs();
+    let mut dy = vec![0.0; y.len()];
+    if !dae::derivative(model, st, t, y, &mut dy, ws) {
+        return Err(MbdError::Integration(format!(
+            "linearize at t = {t}: the evaluation failed"
+        )));
+    }
+    let v: Vec<f64> = y[l.vel0()..l.vel0() + n].to_vec();
+    let a: Vec<f64> = dy[l.vel0()..l.vel0() + n].to_vec();
+    let speed = v.iter().chain(&a).fold(0.0f64, |m, x| m.max(x.abs()));
+    if speed == 0.0 {
+        return Ok(Tangent {
+            null: Mat::zeros(n, at.null.ncols()),
+            c: Mat::zeros(n, at.null.ncols()),
+        });
+    }
+    let h = TIME_STEP / speed.max(1.0);
+    let ahead = tangent(
+        model,
+        st,
+        t + h,
+        &displaced(model, y, &v, &a, h, l),
+        Some(&at.null),
+        ws,
+    )?;
+    let behind = tangent(
+        model,
+        st,
+        t - h,
+        &displaced(model, y, &v, &a, -h, l),
+        Some(&at.null),
+        ws,
+    )?;
+    let rate = |p: &Mat<f64>, q: &Mat<f64>| {
+        Mat::from_fn(p.nrows(), p.ncols(), |i, j| {
+            (p[(i, j)] - q[(i, j)]) / (2.0 * h)
+        })
+    };
+    Ok(Tangent {
+        null: rate(&ahead.null, &behind.null),
+        c: rate(&ahead.c, &behind.c),
+    })
+}
+
+/// [`Linearization::unsteadiness`] of the state `y` with accelerations `a`.
+fn unsteadiness(model: &Model, y: &[f64], a: &[f64], l: dae::Layout) -> f64 {
+    let mut worst = 0.0f64;
+    for b in 0..model.bodies.len() {
+        let p = Vector4::new(y[l.p(b)], y[l.p(b) + 1], y[l.p(b) + 2], y[l.p(b) + 3]);
+        let r = crate::kinematics::rotation(&p.normalize());
+        let v3 = |k: usize| Vector3::new(y[k], y[k + 1], y[k + 2]);
+        let w = v3(l.w(b));
+        let v_b = r.transpose() * v3(l.v(b));
+        let acc = Vector3::new(a[6 * b], a[6 * b + 1], a[6 * b + 2]);
+        let dv_b = r.transpose() * acc - w.cross(&v_b);
+        let dw = Vector3::new(a[6 * b + 3], a[6 * b + 4], a[6 * b + 5]);
+        worst = worst.max(dv_b.amax()).max(dw.amax());
+    }
+    a[6 * model.bodies.len()..]
+        .iter()
+        .fold(worst, |m, x| m.max(x.abs()))
+}
+
+/// Step of the motion for `T'`, over the largest rate of the state (s).
+const TIME_STEP: f64 = 1e-4;
+
+/// The linearisation about the state `(st, y)` at time `t` (see the module's equations).
+pub fn linearize(model: &Model, st: &State, t: f64, y: &[f64]) -> Result<Linearization> {
+    let mut ws = Workspace::new(model);
+    let n = model.dofs();
+    let a0 = accelerations(model, st, t, y, &mut ws)?;
+    let residual = a0.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let unsteadiness = unsteadiness(model, y, &a0, ws.layout);
+    let constraint_rate = constraint_rates(model, st, t, y, &mut ws)
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    let tan = tangent(model, st, t, y, None, &mut ws)?;
+    let rate = tangent_rate(model, st, t, y, &tan, &mut ws)?;
+    let (null, k) = (&tan.null, tan.null.ncols());
+    let col = |m: &Mat<f64>, j: usize| -> Vec<f64> { (0..n).map(|d| m[(d, j)]).collect() };
+    let proj = |x: &[f64], i: usize| (0..n).map(|d| null[(d, i)] * x[d]).sum::<f64>();
+    let mut a = Mat::zeros(2 * k, 2 * k);
+    for j in 0..k {
+        // Position column (N_j, c_j), then velocity column (0, N_j).
+        let (nj, cj) = (col(null, j), col(&tan.c, j));
+        let (dq, dv) = flow(model, st, t, y, &nj, &cj, &mut ws)?;
+        let (nr, cr) = (col(&rate.null, j), col(&rate.c, j));
+        for i in 0..k {
+            a[(i, j)] = proj(&dq, i) - proj(&nr, i);
+            a[(k + i, j)] = proj(&dv, i) - proj(&cr, i);
+        }
+        let (dq, dv) = flow(model, st, t, y, &vec![0.0; n], &nj, &mut ws)?;
+        for i in 0..k {
+            a[(i, k + j)] = proj(&dq, i);
+            a[(k + i, k + j)] = proj(&dv, i) - proj(&nr, i);
+        }
+    }
+    let (rigid_modes, modes) = system_modes(&a, null)?;
     Ok(Linearization {
         t,
         dofs: n,
         coordinates: k,
-        null_space: null,
+        null_space: tan.null.clone(),
         a,
         rigid_modes,
         modes,
         residual_acceleration: residual,
+        unsteadiness,
+        constraint_rate,
     })
 }
 

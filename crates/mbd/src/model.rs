@@ -72,17 +72,46 @@ impl JointKind {
 }
 
 /// A prescribed motion: the revolute's angle (rad) or the translational joint's
-/// displacement along its axis as `a0 + a1 t + a2 t^2` (rad or length).
+/// displacement along its axis as `a0 + a1 t + a2 t^2` (rad or length), plus an optional
+/// smooth spin-up.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Driver {
     pub coefficients: [f64; 3],
+    /// `[rate, ramp_time]`: [`spin_up`]'s law, added to the polynomial.
+    pub spin_up: Option<[f64; 2]>,
 }
 
 impl Driver {
+    /// The prescribed value, its rate and its acceleration at t.
     pub fn value(&self, t: f64) -> (f64, f64, f64) {
         let [a0, a1, a2] = self.coefficients;
-        (a0 + a1 * t + a2 * t * t, a1 + 2.0 * a2 * t, 2.0 * a2)
+        let (s, sd, sdd) = self
+            .spin_up
+            .map_or((0.0, 0.0, 0.0), |[r, ramp]| spin_up(r, ramp, t));
+        (
+            a0 + a1 * t + a2 * t * t + s,
+            a1 + 2.0 * a2 * t + sd,
+            2.0 * a2 + sdd,
+        )
     }
+}
+
+/// The smooth spin-up of Kane, Ryan and Banerjee (*J. Guidance* 10, 1987, eq. 59): from
+/// rest to the rate `omega` over `ramp` with zero acceleration at both ends,
+/// `theta = (omega / T) [t^2 / 2 + (T / 2 pi)^2 (cos(2 pi t / T) - 1)]` for `t < T`,
+/// `omega (t - T / 2)` after; with its rate and acceleration.
+pub fn spin_up(omega: f64, ramp: f64, t: f64) -> (f64, f64, f64) {
+    if t >= ramp {
+        return (omega * (t - 0.5 * ramp), omega, 0.0);
+    }
+    let k = 2.0 * std::f64::consts::PI / ramp;
+    let (s, c) = (k * t).sin_cos();
+    let w = omega / ramp;
+    (
+        w * (0.5 * t * t + (c - 1.0) / (k * k)),
+        w * (t - s / k),
+        w * (1.0 - c),
+    )
 }
 
 #[derive(Clone, Debug)]

@@ -609,6 +609,7 @@ fn the_mass_matrix_from_invariants_is_the_fe_kinetic_energy() {
             modes: None,
             damping_ratio: None,
             second_order: true,
+            geometric_stiffening: false,
         };
         let fb =
             mbd::flexible::FlexibleBody::from_modal("free", 0, 0, &file, &sel, "test").unwrap();
@@ -769,6 +770,7 @@ fn the_per_evaluation_fast_paths_equal_the_term_by_term_equations() {
         modes: None,
         damping_ratio: None,
         second_order: true,
+        geometric_stiffening: false,
     };
     let fb = mbd::flexible::FlexibleBody::from_modal("free", 0, 0, &file, &sel, "test").unwrap();
     let eta: Vec<f64> = (0..n)

@@ -439,6 +439,7 @@ fn check(name: &str, file: &ModalBody, model: &Path) {
         modes: None,
         damping_ratio: None,
         second_order: true,
+        geometric_stiffening: false,
     };
     let fb = FlexibleBody::from_modal(name, 0, 0, file, &sel, name).unwrap();
     let no_gyro = without_gyroscopic_coupling(&fb);

@@ -61,7 +61,7 @@ fn a_double_pendulum_has_the_closed_form_frequencies() {
 }
 
 #[test]
-fn a_free_body_has_six_rigid_modes_and_a_moving_state_is_refused() {
+fn a_free_body_has_six_rigid_modes() {
     let scene = Scene::new(SimulationSpec::new(1.0, 0.01)).body(
         BodySpec::rigid(
             "box",
@@ -76,15 +76,62 @@ fn a_free_body_has_six_rigid_modes_and_a_moving_state_is_refused() {
         (lin.coordinates, lin.rigid_modes, lin.modes.len()),
         (6, 6, 0)
     );
-    let moving = Scene::new(SimulationSpec::new(1.0, 0.01)).body(
-        BodySpec::rigid("box", 3.0, [0.5, 0.6, 0.9], [0.0; 3]).angular_velocity([0.0, 0.0, 2.0]),
+}
+
+/// A torque-free rigid body spinning at `w` about principal axis 3 (of inertias I1, I2,
+/// I3), set in a general orientation and drifting.
+fn spinning(i: [f64; 3], w: f64) -> mbd::linearize::Linearization {
+    let p = nalgebra::Vector4::new(0.8, -0.3, 0.4, 0.2).normalize();
+    let w_w = mbd::kinematics::rotation(&p) * nalgebra::Vector3::new(0.0, 0.0, w);
+    let scene = Scene::new(SimulationSpec::new(1.0, 0.01)).body(
+        BodySpec::rigid("rotor", 2.5, i, [0.4, -1.2, 0.7])
+            .orientation([p[0], p[1], p[2], p[3]])
+            .velocity([0.3, 0.1, -0.2])
+            .angular_velocity([w_w[0], w_w[1], w_w[2]]),
     );
-    let (model, init) = moving.build("test").unwrap();
-    let (st, y) = state_at(&model, &init, &Settings::from_spec(&moving.simulation), 0.0).unwrap();
-    let e = mbd::linearize::linearize(&model, &st, 0.0, &y)
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("only a state at rest"), "{e}");
+    let (model, init) = scene.build("test").unwrap();
+    let (st, y) = state_at(&model, &init, &Settings::from_spec(&scene.simulation), 0.3).unwrap();
+    mbd::linearize::linearize(&model, &st, 0.3, &y).unwrap()
+}
+
+#[test]
+fn a_spinning_body_nutates_at_eulers_frequency_and_is_unstable_about_its_middle_axis() {
+    // Euler's equations linearised about a steady spin w about axis 3:
+    // lambda^2 = -w^2 (I3 - I1)(I3 - I2) / (I1 I2) (e.g. Goldstein, Classical Mechanics,
+    // sec. 5.6). In body-axes coordinates a tilt of the spin axis also shows as the
+    // frequency w itself (dtheta' = dw - w x dtheta); the rest are zero pairs
+    // (translations, the spin angle and rate). Tolerance 1e-6 relative.
+    let (i1, i2, i3, w) = (0.7, 1.1, 1.6, 5.0);
+    let lin = spinning([i1, i2, i3], w);
+    let nutation = w * ((i3 - i1) * (i3 - i2) / (i1 * i2)).sqrt();
+    let mut f: Vec<f64> = lin.modes.iter().map(|m| m.frequency_hz).collect();
+    f.sort_by(f64::total_cmp);
+    let mut want = [nutation, w].map(|x| x / (2.0 * std::f64::consts::PI));
+    want.sort_by(f64::total_cmp);
+    assert_eq!(
+        (lin.coordinates, lin.rigid_modes, f.len()),
+        (6, 4, 2),
+        "{f:?}"
+    );
+    for (f, want) in f.iter().zip(want) {
+        assert!((f / want - 1.0).abs() < 1e-6, "{f} vs {want}");
+    }
+    assert!(lin.modes.iter().all(|m| m.damping_ratio.abs() < 1e-7));
+    // About the middle axis (I1 < I3 < I2): a real pair, rate
+    // w sqrt((I3 - I1)(I2 - I3) / (I1 I2)); damping ratio -1 for the growing one.
+    let lin = spinning([i1, 1.9, i3], w);
+    let rate = w * ((i3 - i1) * (1.9 - i3) / (i1 * 1.9)).sqrt();
+    let growing = lin
+        .modes
+        .iter()
+        .find(|m| m.re > 0.0)
+        .expect("an unstable mode");
+    assert!(
+        (growing.re / rate - 1.0).abs() < 1e-6,
+        "{} vs {rate}",
+        growing.re
+    );
+    assert!((growing.damping_ratio + 1.0).abs() < 1e-9);
 }
 
 #[test]

@@ -68,8 +68,12 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<ModalBody> {
     if fnv1a64(&[payload]) != stored {
         return Err(err("corrupted: checksum mismatch".into()));
     }
-    let (body, used) =
-        decode_payload(payload).map_err(|e| err(format!("undecodable payload: {e}")))?;
+    let decoded = if version < 3 {
+        decode_payload::<crate::ModalBodyV2>(payload).map(|(b, used)| (b.into(), used))
+    } else {
+        decode_payload::<ModalBody>(payload)
+    };
+    let (body, used) = decoded.map_err(|e| err(format!("undecodable payload: {e}")))?;
     if used != len {
         return Err(err(format!("payload has {} undecoded bytes", len - used)));
     }
@@ -86,9 +90,9 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<ModalBody> {
 /// serde decoder of `ModalBody`: six instantiations instead of the eleven of a tier per
 /// power of four keep this crate's code 11% smaller. The limit does not change the
 /// encoding.
-fn decode_payload(
+fn decode_payload<T: serde::de::DeserializeOwned>(
     payload: &[u8],
-) -> std::result::Result<(ModalBody, usize), bincode::error::DecodeError> {
+) -> std::result::Result<(T, usize), bincode::error::DecodeError> {
     let need = payload.len().saturating_mul(16);
     macro_rules! limited {
         ($($bits:literal),*) => {

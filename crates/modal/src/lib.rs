@@ -71,12 +71,54 @@ impl Invariants {
     }
 }
 
-/// Current format version. Version 2 gave `stress_modes` its layout ([`StressModes`]);
-/// version 1 files, whose `stress_modes` was always `None` (and encodes the same), stay
-/// readable ([`READABLE_VERSIONS`]).
-pub const FORMAT_VERSION: u32 = 2;
+/// Current format version. Version 3 added `geometric_stiffness`
+/// ([`GeometricStiffness`]); version 2 gave `stress_modes` its layout ([`StressModes`]).
+/// Files of versions 1 and 2 (whose `stress_modes` of version 1 was always `None` and
+/// encodes the same) stay readable ([`READABLE_VERSIONS`]) and read with
+/// `geometric_stiffness = None`.
+pub const FORMAT_VERSION: u32 = 3;
 /// The versions this build reads.
-pub const READABLE_VERSIONS: [u32; 2] = [1, 2];
+pub const READABLE_VERSIONS: [u32; 3] = [1, 2, 3];
+
+/// The reference load states of the floating frame whose membrane stress stiffens the
+/// body, in the order of [`GeometricStiffness::matrices`]: with `a_O` the acceleration of
+/// the body origin, `g` gravity, `alpha` and `w` the frame's angular acceleration and
+/// velocity (all in body axes), a material point at `s` accelerates by
+/// `a_O + alpha x s + w x (w x s)`, and the amplitudes of the states are
+/// `[a_O - g; alpha; wx^2, wy^2, wz^2, wx wy, wy wz, wz wx]`. State j is the body under
+/// the inertia load `-M a_j` of its acceleration field at unit amplitude
+/// (`w x (w x s) = sum_ij w_i w_j (e_i s_j - delta_ij s)`: the square `wi^2` has the field
+/// `e_i s_i - s`, the product `wi wj` the field `e_i s_j + e_j s_i`).
+pub const INERTIA_LOAD_STATES: [&str; 12] = [
+    "ax", "ay", "az", "alpha_x", "alpha_y", "alpha_z", "wx_wx", "wy_wy", "wz_wz", "wx_wy", "wy_wz",
+    "wz_wx",
+];
+
+/// The modal geometric stiffness of a body's reference load states (Wallrapp's SID
+/// first-order terms; Shabana, *Dynamics of Multibody Systems*, 3rd ed., sec. 6.10):
+/// `K_G,j = Phi^T K_G(sigma_j) Phi` with `sigma_j` the membrane stress of load state j
+/// (the body held at its interfaces, as its constraint modes are) and `K_G(sigma)` the
+/// shell's geometric stiffness. A run with `geometric_stiffening` adds
+/// `-sum_j c_j K_G,j eta` to the modal forces, `c_j` the state's current amplitude.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GeometricStiffness {
+    /// The load states, by name ([`INERTIA_LOAD_STATES`]).
+    pub states: Vec<String>,
+    /// How the body was held for the static solves (`"interfaces held"`).
+    pub support: String,
+    /// Number of modes p.
+    pub modes: usize,
+    /// `matrices[(j * p + a) * p + b]`: state j's entry (a, b), symmetric.
+    pub matrices: Vec<f64>,
+}
+
+impl GeometricStiffness {
+    /// State j's p x p matrix, row-major.
+    pub fn matrix(&self, j: usize) -> &[f64] {
+        let p2 = self.modes * self.modes;
+        &self.matrices[j * p2..(j + 1) * p2]
+    }
+}
 
 /// The stress modes of a body: per mode and stored element, the stresses of the mode
 /// shape at the element's centroid (`fem::stress`): for each of its surfaces (layer
@@ -172,6 +214,45 @@ pub struct ModalBody {
     pub rigid_removed: usize,
     /// The stress modes, when the body file asked for them (`[stress]`).
     pub stress_modes: Option<StressModes>,
+    /// The modal geometric stiffness of the reference load states (format version 3;
+    /// `None` in older files and when the body file's `[geometric_stiffness]` is off).
+    pub geometric_stiffness: Option<GeometricStiffness>,
+}
+
+/// The payload of format versions 1 and 2: [`ModalBody`] without `geometric_stiffness`
+/// (bincode is positional, so an older file decodes only into its own layout).
+#[derive(Deserialize)]
+pub(crate) struct ModalBodyV2 {
+    units: String,
+    source: String,
+    input_hash: u64,
+    producer: String,
+    modes: Vec<ModeRecord>,
+    invariants: Invariants,
+    interfaces: Vec<InterfaceRecord>,
+    mesh: MeshRecord,
+    dropped: Vec<String>,
+    rigid_removed: usize,
+    stress_modes: Option<StressModes>,
+}
+
+impl From<ModalBodyV2> for ModalBody {
+    fn from(v: ModalBodyV2) -> Self {
+        Self {
+            units: v.units,
+            source: v.source,
+            input_hash: v.input_hash,
+            producer: v.producer,
+            modes: v.modes,
+            invariants: v.invariants,
+            interfaces: v.interfaces,
+            mesh: v.mesh,
+            dropped: v.dropped,
+            rigid_removed: v.rigid_removed,
+            stress_modes: v.stress_modes,
+            geometric_stiffness: None,
+        }
+    }
 }
 
 impl ModalBody {

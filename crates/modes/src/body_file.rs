@@ -26,6 +26,18 @@ struct RawBody {
     #[serde(default)]
     damping: DampingSpec,
     stress: Option<StressSpec>,
+    #[serde(default)]
+    geometric_stiffness: GeometricStiffnessSpec,
+}
+
+/// `[geometric_stiffness]`: store the modal geometric stiffness of the inertia load
+/// states (`crate::geometric`), which a scene's `[effects] geometric_stiffening` needs.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GeometricStiffnessSpec {
+    /// Off by default: the static solves and projections cost time at every reduction.
+    #[serde(default)]
+    pub enabled: bool,
 }
 
 /// `[stress]`: store the stress modes of these elements in the `.modal` file.
@@ -230,6 +242,8 @@ pub struct BodySpec {
     pub damping: DampingSpec,
     /// `[stress]`: the elements whose stress modes the file stores (none without it).
     pub stress: Option<StressSpec>,
+    /// `[geometric_stiffness]`.
+    pub geometric_stiffness: GeometricStiffnessSpec,
     /// The body file's path (for messages and the content hash).
     pub source: PathBuf,
 }
@@ -307,6 +321,7 @@ impl BodySpec {
             orthonormalize: raw.orthonormalize,
             damping: raw.damping,
             stress: raw.stress,
+            geometric_stiffness: raw.geometric_stiffness,
             source: path.to_path_buf(),
         })
     }

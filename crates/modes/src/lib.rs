@@ -51,6 +51,7 @@
 
 pub mod body_file;
 mod error;
+pub mod geometric;
 pub mod invariants;
 pub mod modal_file;
 pub mod orthonormalize;

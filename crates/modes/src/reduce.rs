@@ -91,6 +91,19 @@ pub fn reduce_model(model: &fem::Model, spec: &BodySpec) -> Result<Reduction> {
             &ctx,
         )?);
     }
+    if spec.geometric_stiffness.enabled {
+        let factor = factor
+            .as_ref()
+            .expect("K_II is factored for the load states");
+        let phi = stage.space.to_model(&reduced.vectors);
+        body.geometric_stiffness = Some(crate::geometric::inertia_load_states(
+            model,
+            &stage.sys,
+            &stage.space,
+            factor,
+            &phi,
+        ));
+    }
     timing.invariants = t.elapsed().as_secs_f64();
     timing.total = t_total.elapsed().as_secs_f64();
     Ok(Reduction {
@@ -155,8 +168,18 @@ fn interior_factor<'s>(
     symbolic: &'s SymbolicFactor,
     ctx: &str,
 ) -> Result<Option<fem::eigen::LltFactor<'s>>> {
-    if !fixed_at_zero(spec) && !spec.craig_bampton && spec.cases.is_empty() {
+    if !fixed_at_zero(spec)
+        && !spec.craig_bampton
+        && spec.cases.is_empty()
+        && !spec.geometric_stiffness.enabled
+    {
         return Ok(None);
+    }
+    if spec.geometric_stiffness.enabled && stage.space.b.is_empty() {
+        return Err(ModesError::input(
+            format!("{ctx}: geometric_stiffness.enabled"),
+            "the load states' stresses are those of the body held at its interfaces, and this body has no interface DOF to hold: give it an [[interface]] (where its joint attaches), or set enabled = false",
+        ));
     }
     let factor = symbolic.llt(stage.k_ii.as_ref(), Par::Seq).map_err(|e| {
         ModesError::Numeric(format!(
@@ -438,6 +461,7 @@ fn modal_body(model: &fem::Model, spec: &BodySpec, stage: &Assembled, r: &Reduce
         dropped: r.dropped.clone(),
         rigid_removed: r.rigid_removed,
         stress_modes: None,
+        geometric_stiffness: None,
     }
 }
 

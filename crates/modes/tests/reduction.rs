@@ -367,13 +367,31 @@ fn modal_file_round_trip_and_damaged_files() {
     let mut version = bytes.clone();
     version[8] = 9;
     assert!(try_bytes(&version).contains("format version 9"));
-    // A version-1 file (before stress modes had a layout; its section was always
-    // absent, encoded as now) still reads, to the same body.
-    assert_eq!(r.body.stress_modes, None);
-    version[8] = 1;
-    let v1 = dir.join("v1.modal");
-    std::fs::write(&v1, &version).unwrap();
-    assert_eq!(codec::read(&v1).unwrap(), r.body);
+    // Files of versions 1 and 2 (before stress modes had a layout, before the geometric
+    // stiffness) still read, to the same body: the layout of version 2 is version 3's
+    // without its last field (an absent option, one byte), version 1's stress-mode
+    // section was always absent and encodes as version 2's.
+    assert_eq!(
+        (&r.body.stress_modes, &r.body.geometric_stiffness),
+        (&None, &None)
+    );
+    let payload = &bytes[20..bytes.len() - 8];
+    assert_eq!(
+        payload.last(),
+        Some(&0),
+        "an absent option is one zero byte"
+    );
+    let old = &payload[..payload.len() - 1];
+    for v in [1u32, 2] {
+        let mut file = codec::MAGIC.to_vec();
+        file.extend(v.to_le_bytes());
+        file.extend((old.len() as u64).to_le_bytes());
+        file.extend(old);
+        file.extend(modes::modal_file::fnv1a64(&[old]).to_le_bytes());
+        let p = dir.join(format!("v{v}.modal"));
+        std::fs::write(&p, &file).unwrap();
+        assert_eq!(codec::read(&p).unwrap(), r.body);
+    }
     assert!(try_bytes(b"hello world, not a modal file").contains("magic"));
     let _ = Mat::<f64>::zeros(1, 1);
 }

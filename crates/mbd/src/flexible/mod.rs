@@ -7,6 +7,7 @@
 //! - [`inertia`]: the mass matrix `M(eta)`, the quadratic-velocity forces, gravity,
 //!   kinetic energy and momentum from those invariants.
 
+pub mod geometric;
 pub mod inertia;
 pub mod stress;
 
@@ -147,6 +148,9 @@ pub struct FlexibleBody {
     pub stress: Option<Arc<stress::StressTable>>,
     /// The active modes' 0-based indices in the file.
     pub file_modes: Vec<usize>,
+    /// The modal geometric stiffness of the load states, when the scene's
+    /// `[effects] geometric_stiffening` is on (none otherwise: nothing is computed).
+    pub geometric: Option<Arc<geometric::GeometricStiffening>>,
 }
 
 /// How a scene selects and damps a body's modes.
@@ -158,6 +162,8 @@ pub struct ModeSelection {
     pub damping_ratio: Option<Vec<f64>>,
     /// Keep the inertia terms quadratic in eta ([`SecondOrder`]).
     pub second_order: bool,
+    /// Add the geometric stiffening of the file's load states ([`geometric`]).
+    pub geometric_stiffening: bool,
 }
 
 impl FlexibleBody {
@@ -219,6 +225,11 @@ impl FlexibleBody {
             .collect();
         let interfaces = file.interfaces.iter().map(|i| interface(i, &idx)).collect();
         let mesh = visual_mesh(file, &idx);
+        let geometric = match (&file.geometric_stiffness, sel.geometric_stiffening) {
+            (_, false) => None,
+            (Some(g), true) => Some(Arc::new(geometric::GeometricStiffening::new(g, &idx))),
+            (None, true) => return Err(bad("effects.geometric_stiffening: the modal file has no geometric stiffness (give its body file [geometric_stiffness] enabled = true and reduce it again)".into())),
+        };
         Ok(Self {
             body,
             name: name.to_string(),
@@ -240,6 +251,7 @@ impl FlexibleBody {
             mesh: Arc::new(mesh),
             stress: None,
             file_modes: idx,
+            geometric,
         })
     }
 

@@ -121,6 +121,7 @@ impl Builder<'_> {
                 RatioSpec::List(l) => l.clone(),
             }),
             second_order: self.second_order,
+            geometric_stiffening: self.geometric_stiffening,
         };
         let mut fb = FlexibleBody::from_modal(
             &b.name,

@@ -141,6 +141,12 @@ impl EffectsSpec {
         self.second_order_coupling = Some(on);
         self
     }
+    /// Sets `geometric_stiffening` (`true`: flexible bodies are stiffened by the membrane
+    /// stress of their inertia loads; their modal files must carry it).
+    pub fn geometric_stiffening(mut self, on: bool) -> Self {
+        self.geometric_stiffening = Some(on);
+        self
+    }
 }
 
 impl BodySpec {
@@ -250,6 +256,7 @@ impl JointSpec {
             axis: default_axis(),
             axis2: None,
             driver: None,
+            spin_up: None,
         }
     }
     /// Sets the joint point (world, t = 0).
@@ -287,6 +294,11 @@ impl JointSpec {
     /// displacement (translational).
     pub fn driver(mut self, a: [f64; 3]) -> Self {
         self.driver = Some(a);
+        self
+    }
+    /// Adds the smooth spin-up `[rate, ramp_time]` of `model::spin_up` to the driver.
+    pub fn spin_up(mut self, rate: f64, ramp_time: f64) -> Self {
+        self.spin_up = Some([rate, ramp_time]);
         self
     }
 }

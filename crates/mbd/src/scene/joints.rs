@@ -130,7 +130,7 @@ impl Builder<'_> {
             }
         }
         let p = joint_point(&ctx, js, &placed)?;
-        let driver = driver(&ctx, kind, js.driver)?;
+        let driver = driver(&ctx, kind, js.driver, js.spin_up)?;
         let j = Joint {
             name: js.name.clone(),
             kind,
@@ -226,11 +226,18 @@ fn joint_point(
     Ok(p)
 }
 
-/// `driver = [a0, a1, a2]`: degrees for a revolute, lengths for a translational joint.
-fn driver(ctx: &str, kind: JointKind, d: Option<[f64; 3]>) -> Result<Option<Driver>> {
-    let Some(d) = d else {
+/// `driver = [a0, a1, a2]` and `spin_up = [rate, ramp_time]`: degrees for a revolute,
+/// lengths for a translational joint.
+fn driver(
+    ctx: &str,
+    kind: JointKind,
+    d: Option<[f64; 3]>,
+    spin: Option<[f64; 2]>,
+) -> Result<Option<Driver>> {
+    if d.is_none() && spin.is_none() {
         return Ok(None);
-    };
+    }
+    let d = d.unwrap_or([0.0; 3]);
     let scale = match kind {
         JointKind::Revolute => std::f64::consts::PI / 180.0,
         JointKind::Translational => 1.0,
@@ -242,8 +249,21 @@ fn driver(ctx: &str, kind: JointKind, d: Option<[f64; 3]>) -> Result<Option<Driv
         }
     };
     finite(ctx, "driver", &d)?;
+    if let Some(sp) = spin {
+        finite(ctx, "spin_up", &sp)?;
+        if !(sp[1] > 0.0) {
+            return Err(bad(
+                ctx,
+                format!(
+                    "spin_up = [rate, ramp_time]: the ramp time must be > 0, got {}",
+                    sp[1]
+                ),
+            ));
+        }
+    }
     Ok(Some(Driver {
         coefficients: d.map(|x| x * scale),
+        spin_up: spin.map(|[r, t]| [r * scale, t]),
     }))
 }
 

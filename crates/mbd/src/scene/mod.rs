@@ -167,6 +167,8 @@ struct Builder<'s> {
     /// `effects.flexibility`, `effects.second_order_coupling` (default true).
     flexibility: bool,
     second_order: bool,
+    /// `effects.geometric_stiffening` (default false).
+    geometric_stiffening: bool,
     bodies: Vec<RigidBody>,
     infos: Vec<BodyInfo>,
     flexible: Vec<FlexibleBody>,
@@ -186,6 +188,7 @@ impl<'s> Builder<'s> {
             file,
             flexibility: scene.effects.flexibility.unwrap_or(true),
             second_order: scene.effects.second_order_coupling.unwrap_or(true),
+            geometric_stiffening: scene.effects.geometric_stiffening.unwrap_or(false),
             bodies: Vec::new(),
             infos: Vec::new(),
             flexible: Vec::new(),

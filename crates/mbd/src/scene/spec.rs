@@ -95,6 +95,9 @@ pub struct EffectsSpec {
     pub flexibility: Option<bool>,
     /// false: the inertia terms quadratic in the deformation are left out.
     pub second_order_coupling: Option<bool>,
+    /// true: flexible bodies are stiffened by the membrane stress of their inertia loads
+    /// (the modal files must carry it: `[geometric_stiffness]` in the body file).
+    pub geometric_stiffening: Option<bool>,
 }
 
 /// `modes = "all"` or a list of 1-based mode numbers.
@@ -158,6 +161,9 @@ pub struct JointSpec {
     pub axis2: Option<[f64; 3]>,
     /// Prescribed motion `[a0, a1, a2]`: angle (deg) or displacement `a0 + a1 t + a2 t^2`.
     pub driver: Option<[f64; 3]>,
+    /// A smooth spin-up `[rate, ramp_time]` (deg/s or length/s, s) added to the driver
+    /// (Kane, Ryan and Banerjee's law, `model::spin_up`).
+    pub spin_up: Option<[f64; 2]>,
 }
 
 pub(super) fn default_axis() -> [f64; 3] {

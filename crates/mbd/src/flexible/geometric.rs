@@ -1,0 +1,105 @@
+//! Geometric stiffening (`[effects] geometric_stiffening`): the membrane stress that the
+//! frame's motion puts in a flexible body stiffens its modes. The `.modal` file holds the
+//! modal geometric stiffness `K_G,j` of twelve reference load states
+//! (`modal::INERTIA_LOAD_STATES`, computed by `modes::geometric`); at amplitudes
+//!
+//! ```text
+//! c = [a_O - g; alpha; wx^2, wy^2, wz^2, wx wy, wy wz, wz wx]      (body axes)
+//! Q_eta -= (sum_j c_j K_G,j) eta
+//! ```
+//!
+//! with `a_O = A^T r_ddot` the body origin's acceleration, `alpha = w_dot` and `w` the
+//! frame's (Wallrapp's SID first-order terms; Shabana, *Dynamics of Multibody Systems*,
+//! 3rd ed., sec. 6.10). This is the term whose absence makes the linear floating frame
+//! wrong for spinning bodies: the centrifugal softening of the quadratic-velocity forces
+//! without the centrifugal tension that compensates it (Kane, Ryan and Banerjee, *J.
+//! Guidance* 10, 1987). The velocity states are known from the state; the acceleration
+//! states need the accelerations being solved for, so an evaluation solves once with
+//! `a_O = alpha = 0` and, if the body has acceleration states, adds their term from that
+//! solve's accelerations and solves again (`dae::derivative`): the one-pass error is the
+//! stiffening of the acceleration change, second order in the prestress.
+
+use nalgebra::Vector3;
+
+/// The modal geometric stiffness of one body on its active modes.
+#[derive(Clone, Debug)]
+pub struct GeometricStiffening {
+    /// Active modes n.
+    pub n: usize,
+    /// `k[(j * n + a) * n + b]`: load state j's entry (a, b), the active modes' block.
+    pub k: Vec<f64>,
+    /// Whether the acceleration states (0-5) are non-zero (else the second solve is
+    /// skipped).
+    pub acceleration_states: bool,
+}
+
+/// Number of load states.
+pub const STATES: usize = 12;
+
+impl GeometricStiffening {
+    /// The block of the active modes `idx` (0-based file indices) of the file's matrices.
+    pub fn new(file: &modal::GeometricStiffness, idx: &[usize]) -> Self {
+        let (p, n) = (file.modes, idx.len());
+        let mut k = vec![0.0; STATES * n * n];
+        for j in 0..STATES {
+            let m = file.matrix(j);
+            for (a, &fa) in idx.iter().enumerate() {
+                for (b, &fb) in idx.iter().enumerate() {
+                    k[(j * n + a) * n + b] = m[fa * p + fb];
+                }
+            }
+        }
+        let acceleration_states = k[..6 * n * n].iter().any(|v| *v != 0.0);
+        Self {
+            n,
+            k,
+            acceleration_states,
+        }
+    }
+
+    /// `q_eta -= sum_j c_j K_G,j eta` over the states `states` (allocation-free).
+    pub fn add_forces(
+        &self,
+        c: &[f64; STATES],
+        states: std::ops::Range<usize>,
+        eta: &[f64],
+        q_eta: &mut [f64],
+    ) {
+        let n = self.n;
+        for j in states {
+            if c[j] == 0.0 {
+                continue;
+            }
+            let kj = &self.k[j * n * n..(j + 1) * n * n];
+            for (a, q) in q_eta.iter_mut().enumerate() {
+                let row = &kj[a * n..(a + 1) * n];
+                *q -= c[j] * row.iter().zip(eta).map(|(k, e)| k * e).sum::<f64>();
+            }
+        }
+    }
+}
+
+/// The amplitudes of the load states: `a_O - g` and `alpha` (body axes), then the
+/// products of `w`.
+pub fn amplitudes(
+    a_o: &Vector3<f64>,
+    g_b: &Vector3<f64>,
+    alpha: &Vector3<f64>,
+    w: &Vector3<f64>,
+) -> [f64; STATES] {
+    let d = a_o - g_b;
+    [
+        d.x,
+        d.y,
+        d.z,
+        alpha.x,
+        alpha.y,
+        alpha.z,
+        w.x * w.x,
+        w.y * w.y,
+        w.z * w.z,
+        w.x * w.y,
+        w.y * w.z,
+        w.z * w.x,
+    ]
+}
