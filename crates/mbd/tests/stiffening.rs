@@ -157,4 +157,3 @@ fn in_the_plane_of_rotation_the_unstiffened_beam_softens_and_diverges() {
         );
     }
 }
-

@@ -143,6 +143,11 @@ pub struct FlexibleBody {
     pub damping: Vec<f64>,
     pub interfaces: Vec<Interface>,
     pub mesh: Arc<VisualMesh>,
+    /// Per active mode, its largest nodal translation `max_i |Phi_t,i|`: with `size`, a
+    /// cheap bound `sum_a |eta_a| reach_a` on the deflection, checked every step.
+    pub reach: Vec<f64>,
+    /// The largest distance of a mesh node from the B origin.
+    pub size: f64,
     /// The stress modes on the active modes, when the scene's `[outputs] stress` names
     /// the body (none otherwise: nothing is computed).
     pub stress: Option<Arc<stress::StressTable>>,
@@ -225,6 +230,7 @@ impl FlexibleBody {
             .collect();
         let interfaces = file.interfaces.iter().map(|i| interface(i, &idx)).collect();
         let mesh = visual_mesh(file, &idx);
+        let (reach, size) = reach_and_size(&mesh, n);
         let geometric = match (&file.geometric_stiffness, sel.geometric_stiffening) {
             (_, false) => None,
             (Some(g), true) => Some(Arc::new(geometric::GeometricStiffening::new(g, &idx))),
@@ -249,6 +255,8 @@ impl FlexibleBody {
             damping,
             interfaces,
             mesh: Arc::new(mesh),
+            reach,
+            size,
             stress: None,
             file_modes: idx,
             geometric,
@@ -258,6 +266,30 @@ impl FlexibleBody {
     /// Number of active modes.
     pub fn modes(&self) -> usize {
         self.lt.len()
+    }
+
+    /// Why the deformation `eta` is beyond any modal model's range, if it is: its largest
+    /// nodal displacement larger than the body itself (a diverging motion; the linear
+    /// modal kinematics mean nothing there). O(n) unless the bound
+    /// `sum_a |eta_a| reach_a` is that large.
+    pub fn beyond_modal_range(&self, eta: &[f64]) -> Option<String> {
+        let bound: f64 = eta.iter().zip(&self.reach).map(|(e, r)| e.abs() * r).sum();
+        if !(bound > self.size) {
+            return None;
+        }
+        let (u, size) = self.deflection(eta);
+        if !(u > size) && u.is_finite() {
+            return None;
+        }
+        let hint = if self.geometric.is_none() {
+            "; a spinning or accelerated body that diverges like this lacks the membrane stiffening of its inertia loads: set [effects] geometric_stiffening = true (docs/stiffening.md)"
+        } else {
+            ""
+        };
+        Some(format!(
+            "flexible body \"{}\" deforms by {u:.3e}, more than its size {size:.3e}: the motion has left the range of small deformations that a modal model describes{hint}",
+            self.name
+        ))
     }
 
     /// The largest nodal displacement `max_i |Phi_t,i eta|` of the mesh at `eta`, and the
@@ -273,12 +305,7 @@ impl FlexibleBody {
             }
             largest = largest.max(u.norm());
         }
-        let size = self
-            .mesh
-            .nodes
-            .iter()
-            .fold(0.0f64, |m, x| m.max(Vector3::from(*x).norm()));
-        (largest, size)
+        (largest, self.size)
     }
 
     /// Whether the first-order inertia (second-order coupling off) is near its limit at
@@ -386,6 +413,27 @@ fn interface(i: &modal::InterfaceRecord, idx: &[usize]) -> Interface {
 }
 
 /// The file's mesh with the shapes of the active modes `idx`.
+/// Per mode its largest nodal translation, and the body's size (the largest distance of
+/// a node from the B origin).
+fn reach_and_size(mesh: &VisualMesh, modes: usize) -> (Vec<f64>, f64) {
+    let nn = mesh.nodes.len();
+    let reach = (0..modes)
+        .map(|a| {
+            (0..nn)
+                .map(|i| {
+                    let r = &mesh.shapes[(a * nn + i) * 6..(a * nn + i) * 6 + 3];
+                    Vector3::new(r[0], r[1], r[2]).norm()
+                })
+                .fold(0.0f64, f64::max)
+        })
+        .collect();
+    let size = mesh
+        .nodes
+        .iter()
+        .fold(0.0f64, |m, x| m.max(Vector3::from(*x).norm()));
+    (reach, size)
+}
+
 fn visual_mesh(file: &ModalBody, idx: &[usize]) -> VisualMesh {
     let nn = file.mesh.nodes.len();
     let mut shapes = Vec::with_capacity(idx.len() * nn * 6);

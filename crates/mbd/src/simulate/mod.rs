@@ -548,6 +548,13 @@ impl<'m> Driver<'m> {
             return Err(self.explain(e, t_prev));
         }
         let t1 = self.integ.dense().t1();
+        for fb in &model.flexible {
+            if let Some(why) = fb.beyond_modal_range(self.ws.layout.modal(&self.y, fb).0) {
+                return Err(MbdError::Integration(format!(
+                    "the integration stopped at t = {t1}: {why}"
+                )));
+            }
+        }
         let event = events::locate_crossings(
             model,
             &self.state,
