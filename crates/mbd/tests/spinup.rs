@@ -141,8 +141,7 @@ fn without_stiffening_the_spun_up_beam_diverges() {
         "{peak} m at {at}"
     );
     let e = spin_up(&dir, &file, 30.0, false, f64::INFINITY)
-        .err()
-        .expect("the run stops")
+        .expect_err("the run stops")
         .to_string();
     assert!(
         e.contains("deforms by") && e.contains("geometric_stiffening = true"),
