@@ -20,8 +20,9 @@ pub struct LinearizeArgs {
     /// Print the result as one JSON object on stdout and nothing else.
     #[arg(long)]
     pub json: bool,
-    /// Write `A.mtx` (Matrix Market, the state matrix of `[z; z_dot]`), `N.mtx` (the
-    /// independent coordinates' basis) and `modes.json` into this folder.
+    /// Write `A.mtx` (Matrix Market, the state matrix of `[z; z_dot]`), `B.mtx`, `C.mtx`,
+    /// `D.mtx` (the named inputs and outputs), `N.mtx` (the independent coordinates'
+    /// basis) and `modes.json` into this folder.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
 }
@@ -36,6 +37,8 @@ pub fn to_json(lin: &Linearization) -> serde_json::Value {
         "residual_acceleration": lin.residual_acceleration,
         "unsteadiness": lin.unsteadiness,
         "constraint_rate": lin.constraint_rate,
+        "inputs": lin.inputs,
+        "outputs": lin.outputs,
         "modes": lin.modes,
     })
 }
@@ -82,6 +85,28 @@ pub fn run(a: LinearizeArgs) -> AnyResult<()> {
                 &format!("flexmb linearize {src}: generalised velocities = N z_dot"),
             ),
         )?;
+        for (file, m, what) in [
+            (
+                "B.mtx",
+                &lin.b,
+                "[z; z_dot]' = A [z; z_dot] + B u, u = the inputs of modes.json",
+            ),
+            (
+                "C.mtx",
+                &lin.c,
+                "y = C [z; z_dot] + D u, y = the outputs of modes.json",
+            ),
+            (
+                "D.mtx",
+                &lin.d,
+                "y = C [z; z_dot] + D u (zero: the outputs are positions and velocities)",
+            ),
+        ] {
+            write_text(
+                &dir.join(file),
+                &mtx(m, &format!("flexmb linearize {src} --at {}: {what}", a.at)),
+            )?;
+        }
         write_text(&dir.join("modes.json"), &serde_json::to_string_pretty(&v)?)?;
     }
     if a.json {

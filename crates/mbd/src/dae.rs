@@ -71,6 +71,12 @@ pub fn derivative(
         }
     }
     power_dissipated += force::latch_springs(model, st, y, ws);
+    if !ws.applied.is_empty() {
+        ws.tau
+            .iter_mut()
+            .zip(&ws.applied)
+            .for_each(|(t, f)| *t += f);
+    }
     add_rigid_gyroscopic(model, y, ws);
     if !model.flexible.is_empty() {
         let t0 = ws.timing.then(std::time::Instant::now);

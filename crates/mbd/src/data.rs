@@ -159,6 +159,9 @@ pub struct Workspace {
     pub flex_time: usize,
     /// Why the last failed evaluation failed.
     pub failure: Option<String>,
+    /// Generalised forces added to every evaluation's applied forces (the input columns
+    /// of `linearize::state_space`); empty, and never read, otherwise.
+    pub applied: Vec<f64>,
 }
 
 impl Workspace {
@@ -229,6 +232,7 @@ impl Workspace {
             flex: model.flexible.iter().map(FlexWork::new).collect(),
             flex_time: model.forces.len() + 1,
             failure: None,
+            applied: Vec::new(),
         }
     }
 }

@@ -30,7 +30,10 @@ pub fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
 
 /// Euler parameters of a rotation matrix (Shepperd's method via nalgebra), e0 >= 0.
 pub fn from_rotation(r: &Matrix3<f64>) -> Vector4<f64> {
-    let q = UnitQuaternion::from_matrix(r);
+    // Shepperd's closed form for a rotation matrix: exact to roundoff. (`from_matrix`
+    // is an iterative projection that stops at about 1e-10, which a central difference
+    // of 1e-6 turns into errors of 1e-4.)
+    let q = UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(*r));
     let mut p = Vector4::new(q.w, q.i, q.j, q.k);
     if p[0] < 0.0 {
         p = -p;

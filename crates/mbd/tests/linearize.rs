@@ -58,6 +58,39 @@ fn a_double_pendulum_has_the_closed_form_frequencies() {
         assert!(mode.damping_ratio.abs() < 1e-8, "{}", mode.damping_ratio);
     }
     assert!(lin.residual_acceleration < 1e-9);
+    // The state-space model: the static compliance G(0) = -C A^-1 B from the joint
+    // torques to the joint angles is the inverse of the gravity stiffness in the joint
+    // angles, V = 1/2 (m1 + m2) g l1 th_p^2 + 1/2 m2 g l2 (th_p + th_e)^2:
+    // dth_p/dtau_p = 1 / ((m1 + m2) g l1) = -dth_e/dtau_p,
+    // dth_e/dtau_e = 1 / (m2 g l2) + 1 / ((m1 + m2) g l1). Tolerance 1e-6 relative.
+    let g0 = static_gain(&lin);
+    let gain = |out: &str, inp: &str| {
+        let i = lin.outputs.iter().position(|n| n == out).unwrap();
+        let j = lin.inputs.iter().position(|n| n == inp).unwrap();
+        g0[(i, j)]
+    };
+    let c1 = 1.0 / ((m1 + m2) * g * l1);
+    let c2 = 1.0 / (m2 * g * l2);
+    for (out, inp, want) in [
+        ("pivot.angle", "pivot.torque", c1),
+        ("elbow.angle", "pivot.torque", -c1),
+        ("pivot.angle", "elbow.torque", -c1),
+        ("elbow.angle", "elbow.torque", c1 + c2),
+    ] {
+        let got = gain(out, inp);
+        assert!(
+            (got / want - 1.0).abs() < 1e-6,
+            "{out}/{inp}: {got} vs {want}"
+        );
+    }
+    assert!(lin.d.norm_l2() == 0.0);
+}
+
+/// `-C A^-1 B`: the outputs' static response to constant inputs.
+fn static_gain(lin: &mbd::linearize::Linearization) -> faer::Mat<f64> {
+    use faer::linalg::solvers::Solve;
+    let x = lin.a.full_piv_lu().solve(&lin.b);
+    -(&lin.c * &x)
 }
 
 #[test]
@@ -76,6 +109,37 @@ fn a_free_body_has_six_rigid_modes() {
         (lin.coordinates, lin.rigid_modes, lin.modes.len()),
         (6, 6, 0)
     );
+    // Newton and Euler: the first Markov parameters C A B of a free body are the inverse
+    // mass from a world force to the position of its centre, and the inverse world
+    // inertia `R J^-1 R^T` from a world torque to its attitude; C B = 0 (no force moves
+    // a body at once). Tolerance 1e-7.
+    let cab = &lin.c * &lin.a * &lin.b;
+    let cb = &lin.c * &lin.b;
+    let at = |m: &faer::Mat<f64>, out: &str, inp: &str| {
+        let i = lin.outputs.iter().position(|n| n == out).unwrap();
+        let j = lin.inputs.iter().position(|n| n == inp).unwrap();
+        m[(i, j)]
+    };
+    let p = nalgebra::Vector4::new(0.9, 0.1, -0.3, 0.2).normalize();
+    let r = mbd::kinematics::rotation(&p);
+    // The inertia matrix of [Ixx, Iyy, Izz, Ixy, Iyz, Izx] (docs/scene-file.md).
+    let j_b = nalgebra::Matrix3::new(0.5, 0.01, 0.03, 0.01, 0.6, -0.02, 0.03, -0.02, 0.9);
+    let j_inv_w = r * j_b.try_inverse().unwrap() * r.transpose();
+    let axes = ["x", "y", "z"];
+    for (i, a) in axes.iter().enumerate() {
+        for (k, b) in axes.iter().enumerate() {
+            let force = at(&cab, &format!("box.{a}"), &format!("box.f{b}"));
+            let want = if i == k { 1.0 / 3.0 } else { 0.0 };
+            assert!((force - want).abs() < 1e-7, "x{a}/f{b}: {force}");
+            let torque = at(&cab, &format!("box.r{a}"), &format!("box.m{b}"));
+            assert!(
+                (torque - j_inv_w[(i, k)]).abs() < 1e-7,
+                "r{a}/m{b}: {torque} vs {}",
+                j_inv_w[(i, k)]
+            );
+            assert!(at(&cb, &format!("box.{a}"), &format!("box.f{b}")).abs() < 1e-9);
+        }
+    }
 }
 
 /// A torque-free rigid body spinning at `w` about principal axis 3 (of inertias I1, I2,

@@ -205,17 +205,17 @@ fn run_case(
 }
 
 /// The linearised system about the scene's state at time `at` (at rest):
-/// `(result_json, A, N)` as `flexmb linearize --json` and its `A.mtx`, `N.mtx`.
+/// `(result_json, A, N, B, C, D)` as `flexmb linearize --json` and its `.mtx` files.
 #[pyfunction]
 #[pyo3(signature = (scene, at = 0.0))]
-#[allow(clippy::type_complexity)] // the JSON and the two matrices
+#[allow(clippy::type_complexity)] // the JSON and the five matrices
 fn linearize<'py>(
     py: Python<'py>,
     scene: &PyScene,
     at: f64,
-) -> PyResult<(String, Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+) -> PyResult<(String, Vec<Bound<'py, PyArray2<f64>>>)> {
     let scene = scene.inner.clone();
-    let (json, a, n) = interrupt::run(py, move |_| {
+    let (json, mats) = interrupt::run(py, move |_| {
         if !(at >= 0.0) {
             return Err(format!("at = {at}: expected a time >= 0"));
         }
@@ -224,9 +224,10 @@ fn linearize<'py>(
         let dense =
             |m: &faer::Mat<f64>| Array2::from_shape_fn((m.nrows(), m.ncols()), |(i, j)| m[(i, j)]);
         let json = flexmb_cli::linearize_cmd::to_json(&lin).to_string();
-        Ok((json, dense(&lin.a), dense(&lin.null_space)))
+        let mats = [&lin.a, &lin.null_space, &lin.b, &lin.c, &lin.d].map(dense);
+        Ok((json, mats))
     })?;
-    Ok((json, a.into_pyarray(py), n.into_pyarray(py)))
+    Ok((json, mats.into_iter().map(|m| m.into_pyarray(py)).collect()))
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

@@ -182,3 +182,14 @@ def test_linearize_a_double_pendulum_from_a_dict_matches_the_closed_form_and_the
     out = run_cli(cli, "linearize", tmp_path / "dp.toml", "--json")
     assert out.returncode == 0, out.stderr
     assert [x["frequency_hz"] for x in json.loads(out.stdout)["modes"]] == lin.frequencies_hz.tolist()
+    # The state-space model: the static gain from the pivot torque to the pivot angle is
+    # the inverse gravity stiffness 1 / ((m1 + m2) g l1); A, B, C, D as --out writes them.
+    assert lin.gain("pivot.angle", "pivot.torque") == pytest.approx(1 / (m * g * l1), rel=1e-6)
+    assert lin.gain("elbow.angle", "elbow.torque") == pytest.approx(1 / (m2 * g * l2) + 1 / (m * g * l1), rel=1e-6)
+    out = run_cli(cli, "linearize", tmp_path / "dp.toml", "--out", tmp_path / "lin")
+    assert out.returncode == 0, out.stderr
+    import scipy.io
+    for name, mat in [("A", lin.a), ("B", lin.b), ("C", lin.c), ("D", lin.d)]:
+        np.testing.assert_array_equal(scipy.io.mmread(tmp_path / "lin" / f"{name}.mtx"), mat)
+    saved = json.loads((tmp_path / "lin" / "modes.json").read_text())
+    assert tuple(saved["inputs"]) == lin.inputs and tuple(saved["outputs"]) == lin.outputs

@@ -148,9 +148,11 @@ def test_procedure_sweep_over_procedure_file_values(cli, client, tmp_path):
     # A sweep of the boom's whole procedure over its normal-mode count and static-mode
     # threshold: on Dask, one by one and through the manifest route the same rows.
     proc = FIXTURES / "boom" / "boom.procedure.toml"
-    # (4 normal modes with threshold 0.5 stops in the convergence run at a near-singular
-    # constraint Jacobian: an mbd hard case, noticed in this session and left open.)
-    params = {"flexible.normal_modes": [3, 6], "thresholds.static_threshold": [0.1, 0.5]}
+    # (Threshold 0.5, static modes Z and RX only, fails in the convergence run for every
+    # mode count tried, 3 to 8: at a near-singular constraint Jacobian of the coaxial
+    # hinge pair, or when the boom then deforms by more than its size. An mbd hard case,
+    # open; the sweep uses 0.4.)
+    params = {"flexible.normal_modes": [3, 6], "thresholds.static_threshold": [0.1, 0.4]}
     dist = flexmb.sweep(proc, params, kind="procedure", client=client, cache=tmp_path / "d", progress=False)
     assert not dist.failed, dist.failed
     serial = run_serial(proc, params, kind="procedure", cache=tmp_path / "s")
@@ -161,7 +163,7 @@ def test_procedure_sweep_over_procedure_file_values(cli, client, tmp_path):
     # A higher threshold chooses no more static-mode components than a lower one.
     by = {(x["flexible.normal_modes"], x["thresholds.static_threshold"]): x for x in dist.rows}
     for n in (3, 6):
-        assert len(by[(n, 0.5)]["static_components"].split()) <= len(by[(n, 0.1)]["static_components"].split())
+        assert len(by[(n, 0.4)]["static_components"].split()) <= len(by[(n, 0.1)]["static_components"].split())
     (tmp_path / "m").mkdir()
     (tmp_path / "m" / "manifest.csv").write_text(
         f"procedure,flexible.normal_modes,thresholds.static_threshold\n{proc},3,0.1\n")

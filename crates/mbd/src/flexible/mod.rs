@@ -272,7 +272,9 @@ impl FlexibleBody {
     /// nodal displacement larger than the body itself (a diverging motion; the linear
     /// modal kinematics mean nothing there). O(n) unless the bound
     /// `sum_a |eta_a| reach_a` is that large.
-    pub fn beyond_modal_range(&self, eta: &[f64]) -> Option<String> {
+    /// `spin` is the body's angular speed: spinning at a fair part of its lowest
+    /// frequency without geometric stiffening, the message names the missing effect.
+    pub fn beyond_modal_range(&self, eta: &[f64], spin: f64) -> Option<String> {
         let bound: f64 = eta.iter().zip(&self.reach).map(|(e, r)| e.abs() * r).sum();
         if !(bound > self.size) {
             return None;
@@ -281,10 +283,15 @@ impl FlexibleBody {
         if !(u > size) && u.is_finite() {
             return None;
         }
-        let hint = if self.geometric.is_none() {
-            "; a spinning or accelerated body that diverges like this lacks the membrane stiffening of its inertia loads: set [effects] geometric_stiffening = true (docs/stiffening.md)"
+        let lowest = self
+            .stiffness
+            .iter()
+            .fold(f64::INFINITY, |m, k| m.min(*k))
+            .sqrt();
+        let hint = if self.geometric.is_none() && spin > 0.3 * lowest {
+            format!("; the body spins at {spin:.3e} rad/s, {:.0}% of its lowest frequency, and a spinning body diverges like this without the membrane stiffening of its inertia loads: set [effects] geometric_stiffening = true (docs/stiffening.md)", 100.0 * spin / lowest)
         } else {
-            ""
+            "; the run lost the motion (a configuration where the constraints are nearly dependent, loose tolerances) or the model itself is unstable".into()
         };
         Some(format!(
             "flexible body \"{}\" deforms by {u:.3e}, more than its size {size:.3e}: the motion has left the range of small deformations that a modal model describes{hint}",

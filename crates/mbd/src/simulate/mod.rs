@@ -549,7 +549,9 @@ impl<'m> Driver<'m> {
         }
         let t1 = self.integ.dense().t1();
         for fb in &model.flexible {
-            if let Some(why) = fb.beyond_modal_range(self.ws.layout.modal(&self.y, fb).0) {
+            let l = self.ws.layout;
+            let w = nalgebra::Vector3::from_column_slice(&self.y[l.w(fb.body)..l.w(fb.body) + 3]);
+            if let Some(why) = fb.beyond_modal_range(l.modal(&self.y, fb).0, w.norm()) {
                 return Err(MbdError::Integration(format!(
                     "the integration stopped at t = {t1}: {why}"
                 )));

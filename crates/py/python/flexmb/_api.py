@@ -191,10 +191,14 @@ def simulate(scene: Union[Scene, PathLike, Mapping[str, Any]], out: Optional[Pat
 
 @dataclass(frozen=True)
 class Linearization:
-    """The small-motion modes about a state at rest (``flexmb linearize``): ``a`` the
-    state matrix of ``[z; z_dot]``, ``null_space`` N (generalised velocities = N z_dot),
-    ``modes`` (each: ``frequency_hz``, ``damped_frequency_hz``, ``damping_ratio``,
-    ``re``, ``im``, ``shape``), ``rigid_modes``, ``residual_acceleration``."""
+    """The linearised system about a state at rest or in steady motion
+    (``flexmb linearize``): ``a`` the state matrix of ``x = [z; z_dot]``, ``null_space`` N
+    (generalised velocities = N z_dot), ``modes`` (each: ``frequency_hz``,
+    ``damped_frequency_hz``, ``damping_ratio``, ``re``, ``im``, ``shape``),
+    ``rigid_modes``, ``residual_acceleration``; the state-space model
+    ``x' = A x + B u, y = C x + D u`` with ``b``, ``c``, ``d`` and the names of its
+    ``inputs`` and ``outputs``; ``unsteadiness`` and ``constraint_rate`` (0 for an
+    equilibrium or a steady motion on the constraints)."""
 
     a: np.ndarray
     null_space: np.ndarray
@@ -202,24 +206,42 @@ class Linearization:
     rigid_modes: int
     residual_acceleration: float
     t: float
+    b: Optional[np.ndarray] = None
+    c: Optional[np.ndarray] = None
+    d: Optional[np.ndarray] = None
+    inputs: tuple = ()
+    outputs: tuple = ()
+    unsteadiness: float = 0.0
+    constraint_rate: float = 0.0
 
     @property
     def frequencies_hz(self) -> np.ndarray:
         return np.array([m["frequency_hz"] for m in self.modes])
 
+    def gain(self, output: str, input: str, s: complex = 0.0) -> complex:
+        """The transfer function ``C (s I - A)^-1 B + D`` from one input to one output at
+        ``s`` (rad/s; 0: the static gain)."""
+        i, j = self.outputs.index(output), self.inputs.index(input)
+        n = self.a.shape[0]
+        x = np.linalg.solve(s * np.eye(n) - self.a, self.b[:, j])
+        g = self.c[i] @ x + self.d[i, j]
+        return g.real if s == 0 else g
+
 
 def linearize(scene: Union[Scene, PathLike, Mapping[str, Any]], at: float = 0.0, *,
               base_dir: PathLike = ".") -> Linearization:
-    """The linearised system about the scene's state at time ``at`` (simulated to it; it
-    must be at rest: a static equilibrium), in independent coordinates through the
-    constraint null space (docs/linearize.md)."""
+    """The linearised system about the scene's state at time ``at`` (simulated to it: a
+    static equilibrium or a steady motion), in independent coordinates through the
+    constraint null space, with its named inputs and outputs (docs/linearize.md)."""
     if isinstance(scene, Mapping):
         scene = Scene.from_dict(dict(scene), os.fspath(base_dir))
     elif not isinstance(scene, Scene):
         scene = Scene.from_file(os.fspath(scene))
-    j, a, n = _flexmb.linearize(scene, at)
+    j, (a, n, b, c, dm) = _flexmb.linearize(scene, at)
     d = json.loads(j)
-    return Linearization(a, n, d["modes"], d["rigid_modes"], d["residual_acceleration"], d["t"])
+    return Linearization(a, n, d["modes"], d["rigid_modes"], d["residual_acceleration"], d["t"],
+                         b, c, dm, tuple(d["inputs"]), tuple(d["outputs"]),
+                         d["unsteadiness"], d["constraint_rate"])
 
 
 def read_results(run_dir: PathLike) -> Results:

@@ -38,6 +38,8 @@
 //! `-Re(lambda) / |lambda|`, damped frequency `|Im(lambda)|`. Geometric stiffening, when
 //! the scene has it, is in the accelerations and so in A.
 
+mod state_space;
+
 use crate::dae::{self, Workspace};
 use crate::model::Model;
 use crate::state::State;
@@ -86,6 +88,16 @@ pub struct Linearization {
     /// steady motion (a relative equilibrium: every body's velocities constant in its own
     /// axes), where the modes are those of the motion; otherwise those of a passing state.
     pub unsteadiness: f64,
+    /// The input names (`JOINT.torque`, `JOINT.force`, `BODY.fx .. mz`) and B
+    /// (2k x inputs): `[z; z_dot]' = A [z; z_dot] + B u` ([`state_space`]).
+    pub inputs: Vec<String>,
+    pub b: Mat<f64>,
+    /// The output names (`BODY.x .. wz`, `BODY.IFACE.ux .. rz`, `JOINT.angle`, `.rate`,
+    /// `.displacement`, `.speed`), C (outputs x 2k) and D (outputs x inputs, zero: the
+    /// outputs are positions and velocities): `y = C [z; z_dot] + D u`.
+    pub outputs: Vec<String>,
+    pub c: Mat<f64>,
+    pub d: Mat<f64>,
     /// Largest `|Phi_dot|` of the active rows at the state: 0 on the constraints; a
     /// state whose velocities the drivers or joints do not allow (initial velocities
     /// that do not match a driver's rate, still settling) is not the motion linearised.
@@ -396,6 +408,11 @@ pub fn linearize(model: &Model, st: &State, t: f64, y: &[f64]) -> Result<Lineari
         }
     }
     let (rigid_modes, modes) = system_modes(&a, null)?;
+    let forces = state_space::inputs(model, y, &ws);
+    let b = state_space::input_matrix(model, st, t, y, &tan, &forces, &mut ws)?;
+    let c = state_space::output_matrix(model, st, y, &tan, &ws);
+    let outputs = state_space::output_names(model);
+    let d = Mat::zeros(outputs.len(), forces.len());
     Ok(Linearization {
         t,
         dofs: n,
@@ -407,6 +424,11 @@ pub fn linearize(model: &Model, st: &State, t: f64, y: &[f64]) -> Result<Lineari
         residual_acceleration: residual,
         unsteadiness,
         constraint_rate,
+        inputs: forces.into_iter().map(|f| f.0).collect(),
+        b,
+        outputs,
+        c,
+        d,
     })
 }
 
