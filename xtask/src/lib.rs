@@ -22,6 +22,7 @@ pub mod pipeline;
 pub mod plot;
 pub mod satellite;
 pub mod study;
+pub mod study_stiffening;
 
 // The shared helpers are the command-line crate's; `crate::util` names them here too.
 pub use flexmb_cli::util;

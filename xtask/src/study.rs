@@ -13,7 +13,8 @@ use std::time::Instant;
 
 #[derive(Args, Debug)]
 pub struct StudyArgs {
-    /// `mesh`, `eigen`, `integrator`, `baumgarte`, `coupling`, `modes` or `all`.
+    /// `mesh`, `eigen`, `integrator`, `baumgarte`, `coupling`, `modes`, `stiffening` or
+    /// `all`.
     pub name: String,
     /// Small sizes (seconds; what CI runs).
     #[arg(long)]
@@ -24,9 +25,9 @@ pub struct StudyArgs {
 
 pub fn run(a: StudyArgs) -> AnyResult<()> {
     let names: Vec<&str> = match a.name.as_str() {
-        "all" => vec!["mesh", "eigen", "integrator", "baumgarte", "coupling", "modes"],
-        n @ ("mesh" | "eigen" | "integrator" | "baumgarte" | "coupling" | "modes") => vec![n],
-        other => return Err(format!("unknown study \"{other}\"; available: mesh, eigen, integrator, baumgarte, coupling, modes, all").into()),
+        "all" => vec!["mesh", "eigen", "integrator", "baumgarte", "coupling", "modes", "stiffening"],
+        n @ ("mesh" | "eigen" | "integrator" | "baumgarte" | "coupling" | "modes" | "stiffening") => vec![n],
+        other => return Err(format!("unknown study \"{other}\"; available: mesh, eigen, integrator, baumgarte, coupling, modes, stiffening, all").into()),
     };
     for n in names {
         let dir = a.out.join(n);
@@ -37,6 +38,7 @@ pub fn run(a: StudyArgs) -> AnyResult<()> {
             "integrator" => integrator(&dir, a.quick)?,
             "coupling" => coupling(&dir, a.quick)?,
             "modes" => modes_study(&dir, a.quick)?,
+            "stiffening" => crate::study_stiffening::study(&dir, a.quick)?,
             _ => baumgarte(&dir, a.quick)?,
         };
         println!("{table}");

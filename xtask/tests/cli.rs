@@ -1176,6 +1176,7 @@ fn studies_run_quick_with_well_formed_tables_and_falling_errors() {
         "baumgarte",
         "coupling",
         "modes",
+        "stiffening",
     ] {
         let table = std::fs::read_to_string(dir.join(name).join("table.md")).unwrap();
         // Every table row has as many cells as its header.
@@ -1188,6 +1189,21 @@ fn studies_run_quick_with_well_formed_tables_and_falling_errors() {
         serde_json::from_str(&std::fs::read_to_string(dir.join(name).join("data.json")).unwrap())
             .unwrap()
     };
+    // Stiffening: the spin-up beam follows the geometrically exact reference with it (2%
+    // of its peak, 4 modes over the 15 s spin-up) and diverges without it.
+    let stiff = data("stiffening");
+    let spinup = |on: bool| {
+        stiff
+            .iter()
+            .find(|r| r["study"] == "spinup" && r["stiffening"] == on)
+            .unwrap()
+    };
+    let (on, off) = (spinup(true), spinup(false));
+    assert!(
+        on["status"] == "completed" && on["error"].as_f64().unwrap() < 0.02,
+        "{on}"
+    );
+    assert!(off["status"] != "completed", "{off}");
     // Mesh: the error against the closed form falls as the mesh is refined.
     let mesh = data("mesh");
     let err: Vec<f64> = mesh
