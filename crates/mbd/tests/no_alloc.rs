@@ -1,7 +1,8 @@
 //! The integrators' step loops allocate nothing: a counting global allocator sees zero
 //! allocations over 200 steps of DOPRI5, of error-controlled SDIRK2 and of
 //! error-controlled ESDIRK4 (whose step changes refactor the iteration matrix) on a
-//! 10-body chain and on a rigid body carrying a flexible panel (after one warm-up step;
+//! 10-body chain and on a rigid body carrying a flexible panel, with and without geometric
+//! stiffening (after one warm-up step;
 //! the implicit ones form their first Jacobian there). One test, so no other thread
 //! allocates while it counts.
 
@@ -92,7 +93,7 @@ fn step_loop_allocates_nothing() {
     let dir = std::env::temp_dir().join(format!("flexmb-noalloc-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("plate.toml"), "units = \"SI\"\n[mesh]\nrect = { lx = 1.0, ly = 0.4, nx = 8, ny = 4 }\n[[node_set]]\nname = \"tip\"\nnear = [1.0, 0.2, 0.0]\n[[section]]\nelements = \"all\"\nkind = \"isotropic\"\nE = 7e10\nnu = 0.3\ndensity = 2700.0\nthickness = 0.005\n").unwrap();
-    std::fs::write(dir.join("body.toml"), "model = \"plate.toml\"\n[[interface]]\nname = \"root\"\nnodes = \"x0\"\nspider = \"rigid\"\n[[interface]]\nname = \"tip\"\nnodes = \"tip\"\n[normal_modes]\ncount = 6\n[[static_mode]]\nkind = \"constraint\"\ntip = [\"fixed\", \"fixed\", \"unit\", \"fixed\", \"fixed\", \"fixed\"]\n").unwrap();
+    std::fs::write(dir.join("body.toml"), "model = \"plate.toml\"\n[[interface]]\nname = \"root\"\nnodes = \"x0\"\nspider = \"rigid\"\n[[interface]]\nname = \"tip\"\nnodes = \"tip\"\n[normal_modes]\ncount = 6\n[[static_mode]]\nkind = \"constraint\"\ntip = [\"fixed\", \"fixed\", \"unit\", \"fixed\", \"fixed\", \"fixed\"]\n[geometric_stiffness]\nenabled = true\n").unwrap();
     let spec = modes::BodySpec::from_file(dir.join("body.toml")).unwrap();
     modes::modal_file::codec::write(
         &dir.join("panel.modal"),
@@ -104,6 +105,13 @@ fn step_loop_allocates_nothing() {
     let (model, init) = scene.build("scene.toml").unwrap();
     assert_eq!(model.flexible.len(), 1);
     count_step_allocations(&model, &init, "arm with a flexible panel");
+    // The same with geometric stiffening (every load state: the panel turns and
+    // accelerates under gravity; the acceleration states' second solve).
+    let stiff = scene_text.replace("[effects]\n", "[effects]\ngeometric_stiffening = true\n");
+    let scene = Scene::from_toml(&stiff, &dir.join("scene.toml")).unwrap();
+    let (model, init) = scene.build("scene.toml").unwrap();
+    assert!(model.flexible[0].geometric.is_some());
+    count_step_allocations(&model, &init, "arm with a stiffened flexible panel");
 }
 
 fn count_step_allocations(model: &mbd::model::Model, init: &mbd::scene::InitialState, what: &str) {

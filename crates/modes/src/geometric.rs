@@ -30,50 +30,21 @@ use fem::eigen::LltFactor;
 use modal::{GeometricStiffness, INERTIA_LOAD_STATES};
 use rayon::prelude::*;
 
-/// The acceleration of space DOF `(x, q)` (its point and component) in load state j at
-/// unit amplitude: translations `t_k`, rotations `e_k x x` (and `e_k` on the rotation
-/// DOFs), the centrifugal products `e_i x_j + e_j x_i` (`e_i x_i - x` for a square).
-fn field(j: usize, x: [f64; 3], q: usize) -> f64 {
+/// The centrifugal acceleration of space DOF `(x, q)` (its point and component) in load
+/// state `j` (6-11) at unit amplitude: `e_i x_k + e_k x_i` for the product `wi wk`,
+/// `e_i x_i - x` for the square `wi^2`; none on the rotation DOFs. (States 0-5, the
+/// translations `t_k` and the rotations `e_k x x`, are the space's rigid motions.)
+fn centrifugal(j: usize, x: [f64; 3], q: usize) -> f64 {
+    if q >= 3 {
+        return 0.0;
+    }
     let unit = |a: usize, b: usize| f64::from(u8::from(a == b));
-    match j {
-        0..=2 => {
-            if q < 3 {
-                unit(q, j)
-            } else {
-                0.0
-            }
-        }
-        3..=5 => {
-            let k = j - 3;
-            if q >= 3 {
-                return unit(q - 3, k);
-            }
-            // (e_k x x)_q.
-            let (b, c) = ((k + 1) % 3, (k + 2) % 3);
-            if q == b {
-                -x[c]
-            } else if q == c {
-                x[b]
-            } else {
-                0.0
-            }
-        }
-        6..=8 => {
-            let i = j - 6;
-            if q >= 3 {
-                0.0
-            } else {
-                unit(q, i) * x[i] - x[q]
-            }
-        }
-        _ => {
-            let (i, k) = [(0, 1), (1, 2), (2, 0)][j - 9];
-            if q >= 3 {
-                0.0
-            } else {
-                unit(q, i) * x[k] + unit(q, k) * x[i]
-            }
-        }
+    if j < 9 {
+        let i = j - 6;
+        unit(q, i) * x[i] - x[q]
+    } else {
+        let (i, k) = [(0, 1), (1, 2), (2, 0)][j - 9];
+        unit(q, i) * x[k] + unit(q, k) * x[i]
     }
 }
 
@@ -81,9 +52,13 @@ fn field(j: usize, x: [f64; 3], q: usize) -> f64 {
 /// inertia load (space DOFs x 12).
 fn load_state_displacements(space: &BodySpace, factor: &LltFactor<'_>) -> Mat<f64> {
     let states = INERTIA_LOAD_STATES.len();
+    let rigid = space.rigid_motions();
     let a = Mat::<f64>::from_fn(space.n, states, |d, j| {
+        if j < 6 {
+            return rigid[(d, j)];
+        }
         let (x, q) = space.sites[d];
-        field(j, x, q)
+        centrifugal(j, x, q)
     });
     let mut f = Mat::<f64>::zeros(space.n, states);
     sparse_dense_matmul(

@@ -1,5 +1,5 @@
 //! A run's state at a given time, for what starts from it rather than records a run:
-//! the linearisation ([`crate::linearize`]).
+//! the linearisation (the `linearize` module, which calls it).
 
 use super::{normalize_quaternions, Driver, Settings};
 use crate::scene::InitialState;
