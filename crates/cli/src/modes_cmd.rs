@@ -50,6 +50,10 @@ pub fn summary(body: &ModalBody) -> Value {
             "elements": s.elements.len(),
             "values_per_mode": s.row_len(),
         })),
+        "geometric_stiffness": body.geometric_stiffness.as_ref().map(|g| json!({
+            "states": g.states,
+            "support": g.support,
+        })),
         "mass": inv.mass,
         "center_of_mass": inv.center_of_mass,
         "inertia": inv.inertia_cm,
@@ -152,6 +156,17 @@ fn print_summary(body: &ModalBody) {
             s.row_len()
         ),
         None => println!("stress modes: none (the body file has no [stress])"),
+    }
+    match &body.geometric_stiffness {
+        Some(g) => println!(
+            "geometric stiffness: {} load states ({}), {}",
+            g.states.len(),
+            g.states.join(" "),
+            g.support
+        ),
+        None => println!(
+            "geometric stiffness: none (the body file has no [geometric_stiffness] enabled = true)"
+        ),
     }
 }
 
