@@ -21,6 +21,7 @@ pub mod paper_md;
 pub mod pipeline;
 pub mod plot;
 pub mod satellite;
+pub mod stiffening_runs;
 pub mod study;
 pub mod study_stiffening;
 

@@ -149,6 +149,8 @@ pub fn run_with_stop(a: PipelineArgs, stop: Arc<AtomicBool>) -> AnyResult<()> {
     .map_err(|e| e.to_string())?;
     progress.bar.set_message(crate::paper::STAGE);
     let extra = crate::paper::runs(&mut ws, &cfg, &proc_, &scenes, &report)?;
+    progress.bar.set_message(crate::stiffening_runs::STAGE);
+    let stiff = crate::stiffening_runs::runs(&mut ws, &cfg, &proc_, &report, end_time)?;
     let t = Instant::now();
     let c = Ctx {
         config_path: &config_path,
@@ -169,16 +171,25 @@ pub fn run_with_stop(a: PipelineArgs, stop: Arc<AtomicBool>) -> AnyResult<()> {
         x: &extra,
     };
     md.push_str(&crate::paper::markdown(&paper));
+    if let Some(x) = &stiff {
+        md.push_str(&crate::stiffening_runs::markdown(&cfg, x));
+    }
     plots(out, &c)?;
     crate::paper::plots(out, &paper)?;
     md.push_str("\nPlots: `reaction_x.png`, `reaction_y.png`, `reaction_torque.png` (first hinge pair, rigid vs flexible), `yaw.png`, `hinge_angles.png` (with latch events), `cables.png` (12 m vs 18 m), `convergence.png`. VTK: `vtk/deployment/deployment.pvd` (the flexible orbit run, every tenth output row) and `vtk/modes.pvd` (panel modes). Every run's scene, results.csv and summary.json: `runs/`.\n\n");
     let report_s = t.elapsed().as_secs_f64();
     md.push_str(&md_stage_times(
         &report,
-        &[procedure::StageTime {
-            name: crate::paper::STAGE,
-            seconds: extra.seconds,
-        }],
+        &[
+            procedure::StageTime {
+                name: crate::paper::STAGE,
+                seconds: extra.seconds,
+            },
+            procedure::StageTime {
+                name: crate::stiffening_runs::STAGE,
+                seconds: stiff.as_ref().map_or(0.0, |x| x.seconds),
+            },
+        ],
         ws.cache,
         report_s,
         t_total.elapsed().as_secs_f64(),
@@ -191,6 +202,9 @@ pub fn run_with_stop(a: PipelineArgs, stop: Arc<AtomicBool>) -> AnyResult<()> {
         eprintln!("{:<28} {:8.2} s", s.name, s.seconds);
     }
     eprintln!("{:<28} {:8.2} s", crate::paper::STAGE, extra.seconds);
+    if let Some(x) = &stiff {
+        eprintln!("{:<28} {:8.2} s", crate::stiffening_runs::STAGE, x.seconds);
+    }
     eprintln!("{:<28} {:8.2} s", STAGES[7], report_s);
     eprintln!(
         "first panel modes: {}",

@@ -32,8 +32,48 @@ pub struct Config {
     /// Stress recovery in the flexible runs and the design-load margins (absent: none).
     #[serde(default)]
     pub stress: Option<StressSettings>,
+    /// The geometric-stiffening runs and the deployed system's modes (absent: the
+    /// defaults of [`Stiffening`]).
+    #[serde(default)]
+    pub stiffening: Stiffening,
     #[serde(skip)]
     pub dir: PathBuf,
+}
+
+/// `[stiffening]`: the orbit deployment with geometric stiffening off and on, as it is
+/// and spin-stabilised (every body turning at `spin_rpm` about world z at the start),
+/// with the normal-modes panels; and the deployed satellite's system modes
+/// (`flexmb linearize` of the orbit run's last state).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Stiffening {
+    #[serde(default = "yes")]
+    pub enabled: bool,
+    #[serde(default = "default_spin_rpm")]
+    pub spin_rpm: f64,
+    /// The system modes listed in the report.
+    #[serde(default = "default_system_modes")]
+    pub system_modes: usize,
+}
+
+impl Default for Stiffening {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            spin_rpm: default_spin_rpm(),
+            system_modes: default_system_modes(),
+        }
+    }
+}
+
+fn yes() -> bool {
+    true
+}
+fn default_spin_rpm() -> f64 {
+    30.0
+}
+fn default_system_modes() -> usize {
+    8
 }
 
 #[derive(Clone, Debug, Deserialize)]

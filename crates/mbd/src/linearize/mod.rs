@@ -407,7 +407,7 @@ pub fn linearize(model: &Model, st: &State, t: f64, y: &[f64]) -> Result<Lineari
             a[(k + i, k + j)] = proj(&dv, i) - proj(&nr, i);
         }
     }
-    let (rigid_modes, modes) = system_modes(&a, null)?;
+    let (rigid_modes, modes) = system_modes(&a, null, rigid_pairs_at_rest(model, y, &a, k)?)?;
     let forces = state_space::inputs(model, y, &ws);
     let b = state_space::input_matrix(model, st, t, y, &tan, &forces, &mut ws)?;
     let c = state_space::output_matrix(model, st, y, &tan, &ws);
@@ -432,6 +432,26 @@ pub fn linearize(model: &Model, st: &State, t: f64, y: &[f64]) -> Result<Lineari
     })
 }
 
+/// At rest (every velocity zero), the number of rigid-body or mechanism pairs: the
+/// dimension of the null space of the stiffness block `N^T K N` of A (singular values
+/// below 1e-8 of the largest); `None` for a moving state, where gyroscopic and
+/// centripetal terms make zero stiffness and zero frequency differ (a spinning body).
+fn rigid_pairs_at_rest(model: &Model, y: &[f64], a: &Mat<f64>, k: usize) -> Result<Option<usize>> {
+    let l = dae::Layout {
+        bodies: model.bodies.len(),
+        modal: model.modal_dofs,
+    };
+    if k == 0 || y[l.vel0()..l.vel0() + model.dofs()].iter().any(|v| *v != 0.0) {
+        return Ok(None);
+    }
+    let kz = Mat::from_fn(k, k, |i, j| a[(k + i, j)]);
+    let s = kz.singular_values().map_err(|e| {
+        MbdError::Integration(format!("linearize: the SVD of the stiffness block failed: {e:?}"))
+    })?;
+    let top = s.iter().fold(0.0f64, |m, v| m.max(*v));
+    Ok(Some(s.iter().filter(|v| **v <= 1e-8 * top).count()))
+}
+
 /// An orthonormal basis of the null space of `g` (m x n): the right singular vectors of
 /// the singular values below 1e-10 of the largest (and those beyond m).
 fn null_space(g: &Mat<f64>) -> Result<Mat<f64>> {
@@ -453,7 +473,15 @@ fn null_space(g: &Mat<f64>) -> Result<Mat<f64>> {
 
 /// The eigenvalues of `a` as modes: near-zero pairs counted as rigid modes, the others
 /// one per conjugate pair (im >= 0), by frequency.
-fn system_modes(a: &Mat<f64>, null: &Mat<f64>) -> Result<(usize, Vec<SystemMode>)> {
+///
+/// `rigid_pairs`, when known (a state at rest: the null space of the stiffness block),
+/// marks the `2 rigid_pairs` smallest eigenvalues as rigid: a zero pair is a Jordan block,
+/// which the differences' roundoff `d` splits to `+-sqrt(d)`, far above `d` itself.
+fn system_modes(
+    a: &Mat<f64>,
+    null: &Mat<f64>,
+    rigid_pairs: Option<usize>,
+) -> Result<(usize, Vec<SystemMode>)> {
     let k = null.ncols();
     if k == 0 {
         return Ok((0, Vec::new()));
@@ -463,7 +491,14 @@ fn system_modes(a: &Mat<f64>, null: &Mat<f64>) -> Result<(usize, Vec<SystemMode>
     })?;
     let (vals, vecs) = (evd.S().column_vector(), evd.U());
     let big = (0..vals.nrows()).fold(0.0f64, |m, i| m.max(vals[i].norm()));
-    let zero = 1e-6 * big.max(1e-300);
+    let zero = match rigid_pairs {
+        Some(r) => {
+            let mut mags: Vec<f64> = (0..vals.nrows()).map(|i| vals[i].norm()).collect();
+            mags.sort_by(f64::total_cmp);
+            (2 * r).checked_sub(1).map_or(-1.0, |i| mags[i])
+        }
+        None => 1e-6 * big.max(1e-300),
+    };
     let mut rigid = 0usize;
     let mut modes = Vec::new();
     for i in 0..vals.nrows() {
