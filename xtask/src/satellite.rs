@@ -54,6 +54,9 @@ pub struct Stiffening {
     /// The system modes listed in the report.
     #[serde(default = "default_system_modes")]
     pub system_modes: usize,
+    /// Normal modes of the stiffened panel (at most the converged count).
+    #[serde(default = "default_stiffening_modes")]
+    pub normal_modes: usize,
 }
 
 impl Default for Stiffening {
@@ -62,6 +65,7 @@ impl Default for Stiffening {
             enabled: true,
             spin_rpm: default_spin_rpm(),
             system_modes: default_system_modes(),
+            normal_modes: default_stiffening_modes(),
         }
     }
 }
@@ -74,6 +78,9 @@ fn default_spin_rpm() -> f64 {
 }
 fn default_system_modes() -> usize {
     8
+}
+fn default_stiffening_modes() -> usize {
+    10
 }
 
 #[derive(Clone, Debug, Deserialize)]

@@ -32,6 +32,8 @@ pub struct StiffeningRuns {
     pub normal: usize,
     /// Latch events of a complete deployment.
     pub latches: usize,
+    /// The stiffened panel's first frequency, Hz.
+    pub first_hz: f64,
     pub seconds: f64,
 }
 
@@ -73,10 +75,13 @@ pub fn runs(
     let t = Instant::now();
     let reducer =
         procedure::steps::Reducer::new(&p.flexible.model_file).map_err(|e| e.to_string())?;
-    let body = procedure::body_file(&reducer.model_abs, &p.flexible.interfaces, r.normal, &[])
+    let normal = st.normal_modes.clamp(1, r.normal);
+    let body = procedure::body_file(&reducer.model_abs, &p.flexible.interfaces, normal, &[])
         + "[geometric_stiffness]\nenabled = true\n";
-    ws.reduce("panel_stiff", &body, &reducer.inputs, STAGE)
+    let stiff = ws
+        .reduce("panel_stiff", &body, &reducer.inputs, STAGE)
         .map_err(|e| e.to_string())?;
+    let first_hz = stiff.modes.first().map_or(f64::NAN, |m| m.frequency_hz);
     let flex = FlexUse {
         modal: "panel_stiff.modal".into(),
         modes: mbd::scene::ModesSpec::Named("all".into()),
@@ -120,8 +125,9 @@ pub fn runs(
         runs,
         system,
         system_error,
-        normal: r.normal,
+        normal,
         latches: p.latches,
+        first_hz,
         seconds: t.elapsed().as_secs_f64(),
     }))
 }
@@ -229,6 +235,8 @@ pub fn markdown(cfg: &Config, x: &StiffeningRuns) -> String {
             );
         }
     }
+    let ratio = (cfg.stiffening.spin_rpm / 60.0 / x.first_hz).powi(2);
+    s += &format!("\nThe panel's first fixed-interface frequency is {:.3} Hz: spinning at {} rpm, `(Omega / omega_1)^2` = {ratio:.2e}, the scale of what the centrifugal stiffening changes (it matters as the spin nears the first frequency: docs/stiffening.md).\n", x.first_hz, cfg.stiffening.spin_rpm);
     s += &system_modes(cfg, x);
     s
 }

@@ -441,12 +441,18 @@ fn rigid_pairs_at_rest(model: &Model, y: &[f64], a: &Mat<f64>, k: usize) -> Resu
         bodies: model.bodies.len(),
         modal: model.modal_dofs,
     };
-    if k == 0 || y[l.vel0()..l.vel0() + model.dofs()].iter().any(|v| *v != 0.0) {
+    if k == 0
+        || y[l.vel0()..l.vel0() + model.dofs()]
+            .iter()
+            .any(|v| *v != 0.0)
+    {
         return Ok(None);
     }
     let kz = Mat::from_fn(k, k, |i, j| a[(k + i, j)]);
     let s = kz.singular_values().map_err(|e| {
-        MbdError::Integration(format!("linearize: the SVD of the stiffness block failed: {e:?}"))
+        MbdError::Integration(format!(
+            "linearize: the SVD of the stiffness block failed: {e:?}"
+        ))
     })?;
     let top = s.iter().fold(0.0f64, |m, v| m.max(*v));
     Ok(Some(s.iter().filter(|v| **v <= 1e-8 * top).count()))
