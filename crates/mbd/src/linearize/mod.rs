@@ -300,26 +300,19 @@ fn flow(
     Ok((rate, da))
 }
 
-/// `T'` along the motion: the tangent at `y -+ h y'`, central difference.
+/// `T'` along the motion: the tangent at `y -+ h y'`, central difference; `a` the
+/// accelerations at `y`.
 fn tangent_rate(
     model: &Model,
     st: &State,
-    t: f64,
-    y: &[f64],
+    (t, y, a): (f64, &[f64], &[f64]),
     at: &Tangent,
     ws: &mut Workspace,
 ) -> Result<Tangent> {
     let l = ws.layout;
     let n = model.dofs();
-    let mut dy = vec![0.0; y.len()];
-    if !dae::derivative(model, st, t, y, &mut dy, ws) {
-        return Err(MbdError::Integration(format!(
-            "linearize at t = {t}: the evaluation failed"
-        )));
-    }
     let v: Vec<f64> = y[l.vel0()..l.vel0() + n].to_vec();
-    let a: Vec<f64> = dy[l.vel0()..l.vel0() + n].to_vec();
-    let speed = v.iter().chain(&a).fold(0.0f64, |m, x| m.max(x.abs()));
+    let speed = v.iter().chain(a).fold(0.0f64, |m, x| m.max(x.abs()));
     if speed == 0.0 {
         return Ok(Tangent {
             null: Mat::zeros(n, at.null.ncols()),
@@ -331,7 +324,7 @@ fn tangent_rate(
         model,
         st,
         t + h,
-        &displaced(model, y, &v, &a, h, l),
+        &displaced(model, y, &v, a, h, l),
         Some(&at.null),
         ws,
     )?;
@@ -339,7 +332,7 @@ fn tangent_rate(
         model,
         st,
         t - h,
-        &displaced(model, y, &v, &a, -h, l),
+        &displaced(model, y, &v, a, -h, l),
         Some(&at.null),
         ws,
     )?;
@@ -387,7 +380,7 @@ pub fn linearize(model: &Model, st: &State, t: f64, y: &[f64]) -> Result<Lineari
         .iter()
         .fold(0.0f64, |m, v| m.max(v.abs()));
     let tan = tangent(model, st, t, y, None, &mut ws)?;
-    let rate = tangent_rate(model, st, t, y, &tan, &mut ws)?;
+    let rate = tangent_rate(model, st, (t, y, &a0), &tan, &mut ws)?;
     let (null, k) = (&tan.null, tan.null.ncols());
     let col = |m: &Mat<f64>, j: usize| -> Vec<f64> { (0..n).map(|d| m[(d, j)]).collect() };
     let proj = |x: &[f64], i: usize| (0..n).map(|d| null[(d, i)] * x[d]).sum::<f64>();
@@ -407,7 +400,8 @@ pub fn linearize(model: &Model, st: &State, t: f64, y: &[f64]) -> Result<Lineari
             a[(k + i, k + j)] = proj(&dv, i) - proj(&nr, i);
         }
     }
-    let (rigid_modes, modes) = system_modes(&a, null, rigid_pairs_at_rest(model, y, &a, k)?)?;
+    let (rigid_modes, modes) =
+        system_modes(&a, null, rigid_pairs_at_rest(model, ws.layout, y, &a, k)?)?;
     let forces = state_space::inputs(model, y, &ws);
     let b = state_space::input_matrix(model, st, t, y, &tan, &forces, &mut ws)?;
     let c = state_space::output_matrix(model, st, y, &tan, &ws);
@@ -436,11 +430,13 @@ pub fn linearize(model: &Model, st: &State, t: f64, y: &[f64]) -> Result<Lineari
 /// dimension of the null space of the stiffness block `N^T K N` of A (singular values
 /// below 1e-8 of the largest); `None` for a moving state, where gyroscopic and
 /// centripetal terms make zero stiffness and zero frequency differ (a spinning body).
-fn rigid_pairs_at_rest(model: &Model, y: &[f64], a: &Mat<f64>, k: usize) -> Result<Option<usize>> {
-    let l = dae::Layout {
-        bodies: model.bodies.len(),
-        modal: model.modal_dofs,
-    };
+fn rigid_pairs_at_rest(
+    model: &Model,
+    l: dae::Layout,
+    y: &[f64],
+    a: &Mat<f64>,
+    k: usize,
+) -> Result<Option<usize>> {
     if k == 0
         || y[l.vel0()..l.vel0() + model.dofs()]
             .iter()
