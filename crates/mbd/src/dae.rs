@@ -55,6 +55,9 @@ pub fn derivative(
 ) -> bool {
     kinematics(model, y, dy, ws.layout);
     ws.tau.iter_mut().for_each(|v| *v = 0.0);
+    for fw in &mut ws.flex {
+        fw.interface_loads.iter_mut().for_each(|w| *w = [0.0; 6]);
+    }
     let mut power_dissipated = 0.0;
     if let Some(g) = model.gravity {
         let t0 = ws.timing.then(std::time::Instant::now);
@@ -100,7 +103,7 @@ pub fn derivative(
     dy[ws.layout.dissipated()] = power_dissipated;
     let t0 = ws.timing.then(std::time::Instant::now);
     let mut ok = solve_accelerations(model, st, t, y, dy, ws);
-    if ok && add_acceleration_stiffening(model, y, dy, ws) {
+    if ok && add_solved_stiffening(model, st, t, y, dy, ws) {
         ok = solve_accelerations(model, st, t, y, dy, ws);
     }
     if ok && force::friction::present(model) {
@@ -115,31 +118,49 @@ pub fn derivative(
     ok
 }
 
-/// The geometric stiffening of the acceleration load states (`flexible::geometric`)
-/// from the accelerations `dy` just solved: `a_O = A^T r_ddot`, `alpha = w_dot`, into
-/// `ws.tau`. Whether any body has such states (then the accelerations are solved again).
-fn add_acceleration_stiffening(model: &Model, y: &[f64], dy: &[f64], ws: &mut Workspace) -> bool {
+/// The geometric stiffening of the load states whose amplitudes come from the solution
+/// just found (`flexible::geometric`): the acceleration states from `dy` (`a_O = A^T
+/// r_ddot`, `alpha = w_dot`) and the interface states from the interface loads (the
+/// force elements' recorded ones plus the reactions of `ws.lambda`), into `ws.tau`.
+/// Whether any body has such states (then the accelerations are solved again).
+fn add_solved_stiffening(
+    model: &Model,
+    st: &State,
+    t: f64,
+    y: &[f64],
+    dy: &[f64],
+    ws: &mut Workspace,
+) -> bool {
     let l = ws.layout;
+    let t0 = ws.timing.then(std::time::Instant::now);
     let mut any = false;
-    for fb in &model.flexible {
-        let Some(gs) = fb.geometric.as_ref().filter(|g| g.acceleration_states) else {
+    let mut reactions = false;
+    for (fi, fb) in model.flexible.iter().enumerate() {
+        let Some(gs) = fb.geometric.as_ref().filter(|g| g.needs_solution()) else {
             continue;
         };
-        let t0 = ws.timing.then(std::time::Instant::now);
+        if !gs.loaded.is_empty() && !reactions {
+            crate::reactions::add_interface_reactions(model, st, t, y, ws);
+            reactions = true;
+        }
         let b = fb.body;
-        let a = rotation(&quat(y, l.p(b)).normalize());
-        let (v0, w0) = (l.v(b), l.w(b));
-        let a_o = a.transpose() * Vector3::new(dy[v0], dy[v0 + 1], dy[v0 + 2]);
-        let alpha = Vector3::new(dy[w0], dy[w0 + 1], dy[w0 + 2]);
-        let zero = Vector3::zeros();
-        let c = geometric::amplitudes(&a_o, &zero, &alpha, &zero);
         let (eta, _) = l.modal(y, fb);
         let c0 = 6 * l.bodies + fb.eta0;
-        gs.add_forces(&c, 0..6, eta, &mut ws.tau[c0..c0 + fb.modes()]);
-        any = true;
-        if let Some(t0) = t0 {
-            ws.effect_time[ws.flex_time] += t0.elapsed().as_secs_f64();
+        let q_eta = &mut ws.tau[c0..c0 + fb.modes()];
+        if gs.acceleration_states {
+            let a = rotation(&quat(y, l.p(b)).normalize());
+            let (v0, w0) = (l.v(b), l.w(b));
+            let a_o = a.transpose() * Vector3::new(dy[v0], dy[v0 + 1], dy[v0 + 2]);
+            let alpha = Vector3::new(dy[w0], dy[w0 + 1], dy[w0 + 2]);
+            let zero = Vector3::zeros();
+            let c = geometric::amplitudes(&a_o, &zero, &alpha, &zero);
+            gs.add_forces(&c, 0..6, eta, q_eta);
         }
+        gs.add_interface_forces(&ws.flex[fi].interface_loads, eta, q_eta);
+        any = true;
+    }
+    if let Some(t0) = t0.filter(|_| any) {
+        ws.effect_time[ws.flex_time] += t0.elapsed().as_secs_f64();
     }
     any
 }

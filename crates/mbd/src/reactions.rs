@@ -8,7 +8,8 @@
 //! joint point in world axes.
 
 use crate::data::Workspace;
-use crate::model::{BodyRef, LatchKind, Model};
+use crate::joint::{joint_angle_full, joint_rows, marker_state, record_interface_load, Row};
+use crate::model::{BodyRef, LatchKind, Marker, Model};
 use crate::redundancy;
 use crate::state::State;
 use nalgebra::{Matrix3, Vector3};
@@ -80,6 +81,45 @@ pub fn reaction_for(
         let (f, t_cm) = on(joint.m1.body).expect("a joint has a body");
         let p1 = crate::joint::marker_state(model, &l, y, &joint.m1).0.p;
         (-f, -(t_cm - (p1 - b1.r).cross(&f)))
+    }
+}
+
+/// Adds the reactions of the joints (their drivers and locked kinematic latches with
+/// them) on interfaces with load states to their loads (`FlexWork::interface_loads`):
+/// `W -= lambda_r w_r` over the joint's rows r, `w_r` the row gradient's load at the
+/// interface (`joint::interface_wrench`), from the multipliers `ws.lambda`.
+/// Allocation-free.
+pub fn add_interface_reactions(model: &Model, st: &State, t: f64, y: &[f64], ws: &mut Workspace) {
+    let loaded = |ws: &Workspace, m: &Marker| match (m.body, m.interface) {
+        (BodyRef::Body(b), Some(_)) => model.bodies[b]
+            .flex
+            .is_some_and(|f| !ws.flex[f].interface_loads.is_empty()),
+        _ => false,
+    };
+    let l = ws.layout;
+    for (jn, joint) in model.joints.iter().enumerate() {
+        if !loaded(ws, &joint.m1) && !loaded(ws, &joint.m2) {
+            continue;
+        }
+        let (s1, f1) = marker_state(model, &l, y, &joint.m1);
+        let (s2, f2) = marker_state(model, &l, y, &joint.m2);
+        let mut rows = [Row::default(); 7];
+        let n = joint_rows(joint, &s1, &s2, t, &mut rows);
+        for (k, r) in rows[..n].iter().enumerate() {
+            let lambda = ws.lambda[joint.row0 + k];
+            record_interface_load(model, ws, &joint.m1, &f1, &r.g1, -lambda);
+            record_interface_load(model, ws, &joint.m2, &f2, &r.g2, -lambda);
+        }
+        for (k, latch) in model.latches.iter().enumerate() {
+            let Some(row) = lock_row(model, k).filter(|_| latch.joint == jn && st.lock_on[k])
+            else {
+                continue;
+            };
+            let (_, _, r, f) = joint_angle_full(model, joint, y, ws, st.angle_ref[jn]);
+            let lambda = ws.lambda[row];
+            record_interface_load(model, ws, &joint.m1, &f[0], &r.g1, -lambda);
+            record_interface_load(model, ws, &joint.m2, &f[1], &r.g2, -lambda);
+        }
     }
 }
 

@@ -93,7 +93,7 @@ fn step_loop_allocates_nothing() {
     let dir = std::env::temp_dir().join(format!("flexmb-noalloc-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("plate.toml"), "units = \"SI\"\n[mesh]\nrect = { lx = 1.0, ly = 0.4, nx = 8, ny = 4 }\n[[node_set]]\nname = \"tip\"\nnear = [1.0, 0.2, 0.0]\n[[section]]\nelements = \"all\"\nkind = \"isotropic\"\nE = 7e10\nnu = 0.3\ndensity = 2700.0\nthickness = 0.005\n").unwrap();
-    std::fs::write(dir.join("body.toml"), "model = \"plate.toml\"\n[[interface]]\nname = \"root\"\nnodes = \"x0\"\nspider = \"rigid\"\n[[interface]]\nname = \"tip\"\nnodes = \"tip\"\n[normal_modes]\ncount = 6\n[[static_mode]]\nkind = \"constraint\"\ntip = [\"fixed\", \"fixed\", \"unit\", \"fixed\", \"fixed\", \"fixed\"]\n[geometric_stiffness]\nenabled = true\n").unwrap();
+    std::fs::write(dir.join("body.toml"), "model = \"plate.toml\"\n[[interface]]\nname = \"root\"\nnodes = \"x0\"\nspider = \"rigid\"\n[[interface]]\nname = \"tip\"\nnodes = \"tip\"\n[normal_modes]\ncount = 6\n[[static_mode]]\nkind = \"constraint\"\ntip = [\"fixed\", \"fixed\", \"unit\", \"fixed\", \"fixed\", \"fixed\"]\n[geometric_stiffness]\nenabled = true\ninterface_forces = [\"root\", \"tip\"]\n").unwrap();
     let spec = modes::BodySpec::from_file(dir.join("body.toml")).unwrap();
     modes::modal_file::codec::write(
         &dir.join("panel.modal"),
@@ -105,12 +105,14 @@ fn step_loop_allocates_nothing() {
     let (model, init) = scene.build("scene.toml").unwrap();
     assert_eq!(model.flexible.len(), 1);
     count_step_allocations(&model, &init, "arm with a flexible panel");
-    // The same with geometric stiffening (every load state: the panel turns and
+    // The same with geometric stiffening (every load state, the interface loads of the
+    // hinge reaction, its spring and the tip spring among them: the panel turns and
     // accelerates under gravity; the acceleration states' second solve).
     let stiff = scene_text.replace("[effects]\n", "[effects]\ngeometric_stiffening = true\n");
     let scene = Scene::from_toml(&stiff, &dir.join("scene.toml")).unwrap();
     let (model, init) = scene.build("scene.toml").unwrap();
-    assert!(model.flexible[0].geometric.is_some());
+    let loaded = &model.flexible[0].geometric.as_ref().unwrap().loaded;
+    assert_eq!(loaded, &[0, 1], "both interfaces carry load states");
     count_step_allocations(&model, &init, "arm with a stiffened flexible panel");
 }
 

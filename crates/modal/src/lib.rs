@@ -94,6 +94,15 @@ pub const INERTIA_LOAD_STATES: [&str; 12] = [
     "wz_wx",
 ];
 
+/// The components of an interface load state, after the twelve inertia states: state
+/// `"NAME.fx"` is a unit force along the body's x axis at interface NAME's node, `"NAME.mx"`
+/// a unit moment about it (body axes, about the interface node), so that the amplitudes
+/// are the interface's load in N and N m. Only the interfaces a body file lists in
+/// `[geometric_stiffness] interface_forces` have them; the body is then held at the
+/// others (at its first interface when every one is listed, whose states are zero: its
+/// load follows from the body's equilibrium).
+pub const INTERFACE_LOAD_COMPONENTS: [&str; 6] = ["fx", "fy", "fz", "mx", "my", "mz"];
+
 /// The modal geometric stiffness of a body's reference load states (Wallrapp's SID
 /// first-order terms; Shabana, *Dynamics of Multibody Systems*, 3rd ed., sec. 6.10):
 /// `K_G,j = Phi^T K_G(sigma_j) Phi` with `sigma_j` the membrane stress of load state j
@@ -102,9 +111,11 @@ pub const INERTIA_LOAD_STATES: [&str; 12] = [
 /// `-sum_j c_j K_G,j eta` to the modal forces, `c_j` the state's current amplitude.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GeometricStiffness {
-    /// The load states, by name ([`INERTIA_LOAD_STATES`]).
+    /// The load states, by name: [`INERTIA_LOAD_STATES`], then six per loaded interface
+    /// ([`INTERFACE_LOAD_COMPONENTS`], `"NAME.fx"` ...).
     pub states: Vec<String>,
-    /// How the body was held for the static solves (`"interfaces held"`).
+    /// How the body was held for the static solves: `"interfaces held"` (every
+    /// interface), or `"held: A, B; loaded: C"` with interface load states.
     pub support: String,
     /// Number of modes p.
     pub modes: usize,
@@ -113,6 +124,20 @@ pub struct GeometricStiffness {
 }
 
 impl GeometricStiffness {
+    /// The interfaces with load states, in order, each with its first state's index.
+    pub fn loaded_interfaces(&self) -> Vec<(&str, usize)> {
+        let mut out = Vec::new();
+        let mut j = INERTIA_LOAD_STATES.len();
+        while j + 6 <= self.states.len() {
+            let name = self.states[j]
+                .strip_suffix(".fx")
+                .unwrap_or(&self.states[j]);
+            out.push((name, j));
+            j += 6;
+        }
+        out
+    }
+
     /// State j's p x p matrix, row-major.
     pub fn matrix(&self, j: usize) -> &[f64] {
         let p2 = self.modes * self.modes;

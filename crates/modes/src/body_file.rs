@@ -38,6 +38,10 @@ pub struct GeometricStiffnessSpec {
     /// Off by default: the static solves and projections cost time at every reduction.
     #[serde(default)]
     pub enabled: bool,
+    /// Interfaces whose loads (joint reactions, force elements) are load states too: six
+    /// unit loads each, the body held at the interfaces not listed (`crate::geometric`).
+    #[serde(default)]
+    pub interface_forces: Vec<String>,
 }
 
 /// `[stress]`: store the stress modes of these elements in the `.modal` file.
@@ -304,6 +308,13 @@ impl BodySpec {
                     format!("must be zero or positive, got {r}"),
                 ));
             }
+        }
+        let gs = &raw.geometric_stiffness;
+        if !gs.enabled && !gs.interface_forces.is_empty() {
+            return Err(ModesError::input(
+                ctx("geometric_stiffness.interface_forces"),
+                "interface load states are part of the geometric stiffness: set enabled = true too",
+            ));
         }
         if raw.interface.is_empty() && !cases.is_empty() {
             return Err(ModesError::input(

@@ -96,13 +96,20 @@ pub fn reduce_model(model: &fem::Model, spec: &BodySpec) -> Result<Reduction> {
             .as_ref()
             .expect("K_II is factored for the load states");
         let phi = stage.space.to_model(&reduced.vectors);
-        body.geometric_stiffness = Some(crate::geometric::inertia_load_states(
+        let stiffness = crate::geometric::Stiffness {
+            factor,
+            k_ib: &stage.k_ib,
+            k_bb: &stage.k_bb,
+        };
+        body.geometric_stiffness = Some(crate::geometric::load_states(
             model,
             &stage.sys,
             &stage.space,
-            factor,
+            &stiffness,
+            &spec.geometric_stiffness.interface_forces,
             &phi,
-        ));
+            &ctx,
+        )?);
     }
     timing.invariants = t.elapsed().as_secs_f64();
     timing.total = t_total.elapsed().as_secs_f64();

@@ -151,6 +151,10 @@ pub struct FlexWork {
     pub j: Matrix3<f64>,
     /// The mode-mode contractions at the current state.
     pub terms: ModalContractions,
+    /// Per interface, its load in body axes (force, moment about the node) in this
+    /// evaluation, for the interface load states of geometric stiffening; empty when
+    /// the body has none (nothing is recorded).
+    pub interface_loads: Vec<[f64; 6]>,
 }
 
 impl FlexWork {
@@ -166,6 +170,10 @@ impl FlexWork {
             s: Vector3::zeros(),
             j: Matrix3::zeros(),
             terms: ModalContractions::new(fb),
+            interface_loads: match &fb.geometric {
+                Some(g) if !g.loaded.is_empty() => vec![[0.0; 6]; fb.interfaces.len()],
+                _ => Vec::new(),
+            },
         }
     }
 

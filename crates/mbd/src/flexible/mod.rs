@@ -228,12 +228,18 @@ impl FlexibleBody {
             .zip(&ratios)
             .map(|(k, z)| 2.0 * z * k.sqrt())
             .collect();
-        let interfaces = file.interfaces.iter().map(|i| interface(i, &idx)).collect();
+        let interfaces: Vec<Interface> =
+            file.interfaces.iter().map(|i| interface(i, &idx)).collect();
         let mesh = visual_mesh(file, &idx);
         let (reach, size) = reach_and_size(&mesh, n);
         let geometric = match (&file.geometric_stiffness, sel.geometric_stiffening) {
             (_, false) => None,
-            (Some(g), true) => Some(Arc::new(geometric::GeometricStiffening::new(g, &idx))),
+            (Some(g), true) => {
+                let names: Vec<String> = interfaces.iter().map(|i| i.name.clone()).collect();
+                let gs = geometric::GeometricStiffening::new(g, &idx, &names)
+                    .map_err(|m| bad(format!("the modal file is inconsistent: {m}")))?;
+                Some(Arc::new(gs))
+            }
             (None, true) => return Err(bad("effects.geometric_stiffening: the modal file has no geometric stiffness (give its body file [geometric_stiffness] enabled = true and reduce it again)".into())),
         };
         Ok(Self {

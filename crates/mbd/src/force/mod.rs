@@ -8,7 +8,9 @@ pub mod friction;
 
 use crate::data::Workspace;
 use crate::flexible::inertia;
-use crate::joint::{for_each_dof, joint_angle, joint_angle_full, marker_state, MarkerGrad};
+use crate::joint::{
+    for_each_dof, joint_angle, joint_angle_full, marker_state, record_interface_load, MarkerGrad,
+};
 use crate::model::{ForceElement, LatchKind, Marker, Model};
 use crate::state::State;
 use nalgebra::Vector3;
@@ -22,6 +24,7 @@ fn add_point_force(model: &Model, ws: &mut Workspace, y: &[f64], m: &Marker, f_w
     };
     let tau = &mut ws.tau;
     for_each_dof(model, m, &frame, &g, 1.0, |c, v| tau[c] += v);
+    record_interface_load(model, ws, m, &frame, &g, 1.0);
 }
 
 /// Length, rate and unit vector of the line from marker point 1 to point 2.
@@ -129,6 +132,8 @@ pub(crate) fn axis_torque(
     let tau = &mut ws.tau;
     for_each_dof(model, &j.m1, &f[0], &row.g1, torque, |c, v| tau[c] += v);
     for_each_dof(model, &j.m2, &f[1], &row.g2, torque, |c, v| tau[c] += v);
+    record_interface_load(model, ws, &j.m1, &f[0], &row.g1, torque);
+    record_interface_load(model, ws, &j.m2, &f[1], &row.g2, torque);
 }
 
 /// Torques of spring latches that have locked; returns their damping power.

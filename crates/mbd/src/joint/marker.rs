@@ -18,7 +18,7 @@
 //! ```
 
 use super::primitives::{MarkerGrad, MarkerState};
-use crate::data::Layout;
+use crate::data::{Layout, Workspace};
 use crate::model::{BodyRef, Marker, Model};
 use nalgebra::{Matrix3, Vector3};
 
@@ -88,6 +88,46 @@ pub fn marker_state(
     )
 }
 
+/// The load that a gradient `g` at interface marker `m` puts on the interface node, body
+/// axes: the force `A^T dp` and the moment `sum_k f0_k x A^T da_k` (what the modal
+/// columns of [`for_each_dof`] dot with `Phi_t` and `Phi_r`).
+pub fn interface_wrench(m: &Marker, frame: &MarkerFrame, g: &MarkerGrad) -> [f64; 6] {
+    let at = frame.a.transpose();
+    let x = at * g.dp;
+    let mut dth = Vector3::zeros();
+    for k in 0..3 {
+        dth += m.frame_b.column(k).into_owned().cross(&(at * g.da[k]));
+    }
+    [x.x, x.y, x.z, dth.x, dth.y, dth.z]
+}
+
+/// Adds the load of `scale * g` at marker `m` to its interface's load
+/// (`FlexWork::interface_loads`) when its body has load states of that interface
+/// (geometric stiffening); nothing otherwise.
+pub fn record_interface_load(
+    model: &Model,
+    ws: &mut Workspace,
+    m: &Marker,
+    frame: &MarkerFrame,
+    g: &MarkerGrad,
+    scale: f64,
+) {
+    let (BodyRef::Body(b), Some(k)) = (m.body, m.interface) else {
+        return;
+    };
+    let Some(fi) = model.bodies[b].flex else {
+        return;
+    };
+    let loads = &mut ws.flex[fi].interface_loads;
+    if loads.is_empty() {
+        return;
+    }
+    let w = interface_wrench(m, frame, g);
+    for q in 0..6 {
+        loads[k][q] += scale * w[q];
+    }
+}
+
 /// Calls `put(column, value)` for every generalised-velocity column of the marker's body
 /// that the gradient `g` (scaled by `scale`) touches. Nothing for ground.
 pub fn for_each_dof(
@@ -102,13 +142,8 @@ pub fn for_each_dof(
     let at = frame.a.transpose();
     let x = at * g.dp;
     let mut dpi = frame.s_b.cross(&x);
-    let mut dth = Vector3::zeros();
     for k in 0..3 {
-        let yk = at * g.da[k];
-        dpi += frame.axes_b[k].cross(&yk);
-        if m.interface.is_some() {
-            dth += m.frame_b.column(k).into_owned().cross(&yk);
-        }
+        dpi += frame.axes_b[k].cross(&(at * g.da[k]));
     }
     for c in 0..3 {
         put(6 * b + c, scale * g.dp[c]);
@@ -121,6 +156,11 @@ pub fn for_each_dof(
         let fb = &model.flexible[f];
         let ifc = &fb.interfaces[k];
         let c0 = 6 * model.bodies.len() + fb.eta0;
+        let w = interface_wrench(m, frame, g);
+        let (x, dth) = (
+            Vector3::new(w[0], w[1], w[2]),
+            Vector3::new(w[3], w[4], w[5]),
+        );
         for a in 0..fb.modes() {
             put(
                 c0 + a,

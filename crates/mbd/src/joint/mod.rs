@@ -16,7 +16,9 @@
 pub mod marker;
 pub mod primitives;
 
-pub use marker::{for_each_dof, marker_state, MarkerFrame};
+pub use marker::{
+    for_each_dof, interface_wrench, marker_state, record_interface_load, MarkerFrame,
+};
 pub use primitives::{MarkerGrad, MarkerState, Row};
 
 use crate::data::Workspace;

@@ -67,7 +67,7 @@ impl Condensation {
     }
 
     /// Eigen decomposition of Khat restricted to the interface DOFs `s`, scaled.
-    fn sub_eigen(&self, s: &[usize]) -> SubEigen {
+    pub(crate) fn sub_eigen(&self, s: &[usize]) -> SubEigen {
         let d: Vec<f64> = s.iter().map(|&k| self.scale[k]).collect();
         let sub = Mat::<f64>::from_fn(s.len(), s.len(), |i, j| {
             d[i] * self.khat[(s[i], s[j])] * d[j]
@@ -149,7 +149,7 @@ pub fn validate_cases(space: &BodySpace, cases: &[LoadCase], context: &str) -> R
 }
 
 /// `D Khat_ss D = V diag(vals) V^T` on an interface DOF set s, with `d` the scale of each.
-struct SubEigen {
+pub(crate) struct SubEigen {
     d: Vec<f64>,
     vals: Vec<f64>,
     vecs: Mat<f64>,
@@ -159,7 +159,7 @@ struct SubEigen {
 
 impl SubEigen {
     /// The rigid directions: eigenvalues at roundoff level of the unit diagonal.
-    fn null(&self) -> Vec<usize> {
+    pub(crate) fn null(&self) -> Vec<usize> {
         (0..self.vals.len())
             .filter(|&q| self.vals[q] <= SINGULAR)
             .collect()
@@ -168,7 +168,7 @@ impl SubEigen {
     /// `Khat_ss x = g` on the non-null directions (`x = D V diag(1/vals) V^T D g`): the
     /// exact solve when Khat_ss is regular, the minimum-norm one in the scaled
     /// coordinates when its null part is loaded out by inertia relief.
-    fn solve(&self, g: &[f64]) -> Vec<f64> {
+    pub(crate) fn solve(&self, g: &[f64]) -> Vec<f64> {
         let n = g.len();
         let gs: Vec<f64> = (0..n).map(|r| self.d[r] * g[r]).collect();
         if self.null().is_empty() {
