@@ -15,7 +15,8 @@ const DEFAULT_SIZES: [usize; 3] = [25_000, 100_000, 400_000];
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
-    /// Which benchmark: `eigen`, `modes`, `mbd`, `flex`, `deploy` or `kernels`.
+    /// Which benchmark: `eigen`, `modes`, `mbd`, `flex`, `deploy`, `jacobian` or
+    /// `kernels`.
     #[arg(default_value = "eigen")]
     pub name: String,
     /// Target free-DOF counts (comma separated); default 25000,100000,400000 (eigen,
@@ -77,9 +78,14 @@ pub fn run(a: BenchArgs) -> AnyResult<()> {
             println!("{t}");
             return Ok(());
         }
+        "jacobian" => {
+            let t = crate::bench_jacobian::bench_jacobian(&a.out)?;
+            println!("{t}");
+            return Ok(());
+        }
         other => {
             return Err(format!(
-                "unknown benchmark \"{other}\"; available: eigen, modes, mbd, flex, deploy, kernels"
+                "unknown benchmark \"{other}\"; available: eigen, modes, mbd, flex, deploy, jacobian, kernels"
             )
             .into())
         }

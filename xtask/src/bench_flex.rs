@@ -145,7 +145,11 @@ fn tip_position(
     [x[0], x[1], x[2]]
 }
 
-fn simulate(exe: &Path, scene: &Path, out: &Path) -> AnyResult<(Value, Vec<String>, Vec<f64>)> {
+pub(crate) fn simulate(
+    exe: &Path,
+    scene: &Path,
+    out: &Path,
+) -> AnyResult<(Value, Vec<String>, Vec<f64>)> {
     let o = Command::new(exe)
         .args([
             "simulate",

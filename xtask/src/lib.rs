@@ -12,6 +12,7 @@
 pub mod analytic;
 pub mod bench;
 pub mod bench_flex;
+pub mod bench_jacobian;
 pub mod bench_kernels;
 pub mod design_loads;
 pub mod fold;

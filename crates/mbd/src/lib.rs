@@ -68,6 +68,7 @@ mod error;
 pub mod flexible;
 pub mod force;
 pub mod integrate;
+pub mod jacobian;
 pub mod joint;
 pub mod kinematics;
 pub mod linearize;

@@ -150,6 +150,17 @@ fn count_step_allocations(model: &mbd::model::Model, init: &mbd::scene::InitialS
             "{what}, {integrator}: {} allocations in 200 steps",
             after - before
         );
+        if integrator == "sdirk2" {
+            // The structured Jacobian (`mbd::jacobian`), after its set-up and one warm-up.
+            let mut sj = mbd::jacobian::StructuredJacobian::new(model);
+            let mut jac = faer::Mat::<f64>::zeros(n, n);
+            let mut f0 = vec![0.0; n];
+            assert!(sj.evaluate(model, &state, (t, &y), &mut f0, sys.ws, &mut jac));
+            let before = ALLOCATIONS.load(Ordering::Relaxed);
+            assert!(sj.evaluate(model, &state, (t, &y), &mut f0, sys.ws, &mut jac));
+            let allocations = ALLOCATIONS.load(Ordering::Relaxed) - before;
+            assert_eq!(allocations, 0, "{what}: the structured Jacobian allocates");
+        }
         // The steps moved on, and the implicit ones refactored on the way (their
         // error-controlled start grows h from a thousandth of max_step).
         let progress = if integrator == "dopri5" { 0.01 } else { 1e-4 };

@@ -204,6 +204,26 @@ fn normal_loads(ws: &Workspace, j: &Joint, axis: &Vector3<f64>) -> (f64, f64) {
     ((f - ax * axis).norm(), ax.abs())
 }
 
+/// The friction loads of the multipliers already in `ws.lambda`, applied once (no
+/// passes): the friction of a state whose reactions are held fixed
+/// (`dae::frozen_derivative`). Returns their power, which the run dissipates.
+pub fn apply_at_multipliers(model: &Model, y: &[f64], ws: &mut Workspace) -> f64 {
+    let mut power = 0.0;
+    for (j, fr) in elements(model) {
+        let m = motion(model, j, y, ws);
+        let (radial, axial) = normal_loads(ws, j, &m.axis);
+        let [torque, force] = law(fr, j.kind, m.omega, m.s_dot, radial, axial);
+        if torque != 0.0 {
+            axis_torque(model, ws, j, &m.turn, &m.frames, torque);
+        }
+        if force != 0.0 {
+            axis_torque(model, ws, j, &m.slide, &m.frames, force);
+        }
+        power -= torque * m.omega + force * m.s_dot;
+    }
+    power
+}
+
 /// The friction passes of one evaluation (module docs), after the first constraint solve
 /// left multipliers and accelerations in `ws` and `dy`: `solve(ws, dy)` re-solves with
 /// the forces in `ws.tau`. Adds the friction power to `dy[dissipated]`. False if a solve

@@ -25,6 +25,19 @@ pub trait System {
     fn second_order(&self) -> Option<(usize, usize)> {
         None
     }
+    /// `jac = df/dy` at (t, y) (every entry written) and `f0 = f(t, y)`, when the system
+    /// has a cheaper way than forward differences of `rhs`: `Some(Ok(evaluations))` with
+    /// the evaluations it took in `rhs`-equivalents, `Some(Err(()))` if an evaluation
+    /// failed, `None` to let the integrator difference `rhs` (the default).
+    fn jacobian(
+        &mut self,
+        _t: f64,
+        _y: &[f64],
+        _f0: &mut [f64],
+        _jac: &mut faer::Mat<f64>,
+    ) -> Option<Result<usize, ()>> {
+        None
+    }
 }
 
 /// A completed step with its dense output.

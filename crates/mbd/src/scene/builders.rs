@@ -88,7 +88,14 @@ impl SimulationSpec {
             baumgarte_beta: None,
             projection: false,
             adaptive: false,
+            jacobian: default_jacobian(),
         }
+    }
+    /// Sets how the implicit integrators form their Jacobian: `"structured"` (the
+    /// default) or `"differences"`.
+    pub fn jacobian(mut self, kind: impl Into<String>) -> Self {
+        self.jacobian = kind.into();
+        self
     }
     /// Sets the integrator: `"dopri5"`, `"sdirk2"` or `"esdirk4"`.
     pub fn integrator(mut self, name: impl Into<String>) -> Self {

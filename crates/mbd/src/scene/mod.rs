@@ -136,6 +136,15 @@ fn check_simulation(sim: &SimulationSpec, file: &str) -> Result<()> {
             ),
         ));
     }
+    if !["structured", "differences"].contains(&sim.jacobian.as_str()) {
+        return Err(bad(
+            &c("simulation.jacobian"),
+            format!(
+                "unknown Jacobian \"{}\"; available: structured, differences",
+                sim.jacobian
+            ),
+        ));
+    }
     if sim.adaptive && sim.integrator == "dopri5" {
         return Err(bad(
             &c("simulation.adaptive"),

@@ -75,6 +75,16 @@ pub struct SimulationSpec {
     /// `max_step`, instead of the fixed step `max_step`.
     #[serde(default)]
     pub adaptive: bool,
+    /// sdirk2 and esdirk4: how the Jacobian is formed, `"structured"` (default: the
+    /// constraint solve's implicit function, one evaluation per colour of the body graph,
+    /// `mbd::jacobian`) or `"differences"` (forward differences of the whole derivative,
+    /// one evaluation per coordinate).
+    #[serde(default = "default_jacobian")]
+    pub jacobian: String,
+}
+
+pub(super) fn default_jacobian() -> String {
+    "structured".into()
 }
 
 pub(super) fn default_integrator() -> String {

@@ -10,6 +10,7 @@ mod recorder;
 mod snapshot;
 mod step_stress;
 mod summary;
+mod system;
 mod trajectory;
 
 pub use crate::reactions::{reaction, reaction_for};
@@ -35,6 +36,7 @@ use events::Watch;
 use nalgebra::{Matrix3, Vector4};
 use recorder::Recorder;
 use std::time::Instant;
+use system::Sys;
 
 /// A failed step whose active constraint rows are independent by less than this (the
 /// weakest row's part orthogonal to the others, in the rank test's metric) is reported
@@ -53,6 +55,9 @@ pub struct Settings {
     pub projection: bool,
     /// sdirk2, esdirk4: error-controlled step instead of the fixed `max_step`.
     pub adaptive: bool,
+    /// sdirk2, esdirk4: the Jacobian by the constraint solve's structure
+    /// ([`crate::jacobian`]) instead of differences of the whole derivative.
+    pub structured_jacobian: bool,
 }
 
 impl Settings {
@@ -67,30 +72,8 @@ impl Settings {
             max_step: s.max_step.unwrap_or(s.output_step),
             projection: s.projection,
             adaptive: s.adaptive,
+            structured_jacobian: s.jacobian != "differences",
         }
-    }
-}
-
-/// The ODE of one run for the integrator: the model and the discrete state are fixed over
-/// a step, the workspace is the evaluation's scratch.
-struct Sys<'a> {
-    model: &'a Model,
-    state: &'a State,
-    ws: &'a mut Workspace,
-}
-
-impl System for Sys<'_> {
-    fn dim(&self) -> usize {
-        self.ws.layout.len()
-    }
-    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> bool {
-        dae::derivative(self.model, self.state, t, y, dy, self.ws)
-    }
-    /// y = (positions, velocities, dissipated energy): the positions' rates are the
-    /// velocities through the Euler-parameter map, the dissipated energy a quadrature.
-    fn second_order(&self) -> Option<(usize, usize)> {
-        let l = &self.ws.layout;
-        Some((l.vel0(), l.dissipated() - l.vel0()))
     }
 }
 
@@ -235,13 +218,7 @@ fn frames(model: &Model, y: &[f64], ws: &Workspace) -> Vec<Matrix3<f64>> {
         .collect()
 }
 
-fn integrator(
-    model: &Model,
-    settings: &Settings,
-    state: &State,
-    ws: &mut Workspace,
-    n: usize,
-) -> Integrator {
+fn integrator(settings: &Settings, ws: &Workspace, n: usize) -> Integrator {
     match settings.integrator.as_str() {
         name @ ("sdirk2" | "esdirk4") => Integrator::Sdirk(Sdirk::new(
             if name == "sdirk2" { &SDIRK2 } else { &ESDIRK4 },
@@ -250,7 +227,7 @@ fn integrator(
             settings.rtol,
             settings.atol,
             settings.adaptive,
-            Sys { model, state, ws }.second_order(),
+            Sys::second_order_of(ws),
         )),
         _ => Integrator::Dopri(Dopri5::new(
             n,
@@ -287,6 +264,12 @@ fn new_summary(
         events: Vec::new(),
         effects_wall_s: Default::default(),
         integrator: settings.integrator.clone(),
+        jacobian: match (settings.integrator.as_str(), settings.structured_jacobian) {
+            ("dopri5", _) => String::new(),
+            (_, true) => "structured".into(),
+            (_, false) => "differences".into(),
+        },
+        jacobian_colours: 0,
         baumgarte: model.baumgarte,
         energy_initial: 0.0,
         energy_final: 0.0,
@@ -422,6 +405,9 @@ struct Driver<'m> {
     dy: Vec<f64>,
     y_prev: Vec<f64>,
     integ: Integrator,
+    /// The implicit integrators' Jacobian by structure (none for dopri5 or
+    /// `jacobian = "differences"`).
+    jacobian: Option<crate::jacobian::StructuredJacobian>,
     rec: Recorder,
     summary: Summary,
     watch: Vec<Watch>,
@@ -451,8 +437,11 @@ impl<'m> Driver<'m> {
             }
         }
         let n = y.len();
-        let integ = integrator(model, settings, &state, &mut ws, n);
-        let summary = new_summary(model, settings, &start, components);
+        let integ = integrator(settings, &ws, n);
+        let jacobian = (matches!(integ, Integrator::Sdirk(_)) && settings.structured_jacobian)
+            .then(|| crate::jacobian::StructuredJacobian::new(model));
+        let mut summary = new_summary(model, settings, &start, components);
+        summary.jacobian_colours = jacobian.as_ref().map_or(0, |j| j.colours());
         Ok(Self {
             model,
             settings,
@@ -463,6 +452,7 @@ impl<'m> Driver<'m> {
             dy: vec![0.0; n],
             y_prev: vec![0.0; n],
             integ,
+            jacobian,
             rec: Recorder::new(model, start.indeterminacy),
             summary,
             watch: Vec::new(),
@@ -539,6 +529,7 @@ impl<'m> Driver<'m> {
                 model,
                 state: &self.state,
                 ws,
+                jacobian: self.jacobian.as_mut(),
             },
             t_prev,
             &mut self.y,

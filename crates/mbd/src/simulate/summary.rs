@@ -48,10 +48,18 @@ pub struct Summary {
     pub steps: usize,
     pub rejected_steps: usize,
     pub evaluations: usize,
-    /// Finite-difference Jacobians formed (sdirk2, esdirk4; each costs one evaluation per
-    /// position and velocity).
+    /// Jacobians formed (sdirk2, esdirk4): by differences, one evaluation per position
+    /// and velocity each; structured, `jacobian_colours` evaluations with the constraint
+    /// solution held (counted in `evaluations` as whole ones).
     #[serde(default)]
     pub jacobians: usize,
+    /// How the Jacobians were formed: `"structured"`, `"differences"`, or empty (dopri5).
+    #[serde(default)]
+    pub jacobian: String,
+    /// Evaluations per structured Jacobian (one per colour of the body graph, and one at
+    /// the base state); 0 otherwise.
+    #[serde(default)]
+    pub jacobian_colours: usize,
     /// LU factorisations of the implicit integrators' iteration matrix (0 for dopri5).
     #[serde(default)]
     pub factorizations: usize,

@@ -441,31 +441,18 @@ impl Sdirk {
         result.map(|()| theta_max)
     }
 
-    /// The forward-difference Jacobian at (t, y), from f0 = f(t, y) (evaluated first if
-    /// it was carried over).
+    /// The Jacobian at (t, y): the system's own ([`System::jacobian`], which leaves
+    /// f0 = f(t, y) exact too) or forward differences.
     fn jacobian(&mut self, sys: &mut dyn System, t: f64, y: &[f64]) -> Result<(), StepError> {
-        let n = y.len();
         let (nq, nv) = (self.nq, self.nv);
-        if !self.f0_exact {
-            if !sys.rhs(t, y, &mut self.f0) {
-                return Err(StepError::Evaluation(t));
+        match sys.jacobian(t, y, &mut self.f0, &mut self.jac) {
+            Some(Ok(evaluations)) => {
+                self.stats.evaluations += evaluations;
+                self.f0_exact = true;
             }
-            self.stats.evaluations += 1;
-            self.f0_exact = true;
+            Some(Err(())) => return Err(StepError::Evaluation(t)),
+            None => self.differenced_jacobian(sys, t, y)?,
         }
-        // The quadrature columns are zero by the contract of `second_order`.
-        for c in 0..nq + nv {
-            let d = 1e-7 * y[c].abs().max(1e-5);
-            self.tmp.copy_from_slice(y);
-            self.tmp[c] += d;
-            if !sys.rhs(t, &self.tmp, &mut self.tmp2) {
-                return Err(StepError::Evaluation(t));
-            }
-            for r in 0..n {
-                self.jac[(r, c)] = (self.tmp2[r] - self.f0[r]) / d;
-            }
-        }
-        self.stats.evaluations += nq + nv;
         self.stats.jacobians += 1;
         // G = dq'/dv is the kinematic map: the identity on translations and modes, the
         // Euler-parameter map on rotations. Its finite differences are exactly zero where
@@ -489,6 +476,39 @@ impl Sdirk {
         self.jac_fresh = true;
         self.have_jacobian = true;
         self.lu_h = 0.0;
+        Ok(())
+    }
+
+    /// The forward-difference Jacobian at (t, y), from f0 = f(t, y) (evaluated first if
+    /// it was carried over): `nq + nv + 1` evaluations at most.
+    fn differenced_jacobian(
+        &mut self,
+        sys: &mut dyn System,
+        t: f64,
+        y: &[f64],
+    ) -> Result<(), StepError> {
+        let n = y.len();
+        let (nq, nv) = (self.nq, self.nv);
+        if !self.f0_exact {
+            if !sys.rhs(t, y, &mut self.f0) {
+                return Err(StepError::Evaluation(t));
+            }
+            self.stats.evaluations += 1;
+            self.f0_exact = true;
+        }
+        // The quadrature columns are zero by the contract of `second_order`.
+        for c in 0..nq + nv {
+            let d = 1e-7 * y[c].abs().max(1e-5);
+            self.tmp.copy_from_slice(y);
+            self.tmp[c] += d;
+            if !sys.rhs(t, &self.tmp, &mut self.tmp2) {
+                return Err(StepError::Evaluation(t));
+            }
+            for r in 0..n {
+                self.jac[(r, c)] = (self.tmp2[r] - self.f0[r]) / d;
+            }
+        }
+        self.stats.evaluations += nq + nv;
         Ok(())
     }
 

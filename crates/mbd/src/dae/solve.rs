@@ -1,235 +1,19 @@
-//! The equations of motion (the paper's A9-A11, Nikravesh's form): for generalised
-//! velocities v (per body: `r_dot` in W, `w_B`),
-//!
-//! ```text
-//! [ M  Phi_q^T ] [ v_dot  ]   [ tau                                ]
-//! [ Phi_q   0  ] [ lambda ] = [ gamma - 2 alpha Phi_dot - beta^2 Phi ]
-//! ```
-//!
-//! with `M = diag(m I, J_B)` for a rigid body and `tau` (the paper's Q; `Workspace::tau`)
-//! the applied forces plus the
-//! gyroscopic torque `-w_B x J_B w_B`; a flexible body adds its modal rates and brings
-//! its own dense `M(eta)` block and quadratic-velocity forces ([`crate::flexible`]).
-//! M is block diagonal by body, so the system is solved through the Schur
-//! complement `S = Phi_q M^-1 Phi_q^T` on the independent constraint rows (a rank-revealing
-//! selection made at set-up: dependent rows of redundant joints get lambda = 0 and are
-//! reported indeterminate). Every buffer lives in [`Workspace`]: an evaluation allocates
-//! nothing.
+//! The constraint solve of an evaluation: the Schur complement `S = Phi_q M^-1 Phi_q^T`
+//! on the active rows, its factor (dense below [`SMALL_SCHUR`] rows, faer's beyond), the
+//! multipliers with their refinement, and the accelerations `M^-1 (Q - Phi_q^T lambda)`.
 
-pub use crate::data::{BodyView, Layout, Workspace};
-use crate::flexible::geometric;
-use crate::flexible::inertia::{self, dot, FlexWork};
-use crate::force;
-use crate::joint;
-use crate::kinematics::{l_matrix, rotation};
+use super::{constraints, from_body_axes, to_body_axes, Workspace};
+use crate::flexible::inertia::{dot, FlexWork};
 use crate::model::Model;
-pub use crate::redundancy::{dependency_coefficients, dependency_partners, independent_rows};
 use crate::state::State;
 use faer::dyn_stack::MemStack;
 use faer::linalg::cholesky::llt;
 use faer::reborrow::*;
 use faer::{Conj, Mat, Par};
-use nalgebra::{Vector3, Vector4};
-
-/// Fills phi, Phi_q and gamma for every row (joints, drivers, locks in effect).
-pub fn constraints(model: &Model, st: &State, t: f64, y: &[f64], ws: &mut Workspace) {
-    ws.phi_q.fill(0.0);
-    for j in &model.joints {
-        joint::rows(model, j, t, y, ws);
-    }
-    joint::lock_rows(model, st, y, ws);
-}
-
-/// `y_dot = f(t, y)`: kinematics and accelerations, stage after stage (velocity
-/// kinematics, applied and gyroscopic forces of the effects in the model, the flexible
-/// bodies' terms, the constraint solve and, with joint friction, its fixed-point
-/// re-solves), each effect timed when `ws.timing`. Returns false if the evaluation broke
-/// down (`ws.failure` says why).
-pub fn derivative(
-    model: &Model,
-    st: &State,
-    t: f64,
-    y: &[f64],
-    dy: &mut [f64],
-    ws: &mut Workspace,
-) -> bool {
-    kinematics(model, y, dy, ws.layout);
-    ws.tau.iter_mut().for_each(|v| *v = 0.0);
-    for fw in &mut ws.flex {
-        fw.interface_loads.iter_mut().for_each(|w| *w = [0.0; 6]);
-    }
-    let mut power_dissipated = 0.0;
-    if let Some(g) = model.gravity {
-        let t0 = ws.timing.then(std::time::Instant::now);
-        add_gravity(model, &g, y, ws);
-        if let Some(t0) = t0 {
-            ws.effect_time[0] += t0.elapsed().as_secs_f64();
-        }
-    }
-    for (e, fe) in model.forces.iter().enumerate() {
-        let t0 = ws.timing.then(std::time::Instant::now);
-        power_dissipated += force::apply(model, fe, st, y, ws);
-        if let Some(t0) = t0 {
-            ws.effect_time[1 + e] += t0.elapsed().as_secs_f64();
-        }
-    }
-    power_dissipated += force::latch_springs(model, st, y, ws);
-    if !ws.applied.is_empty() {
-        ws.tau
-            .iter_mut()
-            .zip(&ws.applied)
-            .for_each(|(t, f)| *t += f);
-    }
-    add_rigid_gyroscopic(model, y, ws);
-    if !model.flexible.is_empty() {
-        let t0 = ws.timing.then(std::time::Instant::now);
-        match flexible_terms(model, y, ws) {
-            Some(p) => power_dissipated += p,
-            None => {
-                let l = ws.layout;
-                ws.failure = model
-                    .flexible
-                    .iter()
-                    .zip(&ws.flex)
-                    .find(|(_, w)| !w.ok)
-                    .map(|(f, _)| f.indefinite_mass_reason(l.modal(y, f).0));
-                return false;
-            }
-        }
-        if let Some(t0) = t0 {
-            ws.effect_time[ws.flex_time] += t0.elapsed().as_secs_f64();
-        }
-    }
-    dy[ws.layout.dissipated()] = power_dissipated;
-    let t0 = ws.timing.then(std::time::Instant::now);
-    let mut ok = solve_accelerations(model, st, t, y, dy, ws);
-    if ok && add_solved_stiffening(model, st, t, y, dy, ws) {
-        ok = solve_accelerations(model, st, t, y, dy, ws);
-    }
-    if ok && force::friction::present(model) {
-        // Joint friction from the reactions: fixed-point re-solves (`force::friction`).
-        ok = force::friction::resolve(model, y, dy, ws, |ws, dy| {
-            solve_accelerations(model, st, t, y, dy, ws)
-        });
-    }
-    if let Some(t0) = t0 {
-        ws.constraint_time += t0.elapsed().as_secs_f64();
-    }
-    ok
-}
-
-/// The geometric stiffening of the load states whose amplitudes come from the solution
-/// just found (`flexible::geometric`): the acceleration states from `dy` (`a_O = A^T
-/// r_ddot`, `alpha = w_dot`) and the interface states from the interface loads (the
-/// force elements' recorded ones plus the reactions of `ws.lambda`), into `ws.tau`.
-/// Whether any body has such states (then the accelerations are solved again).
-fn add_solved_stiffening(
-    model: &Model,
-    st: &State,
-    t: f64,
-    y: &[f64],
-    dy: &[f64],
-    ws: &mut Workspace,
-) -> bool {
-    let l = ws.layout;
-    let t0 = ws.timing.then(std::time::Instant::now);
-    let mut any = false;
-    let mut reactions = false;
-    for (fi, fb) in model.flexible.iter().enumerate() {
-        let Some(gs) = fb.geometric.as_ref().filter(|g| g.needs_solution()) else {
-            continue;
-        };
-        if !gs.loaded.is_empty() && !reactions {
-            crate::reactions::add_interface_reactions(model, st, t, y, ws);
-            reactions = true;
-        }
-        let b = fb.body;
-        let (eta, _) = l.modal(y, fb);
-        let c0 = 6 * l.bodies + fb.eta0;
-        let q_eta = &mut ws.tau[c0..c0 + fb.modes()];
-        if gs.acceleration_states {
-            let a = rotation(&quat(y, l.p(b)).normalize());
-            let (v0, w0) = (l.v(b), l.w(b));
-            let a_o = a.transpose() * Vector3::new(dy[v0], dy[v0 + 1], dy[v0 + 2]);
-            let alpha = Vector3::new(dy[w0], dy[w0 + 1], dy[w0 + 2]);
-            let zero = Vector3::zeros();
-            let c = geometric::amplitudes(&a_o, &zero, &alpha, &zero);
-            gs.add_forces(&c, 0..6, eta, q_eta);
-        }
-        gs.add_interface_forces(&ws.flex[fi].interface_loads, eta, q_eta);
-        any = true;
-    }
-    if let Some(t0) = t0.filter(|_| any) {
-        ws.effect_time[ws.flex_time] += t0.elapsed().as_secs_f64();
-    }
-    any
-}
-
-/// The position rates: `r_dot = v`, `p_dot = 1/2 L^T w_B` (Nikravesh 1988, eq. 6.95),
-/// `eta_dot`.
-fn kinematics(model: &Model, y: &[f64], dy: &mut [f64], l: Layout) {
-    for b in 0..l.bodies {
-        for k in 0..3 {
-            dy[l.r(b) + k] = y[l.v(b) + k];
-        }
-        let p = Vector4::new(y[l.p(b)], y[l.p(b) + 1], y[l.p(b) + 2], y[l.p(b) + 3]);
-        let w = Vector3::new(y[l.w(b)], y[l.w(b) + 1], y[l.w(b) + 2]);
-        let pd = 0.5 * l_matrix(&p).transpose() * w;
-        for k in 0..4 {
-            dy[l.p(b) + k] = pd[k];
-        }
-    }
-    for fb in &model.flexible {
-        let (e, ed, n) = (l.eta(fb), l.eta_dot(fb), fb.modes());
-        dy[e..e + n].copy_from_slice(&y[ed..ed + n]);
-    }
-}
-
-/// Gravity `g` (world) into `ws.tau`: `m g` on every body; on a flexible body also the
-/// torque of its deformed first moment and the modal forces (`inertia::add_gravity`).
-fn add_gravity(model: &Model, g: &Vector3<f64>, y: &[f64], ws: &mut Workspace) {
-    let l = ws.layout;
-    for (b, body) in model.bodies.iter().enumerate() {
-        for k in 0..3 {
-            ws.tau[6 * b + k] += body.mass * g[k];
-        }
-        let Some(f) = body.flex else { continue };
-        let fb = &model.flexible[f];
-        let a = rotation(&quat(y, l.p(b)).normalize());
-        let (eta, _) = l.modal(y, fb);
-        let mut q_w = Vector3::zeros();
-        let c0 = 6 * l.bodies + fb.eta0;
-        inertia::add_gravity(
-            fb,
-            eta,
-            &(a.transpose() * g),
-            &mut q_w,
-            &mut ws.tau[c0..c0 + fb.modes()],
-        );
-        for k in 0..3 {
-            ws.tau[6 * b + 3 + k] += q_w[k];
-        }
-    }
-}
-
-/// The gyroscopic torque `-w_B x (J w_B)` of every rigid body (a flexible body's is in
-/// its quadratic-velocity forces).
-fn add_rigid_gyroscopic(model: &Model, y: &[f64], ws: &mut Workspace) {
-    let l = ws.layout;
-    for (b, body) in model.bodies.iter().enumerate() {
-        if body.flex.is_some() {
-            continue;
-        }
-        let w = Vector3::new(y[l.w(b)], y[l.w(b) + 1], y[l.w(b) + 2]);
-        let gyro = -w.cross(&(body.inertia_b * w));
-        for k in 0..3 {
-            ws.tau[6 * b + 3 + k] += gyro[k];
-        }
-    }
-}
+use nalgebra::Vector3;
 
 /// Accelerations and multipliers through the Schur complement on the active rows.
-fn solve_accelerations(
+pub(crate) fn solve_accelerations(
     model: &Model,
     st: &State,
     t: f64,
@@ -443,7 +227,7 @@ fn refine_multipliers(model: &Model, st: &State, dy: &mut [f64], ws: &mut Worksp
 const REFINEMENTS: usize = 2;
 
 /// `rhs_small <- S^-1 rhs_small` with the factor the last solve left (dense or faer).
-fn solve_with_schur_factor(ws: &mut Workspace, m: usize) {
+pub(crate) fn solve_with_schur_factor(ws: &mut Workspace, m: usize) {
     if m <= SMALL_SCHUR {
         crate::dense::solve_in_place(&ws.schur_small[..m * m], m, &mut ws.rhs_small[..m]);
         return;
@@ -472,7 +256,7 @@ const SCHUR_DROP: f64 = 1e-10;
 
 /// Up to this many active rows the Schur complement goes through [`crate::dense`]; beyond,
 /// faer's blocked Cholesky wins.
-const SMALL_SCHUR: usize = 48;
+pub(crate) const SMALL_SCHUR: usize = 48;
 
 /// The Schur solve through faer (large m): from the column-major buffer into the faer
 /// matrix, factor, solve, multipliers.
@@ -513,7 +297,12 @@ fn solve_schur_faer(ws: &mut Workspace, st: &State, m: usize) -> bool {
 }
 
 /// `v_dot = M^-1 (Q - Phi_q^T lambda)` per body.
-fn accelerations_from_multipliers(model: &Model, st: &State, dy: &mut [f64], ws: &mut Workspace) {
+pub(crate) fn accelerations_from_multipliers(
+    model: &Model,
+    st: &State,
+    dy: &mut [f64],
+    ws: &mut Workspace,
+) {
     let l = ws.layout;
     let m = st.n_active;
     for (b, body) in model.bodies.iter().enumerate() {
@@ -605,90 +394,4 @@ pub fn minv_phi_t(
             }
         }
     }
-}
-
-fn quat(y: &[f64], i: usize) -> Vector4<f64> {
-    Vector4::new(y[i], y[i + 1], y[i + 2], y[i + 3])
-}
-
-/// `x_r <- A^T x_r` on the first three entries (W to B axes).
-fn to_body_axes(a: &nalgebra::Matrix3<f64>, x: &mut [f64]) {
-    let v = a.transpose() * Vector3::new(x[0], x[1], x[2]);
-    x[..3].copy_from_slice(v.as_slice());
-}
-
-/// `x_r <- A x_r` on the first three entries (B to W axes).
-fn from_body_axes(a: &nalgebra::Matrix3<f64>, x: &mut [f64]) {
-    let v = a * Vector3::new(x[0], x[1], x[2]);
-    x[..3].copy_from_slice(v.as_slice());
-}
-
-/// Forms and factors every flexible body's `M(eta)` at y (and keeps its A); false if
-/// one is not positive definite.
-pub fn update_flexible_mass(model: &Model, y: &[f64], ws: &mut Workspace) -> bool {
-    let l = ws.layout;
-    let mut ok = true;
-    for (fi, fb) in model.flexible.iter().enumerate() {
-        let (eta, _) = l.modal(y, fb);
-        let fw = &mut ws.flex[fi];
-        fw.rotation = rotation(&quat(y, l.p(fb.body)).normalize());
-        fw.prepare(fb, eta, None);
-        ok &= fw.factor(fb);
-    }
-    ok
-}
-
-/// The flexible bodies' quadratic-velocity, elastic and damping forces into `ws.tau`, and
-/// their factored mass matrices; returns the modal damping power, `None` if a mass
-/// matrix is not positive definite.
-fn flexible_terms(model: &Model, y: &[f64], ws: &mut Workspace) -> Option<f64> {
-    let l = ws.layout;
-    let nb = l.bodies;
-    let mut power = 0.0;
-    for (fi, fb) in model.flexible.iter().enumerate() {
-        let b = fb.body;
-        let (eta, eta_dot) = l.modal(y, fb);
-        let a = rotation(&quat(y, l.p(b)).normalize());
-        let w = Vector3::new(y[l.w(b)], y[l.w(b) + 1], y[l.w(b) + 2]);
-        let (mut q_r, mut q_w) = (Vector3::zeros(), Vector3::zeros());
-        let c0 = 6 * nb + fb.eta0;
-        let q_eta = &mut ws.tau[c0..c0 + fb.modes()];
-        let fw = &mut ws.flex[fi];
-        fw.prepare(fb, eta, Some(eta_dot));
-        fw.rotation = a;
-        inertia::add_quadratic_velocity_forces(
-            fb,
-            eta,
-            eta_dot,
-            &w,
-            &fw.s,
-            &fw.j,
-            Some(&fw.terms),
-            &mut q_r,
-            &mut q_w,
-            q_eta,
-        );
-        for a in 0..fb.modes() {
-            let fd = fb.damping[a] * eta_dot[a];
-            q_eta[a] -= fb.stiffness[a] * eta[a] + fd;
-            power += fd * eta_dot[a];
-        }
-        if let Some(gs) = &fb.geometric {
-            // The velocity and gravity states; the acceleration ones after the solve.
-            let g_b = model
-                .gravity
-                .map_or(Vector3::zeros(), |g| a.transpose() * g);
-            let c = geometric::amplitudes(&Vector3::zeros(), &g_b, &Vector3::zeros(), &w);
-            gs.add_forces(&c, 0..geometric::STATES, eta, q_eta);
-        }
-        let q_r = a * q_r;
-        for k in 0..3 {
-            ws.tau[6 * b + k] += q_r[k];
-            ws.tau[6 * b + 3 + k] += q_w[k];
-        }
-        if !ws.flex[fi].factor(fb) {
-            return None;
-        }
-    }
-    Some(power)
 }

@@ -1,0 +1,310 @@
+//! The structured Jacobian (`mbd::jacobian`) against central differences of the whole
+//! derivative (`dae::derivative`), on a scene with every body, joint and force kind whose
+//! loads do not depend on the constraint solution: rigid and flexible bodies; revolute,
+//! spherical, universal, cylindrical, translational and fixed joints, a driver; rotational
+//! and translational spring-dampers, a taut cable; a locked spring latch and a locked
+//! kinematic latch; gravity. Reference: central differences with step
+//! `1e-5 max(|y_c|, 1)` (truncation error about 1e-10 of the column's scale), independent of
+//! the structure the tested code uses. Tolerance: 1e-5 of the column's largest entry (of 1e-9 of the
+//! matrix's for a column on which nothing depends), not the 1e-6 an analytic Jacobian
+//! would meet: the structured Jacobian's forward differences come back amplified by the
+//! conditioning of the Schur complement, since the constraint forces cancel most of a
+//! stiff body's held-multiplier sensitivity (module docs of `mbd::jacobian`; measured
+//! 2.1e-6 at t = 0.15, where an entry 1e-2 of its column's scale is 2e-4 off, and 2.9e-7
+//! at t = 0.3; central differences of the held evaluation with an exact solve still leave
+//! 1e-7, so this is the formulation's, not a slip). The Newton iteration needs far less:
+//! the second test.
+//! Then the same scene integrated with sdirk2 and esdirk4 under both Jacobians, against a
+//! dopri5 run at rtol 1e-11.
+
+use mbd::dae::{derivative, Workspace};
+use mbd::jacobian::StructuredJacobian;
+use mbd::scene::Scene;
+use mbd::simulate::{state_at, Settings};
+use std::path::{Path, PathBuf};
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("flexmb-jac-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A strip (1 m x 0.1 m) with root and tip interfaces: 4 fixed-interface modes and the
+/// tip's Z and RY constraint modes.
+fn strip(dir: &Path) {
+    let plate = "units = \"SI\"\n[mesh]\nrect = { lx = 1.0, ly = 0.1, nx = 10, ny = 2 }\n[[section]]\nelements = \"all\"\nkind = \"isotropic\"\nE = 7e10\nnu = 0.3\ndensity = 2700.0\nthickness = 0.004\n";
+    std::fs::write(dir.join("strip.toml"), plate).unwrap();
+    let body = "model = \"strip.toml\"\n[[interface]]\nname = \"root\"\nnodes = \"x0\"\nspider = \"rigid\"\n[[interface]]\nname = \"tip\"\nnodes = \"x1\"\nspider = \"rigid\"\n[normal_modes]\ncount = 4\n[[static_mode]]\nkind = \"constraint\"\ntip = [\"fixed\", \"fixed\", \"unit\", \"fixed\", \"fixed\", \"fixed\"]\n[[static_mode]]\nkind = \"constraint\"\ntip = [\"fixed\", \"fixed\", \"fixed\", \"fixed\", \"unit\", \"fixed\"]\n[damping]\nratio = 0.02\n";
+    std::fs::write(dir.join("strip.body.toml"), body).unwrap();
+    let spec = modes::BodySpec::from_file(dir.join("strip.body.toml")).unwrap();
+    let r = modes::reduce(&spec).unwrap();
+    modes::modal_file::codec::write(&dir.join("strip.modal"), &r.body).unwrap();
+}
+
+const SCENE: &str = r#"
+[simulation]
+end_time = 0.2
+output_step = 0.01
+integrator = "INTEGRATOR"
+jacobian = "JACOBIAN"
+adaptive = true
+rtol = 1e-6
+atol = 1e-8
+[effects]
+gravity = [0.3, 0.0, -9.81]
+
+[[body]]
+name = "arm"
+mass = 2.0
+inertia = [0.02, 0.15, 0.16, 0.002, 0.001, 0.003]
+position = [0.5, 0.0, 0.0]
+velocity = [0.0, 1.0, 0.0]
+angular_velocity = [0.0, 0.0, 2.0]
+[[joint]]
+name = "base"
+kind = "revolute"
+body1 = "ground"
+body2 = "arm"
+point = [0.0, 0.0, 0.0]
+axis = [0.0, 0.0, 1.0]
+[[force]]
+kind = "rsda"
+joint = "base"
+stiffness = 5.0
+damping = 0.1
+[[latch]]
+joint = "base"
+angle_deg = 10.0
+kind = "spring"
+stiffness = 500.0
+damping = 2.0
+
+[[body]]
+name = "panel"
+kind = "flexible"
+modal = "strip.modal"
+position = [1.0, -0.05, 0.0]
+velocity = [0.0, 2.0, 0.0]
+angular_velocity = [0.0, 0.0, 2.0]
+[[joint]]
+name = "hinge"
+kind = "revolute"
+body1 = "arm"
+body2 = "panel"
+interface2 = "root"
+axis = [0.0, 1.0, 0.0]
+[[latch]]
+joint = "hinge"
+angle_deg = 2.0
+kind = "kinematic"
+
+[[body]]
+name = "ball"
+mass = 0.5
+inertia = [0.002, 0.003, 0.0025]
+position = [0.5, 0.0, -0.4]
+velocity = [0.0, 1.0, 0.0]
+angular_velocity = [0.0, 0.0, 2.0]
+[[joint]]
+name = "ball_joint"
+kind = "spherical"
+body1 = "arm"
+body2 = "ball"
+point = [0.5, 0.0, -0.2]
+
+[[body]]
+name = "slider"
+mass = 0.7
+inertia = [0.001, 0.001, 0.001]
+position = [2.5, 0.0, 0.0]
+[[joint]]
+name = "rail"
+kind = "translational"
+body1 = "ground"
+body2 = "slider"
+point = [2.5, 0.0, 0.0]
+axis = [1.0, 0.0, 0.0]
+[[force]]
+kind = "tsda"
+body1 = "slider"
+point1 = [2.5, 0.0, 0.0]
+body2 = "panel"
+interface2 = "tip"
+stiffness = 20.0
+damping = 0.5
+free_length = 0.4
+
+[[body]]
+name = "link"
+mass = 0.3
+inertia = [0.004, 0.005, 0.001]
+position = [2.5, 0.0, -0.3]
+[[joint]]
+name = "cross"
+kind = "universal"
+body1 = "slider"
+body2 = "link"
+point = [2.5, 0.0, 0.0]
+axis = [1.0, 0.0, 0.0]
+axis2 = [0.0, 1.0, 0.0]
+
+[[body]]
+name = "roller"
+mass = 1.2
+inertia = [0.02, 0.02, 0.01]
+position = [-1.0, 0.0, 0.0]
+angular_velocity = [0.0, 0.0, 3.0]
+[[joint]]
+name = "spindle"
+kind = "cylindrical"
+body1 = "ground"
+body2 = "roller"
+point = [-1.0, 0.0, 0.0]
+axis = [0.0, 0.0, 1.0]
+[[force]]
+kind = "cable"
+body = "roller"
+point = [-1.0, 0.1, 0.0]
+anchor = [-1.0, 0.1, 1.0]
+ea = 2000.0
+damping = 5.0
+length = 0.98
+
+[[body]]
+name = "cap"
+mass = 0.2
+inertia = [0.001, 0.001, 0.001]
+position = [-1.0, 0.0, 0.1]
+angular_velocity = [0.0, 0.0, 3.0]
+[[joint]]
+name = "weld"
+kind = "fixed"
+body1 = "roller"
+body2 = "cap"
+point = [-1.0, 0.0, 0.05]
+
+[[body]]
+name = "crank"
+mass = 0.4
+inertia = [0.002, 0.003, 0.004]
+position = [0.0, 1.0, 0.1]
+angular_velocity = [0.0, 0.0, 0.0872664626]
+velocity = [-0.0087266463, 0.0, 0.0]
+[[joint]]
+name = "turn"
+kind = "revolute"
+body1 = "ground"
+body2 = "crank"
+point = [0.0, 1.0, 0.0]
+axis = [0.0, 0.0, 1.0]
+driver = [0.0, 5.0, 0.0]
+"#;
+
+fn scene(dir: &Path, integrator: &str, jacobian: &str) -> Scene {
+    let text = SCENE
+        .replace("INTEGRATOR", integrator)
+        .replace("JACOBIAN", jacobian);
+    Scene::from_toml(&text, &dir.join("scene.toml")).unwrap()
+}
+
+#[test]
+fn the_structured_jacobian_equals_the_differences_of_the_derivative() {
+    let dir = temp_dir("kinds");
+    strip(&dir);
+    let scene = scene(&dir, "sdirk2", "structured");
+    let (model, init) = scene.build("scene.toml").unwrap();
+    let settings = Settings::from_spec(&scene.simulation);
+    let (st, y) = state_at(&model, &init, &settings, 0.15).unwrap();
+    assert!(
+        st.lock_on.iter().all(|&on| on),
+        "both latches locked by t = 0.15"
+    );
+    let t = 0.15;
+    let mut ws = Workspace::new(&model);
+    let n = y.len();
+    let (nq, nv) = (ws.layout.vel0(), model.dofs());
+    let mut sj = StructuredJacobian::new(&model);
+    let mut jac = faer::Mat::<f64>::zeros(n, n);
+    let mut f0 = vec![0.0; n];
+    assert!(sj.evaluate(&model, &st, (t, &y), &mut f0, &mut ws, &mut jac));
+    assert!(sj.colours() < nq + nv, "{} colours", sj.colours());
+    let (mut yp, mut fp, mut fm) = (y.clone(), vec![0.0; n], vec![0.0; n]);
+    // A column on which nothing depends is compared on the matrix's scale.
+    let global = (0..nq + nv)
+        .flat_map(|c| (0..nq + nv).map(move |r| (r, c)))
+        .fold(0.0f64, |m, (r, c)| m.max(jac[(r, c)].abs()));
+    let mut worst = 0.0f64;
+    for c in 0..nq + nv {
+        let h = 1e-5 * y[c].abs().max(1.0);
+        yp.copy_from_slice(&y);
+        yp[c] += h;
+        assert!(derivative(&model, &st, t, &yp, &mut fp, &mut ws));
+        yp[c] -= 2.0 * h;
+        assert!(derivative(&model, &st, t, &yp, &mut fm, &mut ws));
+        let want: Vec<f64> = (0..nq + nv).map(|r| (fp[r] - fm[r]) / (2.0 * h)).collect();
+        let scale = want.iter().fold(1e-9 * global, |m, v| m.max(v.abs()));
+        for (r, w) in want.iter().enumerate() {
+            let err = (jac[(r, c)] - w).abs() / scale.max(1e-300);
+            worst = worst.max(err);
+            assert!(
+                err < 1e-5,
+                "column {c} row {r}: {} vs {w} (column scale {scale})",
+                jac[(r, c)]
+            );
+        }
+    }
+    eprintln!("largest difference: {worst:.1e} of the column scale");
+}
+
+#[test]
+fn the_implicit_integrators_give_the_same_motion_with_either_jacobian() {
+    let dir = temp_dir("runs");
+    strip(&dir);
+    let reference = {
+        let text = SCENE.replace("INTEGRATOR", "dopri5").replace(
+            "jacobian = \"JACOBIAN\"\nadaptive = true\nrtol = 1e-6\natol = 1e-8",
+            "rtol = 1e-11\natol = 1e-13",
+        );
+        let scene = Scene::from_toml(&text, &dir.join("scene.toml")).unwrap();
+        let (model, init) = scene.build("scene.toml").unwrap();
+        state_at(&model, &init, &Settings::from_spec(&scene.simulation), 0.2)
+            .unwrap()
+            .1
+    };
+    for integrator in ["sdirk2", "esdirk4"] {
+        let mut end = Vec::new();
+        let mut counts = Vec::new();
+        for jacobian in ["structured", "differences"] {
+            let scene = scene(&dir, integrator, jacobian);
+            let (model, init) = scene.build("scene.toml").unwrap();
+            let settings = Settings::from_spec(&scene.simulation);
+            let summary = mbd::simulate::run(&model, &init, &settings, &mut |_| Ok(())).unwrap();
+            counts.push((summary.evaluations, summary.jacobians));
+            end.push(state_at(&model, &init, &settings, 0.2).unwrap().1);
+        }
+        let diff = end[0]
+            .iter()
+            .zip(&end[1])
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        let err = |e: &[f64]| {
+            e.iter()
+                .zip(&reference)
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()))
+        };
+        let (e_structured, e_differences) = (err(&end[0]), err(&end[1]));
+        eprintln!("{integrator}: runs differ by {diff:.2e}; errors {e_structured:.2e} and {e_differences:.2e}; (evaluations, Jacobians) {counts:?}");
+        // Either Jacobian is the derivative's to its differences' accuracy: the runs
+        // agree within their own error against the reference (the Newton iterates stop
+        // at KAPPA of the tolerance, not at the same point).
+        assert!(
+            diff <= 0.5 * e_differences.max(e_structured),
+            "{integrator}: {diff:e}"
+        );
+        assert!(
+            e_structured <= 1.1 * e_differences,
+            "{integrator}: no less accurate"
+        );
+        assert!(counts[0].0 < counts[1].0, "{integrator}: {counts:?}");
+    }
+}
