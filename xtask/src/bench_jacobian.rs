@@ -45,7 +45,8 @@ fn scenes(out: &Path) -> AnyResult<Vec<(String, String, PathBuf)>> {
     for run in PIPELINE_RUNS {
         let scene = runs.join(run).join("scene.toml");
         if let Ok(text) = std::fs::read_to_string(&scene) {
-            list.push((format!("satellite {run}"), text, runs.join(run)));
+            // The run's modal paths are relative to the pipeline's folder.
+            list.push((format!("satellite {run}"), text, runs.join("..")));
         } else {
             eprintln!(
                 "bench jacobian: {} absent (run `cargo xtask pipeline` first); skipped",

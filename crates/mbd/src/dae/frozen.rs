@@ -1,5 +1,5 @@
 //! The derivative with the constraint solution held: what the structured Jacobian
-//! (`crate::jacobian`) differences. At y, with the multipliers `lambda0` and the
+//! (`mbd::jacobian`) differences. At y, with the multipliers `lambda0` and the
 //! accelerations `a0` of a full evaluation at a nearby base state held fixed,
 //!
 //! ```text

@@ -6,8 +6,8 @@
 //! - [`sdirk`]: singly diagonally implicit Runge-Kutta from a Butcher tableau: SDIRK2, a
 //!   2-stage L-stable method of order 2 (Alexander 1977), and ESDIRK4, Kennedy &
 //!   Carpenter's ESDIRK4(3)6L[2]SA (order 4, L-stable, embedded order 3); fixed step
-//!   `h = max_step` or error-controlled, simplified Newton with a kept finite-difference
-//!   Jacobian, reduced to the velocity unknowns: for stiff scenes (stiff latches,
+//!   `h = max_step` or error-controlled, simplified Newton with a kept Jacobian (the
+//!   system's own or forward differences), reduced to the velocity unknowns: for stiff scenes (stiff latches,
 //!   high-frequency static modes) where the explicit method's stability limit, not
 //!   accuracy, would set the step. Dense output: cubic Hermite.
 

@@ -13,8 +13,9 @@
 //! The stages are solved by simplified Newton on `I - h gamma J`, with the stopping rule
 //! and Jacobian reuse of Hairer & Wanner, *Solving ODEs II*, IV.8 (RADAU5): the iteration
 //! stops when `eta ||dY|| <= kappa`, with `eta = theta / (1 - theta)` from the observed
-//! contraction `theta` and the norm scaled by `atol + rtol |y|`; the finite-difference
-//! Jacobian (n + 1 evaluations) is kept across steps until the contraction gets slow or
+//! contraction `theta` and the norm scaled by `atol + rtol |y|`; the Jacobian (the
+//! system's own, [`System::jacobian`], or forward differences, n + 1 evaluations) is kept
+//! across steps until the contraction gets slow or
 //! an iteration fails, and only the LU is redone when h changes.
 //!
 //! The Newton systems `(I - h gamma J) dk = r` are solved on the velocity unknowns when
