@@ -1619,6 +1619,17 @@ pub fn run_text(text: &str, dir: &Path) -> Result<Run, RunError> {
 
 /// The tolerances, each with its reason (docs/scene-fuzzing.md).
 pub mod tol {
+    /// The structured Jacobian against central differences of the derivative, relative
+    /// to the column's largest entry: its forward differences (`sqrt(eps)`, 1.5e-8)
+    /// amplified by the conditioning of the constraint solve, up to 1e4 in these scenes
+    /// (masses from 0.01 kg, inertias from 4e-8 kg m^2; 1.6e-5 measured in 300 scenes,
+    /// 2e-6 in `crates/mbd/tests/jacobian.rs`).
+    pub const JACOBIAN: f64 = 1e-4;
+    /// ... plus this of the matrix's largest entry: the forward difference's truncation
+    /// `h f''/2` in a column whose own entries are small beside a curvature of the matrix's
+    /// scale (a Baumgarte term `beta^2 Phi` whose first derivative vanishes in that
+    /// column), at most `7.5e-9` of it per unit of the coordinate.
+    pub const JACOBIAN_FLOOR: f64 = 1e-7;
     /// Energy balance: `max |E(t) - E(0)| <= ENERGY * N * sqrt(n) * rtol * E_scale` for
     /// dopri5 over a run of N steps of an n-component state, where `E_scale` is the
     /// largest kinetic energy plus the range and size of the potential plus the energy
@@ -1652,7 +1663,14 @@ pub mod tol {
 }
 
 /// The measured checks: energy, momentum, violation, static, twin.
-pub const CHECKS: [&str; 5] = ["energy", "momentum", "violation", "static", "twin"];
+pub const CHECKS: [&str; 6] = [
+    "energy",
+    "momentum",
+    "violation",
+    "static",
+    "twin",
+    "jacobian",
+];
 
 /// What one case's checks measured: per check (index into [`CHECKS`]) and integrator
 /// (index into [`INTEGRATORS`]) the worst measured value over its bound (a ratio above 1
@@ -1674,8 +1692,8 @@ pub struct Outcome {
     /// equation at t = 0.
     pub dropped_runs: usize,
     pub dropped_runs_unredundant: usize,
-    pub worst: [[f64; 3]; 5],
-    pub applied: [[usize; 3]; 5],
+    pub worst: [[f64; 3]; CHECKS.len()],
+    pub applied: [[usize; 3]; CHECKS.len()],
 }
 
 impl Outcome {
@@ -1688,7 +1706,7 @@ impl Outcome {
         self.first_order_stops += o.first_order_stops;
         self.dropped_runs += o.dropped_runs;
         self.dropped_runs_unredundant += o.dropped_runs_unredundant;
-        for c in 0..5 {
+        for c in 0..CHECKS.len() {
             for i in 0..3 {
                 self.worst[c][i] = self.worst[c][i].max(o.worst[c][i]);
                 self.applied[c][i] += o.applied[c][i];
@@ -1709,7 +1727,7 @@ impl Outcome {
 #[derive(Clone, Debug)]
 pub struct Failure {
     /// Which check: "panic", "set-up", "run", "energy", "momentum", "violation",
-    /// "non-finite", "static", "twin", "mistake accepted", "mistake error".
+    /// "non-finite", "static", "twin", "jacobian", "mistake accepted", "mistake error".
     pub check: &'static str,
     pub integrator: String,
     pub message: String,
@@ -1931,7 +1949,110 @@ pub fn check_one(family: Family, s: &SceneDesc, lib: &Library) -> Result<Outcome
         })?;
         out.record(4, it, r);
     }
+    // The structured Jacobian against differences at t = 0, once per scene (with the
+    // sdirk2 run), where it is meant to be exact: no friction or stiffening (their loads
+    // are held at the solution), no cable (its kink sits at the initial length).
+    if s.sim.integrator == "sdirk2" {
+        if let Some(r) = jacobian_check(&text, lib).map_err(|m| fail("jacobian", s, lib, m))? {
+            out.record(5, it, r);
+        }
+    }
     Ok(out)
+}
+
+/// Column c of the derivative's Jacobian by central differences, the step chosen where
+/// they converge: of `h = 10^-k max(|y_c|, 1)`, k = 3 to 8, the pair of neighbours that
+/// agree best (the equations can be nonlinear on a scale far below 1, a light flexible
+/// body's modal coordinate, or the differences drown in roundoff); their disagreement is
+/// returned as the reference's own error. `None` if an evaluation fails.
+fn central_column(
+    model: &mbd::model::Model,
+    st: &mbd::state::State,
+    y: &[f64],
+    c: usize,
+    rows: usize,
+    ws: &mut mbd::dae::Workspace,
+) -> Option<(Vec<f64>, f64)> {
+    let n = y.len();
+    let (mut yp, mut fp, mut fm) = (y.to_vec(), vec![0.0; n], vec![0.0; n]);
+    let mut estimates: Vec<Vec<f64>> = Vec::new();
+    for k in 3..=8 {
+        let h = 10f64.powi(-k) * y[c].abs().max(1.0);
+        yp.copy_from_slice(y);
+        yp[c] += h;
+        let ok = mbd::dae::derivative(model, st, 0.0, &yp, &mut fp, ws);
+        yp[c] -= 2.0 * h;
+        if !(ok && mbd::dae::derivative(model, st, 0.0, &yp, &mut fm, ws)) {
+            return None;
+        }
+        estimates.push((0..rows).map(|r| (fp[r] - fm[r]) / (2.0 * h)).collect());
+    }
+    let gap = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+    };
+    let best = (0..estimates.len() - 1)
+        .min_by(|&i, &j| {
+            gap(&estimates[i], &estimates[i + 1]).total_cmp(&gap(&estimates[j], &estimates[j + 1]))
+        })
+        .expect("several steps");
+    let noise = gap(&estimates[best], &estimates[best + 1]);
+    Some((estimates.swap_remove(best + 1), noise))
+}
+
+/// The largest difference between the structured Jacobian (`mbd::jacobian`) and central
+/// differences of the derivative at the initial state ([`central_column`]), over its
+/// bound `JACOBIAN * (column's largest entry) + JACOBIAN_FLOOR * (matrix's largest
+/// entry)` ([`tol`]) plus twice the differences' own error; `None` for a scene it does not
+/// apply to.
+fn jacobian_check(text: &str, lib: &Library) -> Result<Option<f64>, String> {
+    use mbd::model::ForceElement;
+    let scene = Scene::from_toml(text, &lib.dir.join("scene.toml")).map_err(|e| e.to_string())?;
+    let (model, init) = scene.build("scene.toml").map_err(|e| e.to_string())?;
+    let held = model.forces.iter().any(|f| {
+        matches!(
+            f,
+            ForceElement::Friction { .. } | ForceElement::Cable { .. }
+        )
+    }) || model.flexible.iter().any(|f| f.geometric.is_some());
+    if held {
+        return Ok(None);
+    }
+    let settings = Settings::from_spec(&scene.simulation);
+    let (st, y) =
+        mbd::simulate::state_at(&model, &init, &settings, 0.0).map_err(|e| e.to_string())?;
+    let mut ws = mbd::dae::Workspace::new(&model);
+    let n = y.len();
+    let nqv = ws.layout.dissipated();
+    let mut sj = mbd::jacobian::StructuredJacobian::new(&model);
+    let mut jac = faer::Mat::<f64>::zeros(n, n);
+    let mut f0 = vec![0.0; n];
+    if !sj.evaluate(&model, &st, (0.0, &y), &mut f0, &mut ws, &mut jac) {
+        return Err(format!("the structured Jacobian failed: {:?}", ws.failure));
+    }
+    let global = (0..nqv)
+        .flat_map(|c| (0..nqv).map(move |r| (r, c)))
+        .fold(0.0f64, |m, (r, c)| m.max(jac[(r, c)].abs()));
+    let mut worst = 0.0f64;
+    for c in 0..nqv {
+        let Some((want, noise)) = central_column(&model, &st, &y, c, nqv, &mut ws) else {
+            return Ok(None);
+        };
+        let scale = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let bound = tol::JACOBIAN * scale + tol::JACOBIAN_FLOOR * global + 2.0 * noise;
+        for (r, w) in want.iter().enumerate() {
+            let e = (jac[(r, c)] - w).abs() / bound.max(f64::MIN_POSITIVE);
+            if e > 1.0 {
+                return Err(format!(
+                    "d y_dot[{r}] / d y[{c}]: structured {} against differences {w} (column scale {scale:e}, their own error {noise:e})",
+                    jac[(r, c)]
+                ));
+            }
+            worst = worst.max(e);
+        }
+    }
+    Ok(Some(worst))
 }
 
 fn energy_check(s: &SceneDesc, lib: &Library, run: &Run) -> Result<f64, String> {

@@ -37,11 +37,11 @@ use crate::model::{BodyRef, ForceElement, Model};
 use crate::state::State;
 use faer::Mat;
 
-/// The relative difference step, `sqrt(eps)`, on `max(|y_c|, 1)`: a coordinate near zero
-/// (a position on an axis, a modal coordinate) is stepped by 1.5e-8 in its own units,
+/// The relative difference step, `sqrt(eps)`, on `max(|y_c|, unit_c)`: a coordinate near
+/// zero (a position on an axis, a modal coordinate) is stepped by 1.5e-8 of its unit,
 /// which keeps the roundoff of the difference near `sqrt(eps)` of the column (a step
-/// proportional to a tiny `|y_c|` lets it grow as `eps / |y_c|`). The equations are
-/// nonlinear on the scale of the bodies' sizes and angles, far above the step.
+/// proportional to a tiny `|y_c|` lets it grow as `eps / |y_c|`) and its truncation
+/// `h f''/2` at `sqrt(eps)` of the scale on which the equations are nonlinear.
 const DIFFERENCE_STEP: f64 = 1.49e-8;
 
 /// The body graph's colouring and the frozen evaluations' scratch (allocated once).
@@ -52,6 +52,8 @@ pub struct StructuredJacobian {
     groups: Vec<Vec<usize>>,
     /// Per body: its coordinates in y (positions, then velocities).
     columns: Vec<Vec<usize>>,
+    /// Per coordinate of y: the unit its difference step is relative to ([`unit`]).
+    units: Vec<f64>,
     ws: Workspace,
     y: Vec<f64>,
     dy: Vec<f64>,
@@ -77,6 +79,7 @@ impl StructuredJacobian {
             neighbours,
             groups,
             columns,
+            units: units(model, &ws),
             ws,
             y: vec![0.0; n],
             dy: vec![0.0; n],
@@ -138,7 +141,7 @@ impl StructuredJacobian {
                 self.y.copy_from_slice(y);
                 for &b in &self.groups[g] {
                     if let Some(&c) = self.columns[b].get(k) {
-                        self.step[b] = DIFFERENCE_STEP * y[c].abs().max(1.0);
+                        self.step[b] = DIFFERENCE_STEP * y[c].abs().max(self.units[c]);
                         self.y[c] += self.step[b];
                     }
                 }
@@ -274,6 +277,28 @@ fn body_columns(model: &Model, ws: &Workspace, b: usize) -> Vec<usize> {
         cols.extend(l.eta_dot(fb)..l.eta_dot(fb) + fb.modes());
     }
     cols
+}
+
+/// The scale on which the equations are nonlinear in each coordinate of y: 1 for
+/// positions, Euler parameters and rigid velocities (lengths and angles of order one in
+/// the model's units), and for a modal coordinate and its rate the amplitude that deflects
+/// the body by its own size, `size / reach_a` (a light body's mass-normalised modes reach
+/// far per unit amplitude: 1 would be a deflection of many body lengths).
+fn units(model: &Model, ws: &Workspace) -> Vec<f64> {
+    let l = ws.layout;
+    let mut u = vec![1.0; l.len()];
+    for fb in &model.flexible {
+        for a in 0..fb.modes() {
+            let unit = if fb.reach[a] > 0.0 && fb.size > 0.0 {
+                (fb.size / fb.reach[a]).min(1.0)
+            } else {
+                1.0
+            };
+            u[l.eta(fb) + a] = unit;
+            u[l.eta_dot(fb) + a] = unit;
+        }
+    }
+    u
 }
 
 /// Greedy colouring, widest bodies first: a body joins the first group none of whose
