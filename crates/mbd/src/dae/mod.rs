@@ -31,7 +31,7 @@ use crate::state::State;
 pub use frozen::frozen_derivative;
 use nalgebra::{Vector3, Vector4};
 pub use solve::minv_phi_t;
-use solve::solve_accelerations;
+use solve::{resolve_accelerations, solve_accelerations};
 pub(crate) use solve::{solve_with_schur_factor, SMALL_SCHUR};
 
 /// Fills phi, Phi_q and gamma for every row (joints, drivers, locks in effect).
@@ -63,13 +63,15 @@ pub fn derivative(
     dy[ws.layout.dissipated()] = power_dissipated;
     let t0 = ws.timing.then(std::time::Instant::now);
     let mut ok = solve_accelerations(model, st, t, y, dy, ws);
+    // The re-solves below change the forces only: the first solve's factor serves.
     if ok && add_solved_stiffening(model, st, t, y, dy, ws) {
-        ok = solve_accelerations(model, st, t, y, dy, ws);
+        resolve_accelerations(model, st, dy, ws);
     }
     if ok && force::friction::present(model) {
         // Joint friction from the reactions: fixed-point re-solves (`force::friction`).
         ok = force::friction::resolve(model, y, dy, ws, |ws, dy| {
-            solve_accelerations(model, st, t, y, dy, ws)
+            resolve_accelerations(model, st, dy, ws);
+            true
         });
     }
     if let Some(t0) = t0 {

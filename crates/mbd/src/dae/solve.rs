@@ -74,6 +74,38 @@ pub(crate) fn solve_accelerations(
     true
 }
 
+/// The accelerations and multipliers again at the state of the last
+/// [`solve_accelerations`] after only the forces `ws.tau` changed (geometric stiffening's
+/// solved states, joint friction's passes): its rows, `M^-1 Phi_q^T`, `gamma_hat` and
+/// Schur factor serve as they are, and only the right-hand side `Phi_q M^-1 Q - gamma_hat`
+/// is formed anew, O(m n_row) instead of the complement's O(m^2 n_row) and its factor.
+pub(crate) fn resolve_accelerations(model: &Model, st: &State, dy: &mut [f64], ws: &mut Workspace) {
+    ws.lambda.iter_mut().for_each(|v| *v = 0.0);
+    let m = st.n_active;
+    if m > 0 {
+        for (r, &row) in st.active[..m].iter().enumerate() {
+            let xr = ws.minv_phit.col_as_slice(r);
+            let mut pq = 0.0;
+            for &b in ws.row_bodies[row].iter().filter(|&&b| b != usize::MAX) {
+                let (rigid, modal) = model.body_dofs(b);
+                for range in [rigid, modal] {
+                    pq += dot(&xr[range.clone()], &ws.tau[range]);
+                }
+            }
+            ws.rhs_small[r] = pq - ws.gamma_hat[r];
+        }
+        // A row the factor dropped gets 0 from the solve (its pivot is infinite).
+        solve_with_schur_factor(ws, m);
+        for (r, &row) in st.active[..m].iter().enumerate() {
+            ws.lambda[row] = ws.rhs_small[r];
+        }
+    }
+    accelerations_from_multipliers(model, st, dy, ws);
+    if m > 0 {
+        refine_multipliers(model, st, dy, ws);
+    }
+}
+
 /// The Schur complement `Phi_q M^-1 Phi_q^T` of the active rows (both triangles) into
 /// `schur_small`, the right-hand side `Phi_q M^-1 Q - gamma_hat` into `rhs_small` and
 /// `gamma_hat` (Baumgarte's), from `minv_phit` and `phi_rows`; `v` the velocities.
