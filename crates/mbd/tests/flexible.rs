@@ -658,102 +658,214 @@ fn the_mass_matrix_from_invariants_is_the_fe_kinetic_energy() {
     }
 }
 
-#[test]
-fn the_flexible_pendulum_follows_the_planar_lagrange_equations() {
-    // Independent derivation: a flat panel in the body x-y plane turning about the hinge
-    // (body y) with out-of-plane bending modes has the kinetic energy
-    //   T = 1/2 th'^2 (J0 + eta^T G eta) + th' c . eta' + 1/2 eta'^T eta',
-    //   G_ab = S_ab,xx + S_ab,zz,  c_a = L_r[a]_y,
-    // and V = 1/2 eta^T Lambda eta + g (-S_x sin th + cos th l . eta), l_a = L_t[a]_z.
-    // Lagrange's equations, integrated here by classical RK4 (h = 2e-5 s), against the
-    // general 3-D floating-frame model with a revolute joint and DOPRI5.
-    let dir = temp_dir("planar");
-    let body = "model = \"plate.toml\"\n[[interface]]\nname = \"root\"\nnodes = \"x0\"\nspider = \"rigid\"\n[normal_modes]\ncount = 8\n[damping]\nratio = 0.0\n";
-    let file = make_modal(&dir, "panel", &plate_model(0.005, 7e10, ""), body);
-    let inv = &file.invariants;
-    let n = file.modes.len();
-    let lam: Vec<f64> = file.modes.iter().map(|m| m.eigenvalue).collect();
-    let c: Vec<f64> = (0..n).map(|a| inv.rotation_coupling[a][1]).collect();
-    let l: Vec<f64> = (0..n).map(|a| inv.participation[a][2]).collect();
-    let g_ab = |a: usize, b: usize| inv.mode_mode(0, 0, a, b) + inv.mode_mode(2, 2, a, b);
-    let (j0, sx, sz, g) = (
-        inv.inertia_origin[1][1],
-        inv.first_moment[0],
-        inv.first_moment[2],
-        9.81,
-    );
-    // State [th, th', eta, eta'] -> derivative: solve the (1 + n) mass system.
-    let f = |y: &[f64]| -> Vec<f64> {
+/// The hinged panel's planar Lagrange model, derived independently of `mbd`: a flat panel
+/// in the body x-y plane turning about the hinge (body y) with out-of-plane bending modes
+/// has the kinetic energy
+///   T = 1/2 th'^2 (J0 + eta^T G eta) + th' c . eta' + 1/2 eta'^T eta',
+///   G_ab = S_ab,xx + S_ab,zz,  c_a = L_r[a]_y,
+/// and V = 1/2 eta^T Lambda eta + g (-S_x sin th + cos th l . eta), l_a = L_t[a]_z.
+struct PlanarPendulum {
+    n: usize,
+    lam: Vec<f64>,
+    c: Vec<f64>,
+    l: Vec<f64>,
+    g_ab: nalgebra::DMatrix<f64>,
+    j0: f64,
+    sx: f64,
+    sz: f64,
+}
+
+impl PlanarPendulum {
+    fn new(file: &modes::modal_file::ModalBody) -> Self {
+        let inv = &file.invariants;
+        let n = file.modes.len();
+        Self {
+            n,
+            lam: file.modes.iter().map(|m| m.eigenvalue).collect(),
+            c: (0..n).map(|a| inv.rotation_coupling[a][1]).collect(),
+            l: (0..n).map(|a| inv.participation[a][2]).collect(),
+            g_ab: nalgebra::DMatrix::from_fn(n, n, |a, b| {
+                inv.mode_mode(0, 0, a, b) + inv.mode_mode(2, 2, a, b)
+            }),
+            j0: inv.inertia_origin[1][1],
+            sx: inv.first_moment[0],
+            sz: inv.first_moment[2],
+        }
+    }
+
+    /// The mass matrix of `[th, eta]` at `eta`.
+    fn mass(&self, eta: &[f64]) -> nalgebra::DMatrix<f64> {
+        let n = self.n;
+        let ge = &self.g_ab * nalgebra::DVector::from_column_slice(eta);
+        let mut a = nalgebra::DMatrix::<f64>::zeros(1 + n, 1 + n);
+        a[(0, 0)] = self.j0 + ge.dot(&nalgebra::DVector::from_column_slice(eta));
+        for k in 0..n {
+            a[(0, 1 + k)] = self.c[k];
+            a[(1 + k, 0)] = self.c[k];
+            a[(1 + k, 1 + k)] = 1.0;
+        }
+        a
+    }
+
+    /// `[th, th', eta, eta']'` under gravity 9.81.
+    fn derivative(&self, y: &[f64]) -> Vec<f64> {
+        let (n, g) = (self.n, 9.81);
         let (th, thd) = (y[0], y[1]);
         let (eta, etad) = (&y[2..2 + n], &y[2 + n..]);
-        let ge: Vec<f64> = (0..n)
-            .map(|a| (0..n).map(|b| g_ab(a, b) * eta[b]).sum())
-            .collect();
-        let ege: f64 = (0..n).map(|a| eta[a] * ge[a]).sum();
+        let ge = &self.g_ab * nalgebra::DVector::from_column_slice(eta);
         let egd: f64 = (0..n).map(|a| etad[a] * ge[a]).sum();
-        let le: f64 = (0..n).map(|a| l[a] * eta[a]).sum();
-        let mut a = nalgebra::DMatrix::<f64>::zeros(1 + n, 1 + n);
+        let le: f64 = (0..n).map(|a| self.l[a] * eta[a]).sum();
         let mut rhs = nalgebra::DVector::<f64>::zeros(1 + n);
-        a[(0, 0)] = j0 + ege;
-        rhs[0] = -2.0 * thd * egd + g * (th.cos() * sx + th.sin() * (sz + le));
+        rhs[0] = -2.0 * thd * egd + g * (th.cos() * self.sx + th.sin() * (self.sz + le));
         for k in 0..n {
-            a[(0, 1 + k)] = c[k];
-            a[(1 + k, 0)] = c[k];
-            a[(1 + k, 1 + k)] = 1.0;
-            rhs[1 + k] = thd * thd * ge[k] - lam[k] * eta[k] - g * th.cos() * l[k];
+            rhs[1 + k] = thd * thd * ge[k] - self.lam[k] * eta[k] - g * th.cos() * self.l[k];
         }
-        let x = a.lu().solve(&rhs).unwrap();
+        let x = self.mass(eta).lu().solve(&rhs).unwrap();
         let mut d = vec![thd, x[0]];
         d.extend_from_slice(etad);
         d.extend(x.iter().skip(1));
         d
-    };
-    let t_end: f64 = 0.5;
-    let h = 2e-5;
-    let mut y = vec![0.0; 2 + 2 * n];
-    let steps = (t_end / h).round() as usize;
-    let mut history = Vec::new();
-    for k in 0..steps {
-        if k % 2500 == 0 {
-            history.push((k as f64 * h, y.clone()));
+    }
+
+    /// Released at rest, integrated by classical RK4 at h = 2e-5 s to `t_end`: the state
+    /// every 0.05 s.
+    fn history(&self, t_end: f64) -> Vec<(f64, Vec<f64>)> {
+        let h = 2e-5;
+        let mut y = vec![0.0; 2 + 2 * self.n];
+        let steps = (t_end / h).round() as usize;
+        let mut history = Vec::new();
+        for k in 0..steps {
+            if k % 2500 == 0 {
+                history.push((k as f64 * h, y.clone()));
+            }
+            let k1 = self.derivative(&y);
+            let y2: Vec<f64> = (0..y.len()).map(|i| y[i] + 0.5 * h * k1[i]).collect();
+            let k2 = self.derivative(&y2);
+            let y3: Vec<f64> = (0..y.len()).map(|i| y[i] + 0.5 * h * k2[i]).collect();
+            let k3 = self.derivative(&y3);
+            let y4: Vec<f64> = (0..y.len()).map(|i| y[i] + h * k3[i]).collect();
+            let k4 = self.derivative(&y4);
+            for i in 0..y.len() {
+                y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
         }
-        let k1 = f(&y);
-        let y2: Vec<f64> = (0..y.len()).map(|i| y[i] + 0.5 * h * k1[i]).collect();
-        let k2 = f(&y2);
-        let y3: Vec<f64> = (0..y.len()).map(|i| y[i] + 0.5 * h * k2[i]).collect();
-        let k3 = f(&y3);
-        let y4: Vec<f64> = (0..y.len()).map(|i| y[i] + h * k3[i]).collect();
-        let k4 = f(&y4);
-        for i in 0..y.len() {
-            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        history.push((t_end, y));
+        history
+    }
+}
+
+/// The hinged panel of the planar tests: 8 fixed-interface modes, undamped.
+fn planar_panel(dir: &Path) -> modes::modal_file::ModalBody {
+    let body = "model = \"plate.toml\"\n[[interface]]\nname = \"root\"\nnodes = \"x0\"\nspider = \"rigid\"\n[normal_modes]\ncount = 8\n[damping]\nratio = 0.0\n";
+    make_modal(dir, "panel", &plate_model(0.005, 7e10, ""), body)
+}
+
+/// Largest deviation of a run's hinge angle (rad) and modal coordinates (over the
+/// largest |q1| of the reference) from the planar reference's history.
+fn planar_deviation(run: &Run, history: &[(f64, Vec<f64>)], n: usize) -> (f64, f64) {
+    let q_scale = history.iter().map(|(_, y)| y[2].abs()).fold(0.0, f64::max);
+    assert!(q_scale > 1e-4, "the panel bends ({q_scale:e})");
+    let (mut angle, mut modal) = (0.0f64, 0.0f64);
+    for (i, (t, yp)) in history.iter().enumerate() {
+        assert!((run.at(i, "time") - t).abs() < 1e-12);
+        angle = angle.max((run.at(i, "hinge.angle").to_radians() - yp[0]).abs());
+        for a in 0..n {
+            let q = run.at(i, &format!("panel.q{}", a + 1));
+            modal = modal.max((q - yp[2 + a]).abs() / q_scale);
         }
     }
-    history.push((t_end, y.clone()));
+    (angle, modal)
+}
+
+#[test]
+fn the_flexible_pendulum_follows_the_planar_lagrange_equations() {
+    // The planar Lagrange model (`PlanarPendulum`, RK4) against the general 3-D
+    // floating-frame model with a revolute joint and DOPRI5: 1e-8 rad in the angle, 1e-6
+    // of the largest modal amplitude in every mode.
+    let dir = temp_dir("planar");
+    let file = planar_panel(&dir);
+    let history = PlanarPendulum::new(&file).history(0.5);
     let scene = pendulum_scene("panel.modal", "\"all\"", true).replace(
         "end_time = 0.8\noutput_step = 0.005\nrtol = 1e-9\natol = 1e-12",
         "end_time = 0.5\noutput_step = 0.05\nrtol = 1e-11\natol = 1e-14",
     );
     let run = run_scene_at(&scene, &dir.join("pendulum.toml")).unwrap();
-    let q_scale = history.iter().map(|(_, y)| y[2].abs()).fold(0.0, f64::max);
-    for (i, (t, yp)) in history.iter().enumerate() {
-        assert!((run.at(i, "time") - t).abs() < 1e-12);
-        let th = run.at(i, "hinge.angle").to_radians();
-        assert!(
-            (th - yp[0]).abs() < 1e-8,
-            "t = {t}: angle {th} vs Lagrange {}",
-            yp[0]
-        );
-        for a in 0..n {
-            let q = run.at(i, &format!("panel.q{}", a + 1));
-            assert!(
-                (q - yp[2 + a]).abs() < 1e-6 * q_scale,
-                "t = {t}: q{} = {q:e} vs Lagrange {:e}",
-                a + 1,
-                yp[2 + a]
-            );
-        }
+    let (angle, modal) = planar_deviation(&run, &history, file.modes.len());
+    assert!(
+        angle < 1e-8,
+        "angle off the Lagrange model by {angle:e} rad"
+    );
+    assert!(modal < 1e-6, "modes off the Lagrange model by {modal:e}");
+}
+
+#[test]
+fn at_loose_tolerances_the_explicit_step_stays_inside_the_highest_modes_stability() {
+    // DOPRI5's stability region grazes the imaginary axis up to h omega ~ 0.99 only; the
+    // panel's undamped modes, at rtol 1e-2, used to be amplified step after step while
+    // the error estimate accepted them (9 kJ gained from rest in 1 s, the panel bent by
+    // half a metre). The run bounds the step by the mechanism's highest elastic
+    // frequency. Reference for that frequency: the planar model's linearised
+    // (stiffness, mass) pencil at rest, diag(0, Lambda) against its mass matrix, an
+    // independent derivation; the bound reported is 0.9 * 0.99 / omega_max, within 1e-3
+    // (measured 3e-7: the power iteration converges from below).
+    let dir = temp_dir("loose");
+    let file = planar_panel(&dir);
+    let planar = PlanarPendulum::new(&file);
+    let n = file.modes.len();
+    let mass = planar.mass(&vec![0.0; n]);
+    let chol = mass.clone().cholesky().unwrap();
+    let linv = chol.l().try_inverse().unwrap();
+    let mut k = nalgebra::DMatrix::<f64>::zeros(1 + n, 1 + n);
+    for a in 0..n {
+        k[(1 + a, 1 + a)] = planar.lam[a];
     }
-    assert!(q_scale > 1e-4, "the panel bends ({q_scale:e})");
+    let a = &linv * k * linv.transpose();
+    let omega = ((&a + a.transpose()) * 0.5)
+        .symmetric_eigenvalues()
+        .max()
+        .sqrt();
+    let fixed = planar.lam.iter().cloned().fold(0.0, f64::max).sqrt();
+    assert!(
+        omega > 1.5 * fixed,
+        "the hinge raises the top frequency: {omega} vs {fixed}"
+    );
+    // And releasing the other five frame DOFs raises it further (constraints only lower
+    // the top eigenvalue): the free-floating bound of `FlexibleBody::highest_frequency`.
+    let sel = mbd::flexible::ModeSelection::default();
+    let free = mbd::flexible::FlexibleBody::from_modal("panel", 0, 0, &file, &sel, "test")
+        .unwrap()
+        .highest_frequency();
+    assert!(
+        free > 1.05 * omega,
+        "free-floating {free} vs hinged {omega}"
+    );
+    let expected = 0.9 * mbd::integrate::dopri5::stable_h_omega(0.0) / omega;
+    let history = planar.history(1.0);
+    // The tolerances of `cargo xtask bench flex`'s loosest row.
+    let scene = pendulum_scene("panel.modal", "\"all\"", true).replace(
+        "end_time = 0.8\noutput_step = 0.005\nrtol = 1e-9\natol = 1e-12",
+        "end_time = 1.0\noutput_step = 0.05\nrtol = 1e-2\natol = 1e-4",
+    );
+    let run = run_scene_at(&scene, &dir.join("pendulum.toml")).unwrap();
+    let h = run.summary.explicit_step_limit;
+    assert!(
+        (h / expected - 1.0).abs() < 1e-3,
+        "step bound {h:e} vs {expected:e}"
+    );
+    // Now the loose run is a solution at its tolerance: measured 7e-6 rad and 2.3e-3 of
+    // the largest modal amplitude (rtol 1e-2); the energy (0 at release) stays at 1e-7 J
+    // of the 26 J the swing exchanges.
+    let (angle, modal) = planar_deviation(&run, &history, n);
+    assert!(
+        angle < 1e-3,
+        "angle off the Lagrange model by {angle:e} rad"
+    );
+    assert!(modal < 1e-2, "modes off the Lagrange model by {modal:e}");
+    assert!(
+        run.summary.energy_final.abs() < 1e-3,
+        "{}",
+        run.summary.energy_final
+    );
 }
 
 #[test]

@@ -31,7 +31,8 @@ use crate::state::State;
 pub use frozen::frozen_derivative;
 use nalgebra::{Vector3, Vector4};
 pub use solve::minv_phi_t;
-use solve::{resolve_accelerations, solve_accelerations};
+pub(crate) use solve::resolve_accelerations;
+use solve::solve_accelerations;
 pub(crate) use solve::{solve_with_schur_factor, SMALL_SCHUR};
 
 /// Fills phi, Phi_q and gamma for every row (joints, drivers, locks in effect).

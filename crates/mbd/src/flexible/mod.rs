@@ -7,6 +7,7 @@
 //! - [`inertia`]: the mass matrix `M(eta)`, the quadratic-velocity forces, gravity,
 //!   kinetic energy and momentum from those invariants.
 
+mod frequency;
 pub mod geometric;
 pub mod inertia;
 pub mod stress;

@@ -257,6 +257,60 @@ impl Step for Dopri5 {
     }
 }
 
+/// The stability function `R(z) = 1 + z b^T (I - z A)^-1 1` of the 5th-order solution: a
+/// step multiplies a linear mode `y' = lambda y` by `R(h lambda)`.
+pub fn stability_function(z: nalgebra::Complex<f64>) -> nalgebra::Complex<f64> {
+    let a: [&[f64]; 6] = [
+        &[],
+        &[A21],
+        &[A31, A32],
+        &[A41, A42, A43],
+        &[A51, A52, A53, A54],
+        &[A61, A62, A63, A64, A65],
+    ];
+    let mut g = [nalgebra::Complex::new(0.0, 0.0); 6];
+    for (i, row) in a.iter().enumerate() {
+        let mut acc = nalgebra::Complex::new(1.0, 0.0);
+        for (j, aj) in row.iter().enumerate() {
+            acc += z * *aj * g[j];
+        }
+        g[i] = acc;
+    }
+    let b = [A71, 0.0, A73, A74, A75, A76];
+    let mut acc = nalgebra::Complex::new(1.0, 0.0);
+    for (bi, gi) in b.iter().zip(g) {
+        acc += z * *bi * gi;
+    }
+    acc
+}
+
+/// The largest `h omega` at which a mode of frequency omega and damping ratio zeta
+/// (`lambda = omega (-zeta + i sqrt(1 - zeta^2))`) is not amplified, `|R(h lambda)| <= 1`.
+///
+/// DOPRI5's stability region only grazes the imaginary axis: an undamped mode is
+/// amplified once `h omega` passes about 0.99 (by 3% a step at 2), well inside the range
+/// where the embedded error estimate still accepts steps at loose tolerances. The first
+/// crossing along the ray, by marching in steps of 0.01 and bisecting.
+pub fn stable_h_omega(zeta: f64) -> f64 {
+    let zeta = zeta.clamp(0.0, 1.0);
+    let dir = nalgebra::Complex::new(-zeta, (1.0 - zeta * zeta).sqrt());
+    let amplifies = |x: f64| stability_function(dir * x).norm() > 1.0 + 1e-13;
+    let mut lo = 0.0;
+    while lo < 3.4 && !amplifies(lo + 0.01) {
+        lo += 0.01;
+    }
+    let mut hi = lo + 0.01;
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if amplifies(mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    lo
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -297,5 +351,24 @@ mod tests {
             "{y:?}"
         );
         assert!(worst_dense < 1e-8, "dense output error {worst_dense}");
+    }
+
+    #[test]
+    fn stability_function_and_its_imaginary_axis_boundary() {
+        use nalgebra::Complex;
+        // R(z) agrees with exp(z) to 5th order: |R - e^z| ~ z^6 / 6! for small z, and
+        // R(-3.3) is inside the real-axis stability interval (Hairer & Wanner II.IV.2,
+        // Fig. 2.1: DOPRI5's interval is [-3.3, 0]).
+        let z = Complex::new(-0.05, 0.03);
+        assert!((stability_function(z) - z.exp()).norm() < 1e-9);
+        assert!(stability_function(Complex::new(-3.2, 0.0)).norm() < 1.0);
+        assert!(stability_function(Complex::new(-3.4, 0.0)).norm() > 1.0);
+        // On the imaginary axis the region ends near 1 (|R(iy)| - 1 changes sign there),
+        // and damping widens it.
+        let undamped = stable_h_omega(0.0);
+        assert!((0.9..1.0).contains(&undamped), "{undamped}");
+        let r = |y: f64| stability_function(Complex::new(0.0, y)).norm();
+        assert!(r(undamped * 0.999) <= 1.0 && r(undamped * 1.01) > 1.0);
+        assert!(stable_h_omega(0.05) > undamped);
     }
 }

@@ -8,6 +8,7 @@ mod events;
 mod projection;
 mod recorder;
 mod snapshot;
+pub mod stability;
 mod step_stress;
 mod summary;
 mod system;
@@ -218,7 +219,14 @@ fn frames(model: &Model, y: &[f64], ws: &Workspace) -> Vec<Matrix3<f64>> {
         .collect()
 }
 
-fn integrator(settings: &Settings, ws: &Workspace, n: usize) -> Integrator {
+/// The run's integrator; DOPRI5's step is bounded by the scene's elastic frequencies
+/// (`limit`, [`stability`]).
+fn integrator(
+    settings: &Settings,
+    ws: &Workspace,
+    n: usize,
+    limit: Option<&stability::StepLimit>,
+) -> Integrator {
     match settings.integrator.as_str() {
         name @ ("sdirk2" | "esdirk4") => Integrator::Sdirk(Sdirk::new(
             if name == "sdirk2" { &SDIRK2 } else { &ESDIRK4 },
@@ -233,7 +241,7 @@ fn integrator(settings: &Settings, ws: &Workspace, n: usize) -> Integrator {
             n,
             settings.rtol,
             settings.atol,
-            settings.max_step,
+            limit.map_or(settings.max_step, |l| settings.max_step.min(l.h)),
         )),
     }
 }
@@ -270,6 +278,8 @@ fn new_summary(
             (_, false) => "differences".into(),
         },
         jacobian_colours: 0,
+        explicit_step_limit: 0.0,
+        explicit_step_limit_source: String::new(),
         baumgarte: model.baumgarte,
         energy_initial: 0.0,
         energy_final: 0.0,
@@ -437,11 +447,18 @@ impl<'m> Driver<'m> {
             }
         }
         let n = y.len();
-        let integ = integrator(settings, &ws, n);
+        let limit = (settings.integrator == "dopri5")
+            .then(|| stability::explicit_step_limit(model, &state, 0.0, &y, &mut ws))
+            .flatten();
+        let integ = integrator(settings, &ws, n, limit.as_ref());
         let jacobian = (matches!(integ, Integrator::Sdirk(_)) && settings.structured_jacobian)
             .then(|| crate::jacobian::StructuredJacobian::new(model));
         let mut summary = new_summary(model, settings, &start, components);
         summary.jacobian_colours = jacobian.as_ref().map_or(0, |j| j.colours());
+        if let Some(l) = limit.filter(|l| l.h < settings.max_step) {
+            summary.explicit_step_limit = l.h;
+            summary.explicit_step_limit_source = l.source;
+        }
         Ok(Self {
             model,
             settings,

@@ -60,6 +60,13 @@ pub struct Summary {
     /// the base state); 0 otherwise.
     #[serde(default)]
     pub jacobian_colours: usize,
+    /// dopri5: the step bound the scene's highest elastic frequency sets (s), when it is
+    /// below `max_step` (`simulate::stability`); 0 otherwise.
+    #[serde(default)]
+    pub explicit_step_limit: f64,
+    /// What sets `explicit_step_limit` (the body and its frequency); empty without one.
+    #[serde(default)]
+    pub explicit_step_limit_source: String,
     /// LU factorisations of the implicit integrators' iteration matrix (0 for dopri5).
     #[serde(default)]
     pub factorizations: usize,
