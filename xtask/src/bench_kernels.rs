@@ -11,10 +11,10 @@
 //!   Lanczos (a forward and a backward solve on a block of b vectors: floor the larger of
 //!   reading L twice at the read rate and 4 nnz(L) b flops at the dgemm rate), the
 //!   whole Lanczos solve, and the static modes.
-//! - mbd: one evaluation of the equations of motion, one step and a whole run (2 s) of an
-//!   N-link rigid chain (floor: the dense Schur complement's Cholesky, `m^3 / 3` flops for
-//!   m = 5 N rows, at the dgemm rate), and one evaluation of a flexible pendulum against
-//!   its number of modes.
+//! - mbd: the set-up, one evaluation of the equations of motion, one step and a whole run
+//!   (2 s) of an N-link rigid chain from 8 to 512 links (m = 5 N rows: the sparse Schur
+//!   complement and the envelope rank test make them linear in N), and one evaluation of
+//!   a flexible pendulum against its number of modes.
 //!
 //! Everything runs on one core (the solvers use `Par::Seq`), so the one-core rates are the
 //! right denominators. Output: `OUT/kernels.md` and stdout.
@@ -159,27 +159,26 @@ pub fn bench_kernels(out: &Path, sizes: &[usize], modes: usize) -> AnyResult<()>
     // mbd: rigid chains.
     let dir = out.join("kernels-mbd");
     std::fs::create_dir_all(&dir)?;
-    md.push_str("## mbd: an N-link rigid chain (revolute joints, gravity, 2 s, dopri5 rtol 1e-6)\n\nFloor of one evaluation: the Cholesky of the dense Schur complement (m = 5 N rows), m^3 / 3 flops at the dgemm rate; the rest of an evaluation is O(m).\n\n| links | rows m | evaluation us | its floor us | ratio | step us | run s | steps |\n|---:|---:|---:|---:|---:|---:|---:|---:|\n");
-    let links = [8usize, 16, 32, 64];
+    md.push_str("## mbd: an N-link rigid chain (revolute joints, gravity, 2 s, dopri5 rtol 1e-6)\n\nThe Schur complement (m = 5 N rows) goes dense up to 48 rows and sparse beyond (`dae/sparse_schur.rs`: block tridiagonal for a chain, its AMD-ordered Cholesky O(m)); the rank test factors the rows' Gram matrix on its envelope (`redundancy::independent_rows`). Set-up: a run of 1 ms (model checks, rank test, first evaluations); evaluation: the rest of the 2 s run over its evaluations.\n\n| links | rows m | set-up s | evaluation us | per link us | step us | run s | steps |\n|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    let links = [8usize, 16, 32, 64, 128, 256, 512];
     let mut chain = Vec::new();
     for &n in &links {
         eprintln!("chain of {n} ...");
+        let (setup, _, setup_evals) = run_scene(&dir, &crate::bench::chain_scene(n, 1e-3, 1e-6))?;
         let (wall, steps, evals) = run_scene(&dir, &crate::bench::chain_scene(n, 2.0, 1e-6))?;
-        let m = 5.0 * n as f64;
-        let floor = m.powi(3) / 3.0 / gemm;
+        let evaluation = (wall - setup).max(0.0) / (evals - setup_evals);
         md.push_str(&format!(
-            "| {n} | {m:.0} | {:.1} | {:.2} | {:.0} | {:.1} | {:.3} | {steps:.0} |\n",
-            wall / evals * 1e6,
-            floor * 1e6,
-            wall / evals / floor,
+            "| {n} | {} | {setup:.3} | {:.1} | {:.2} | {:.1} | {wall:.3} | {steps:.0} |\n",
+            5 * n,
+            evaluation * 1e6,
+            evaluation * 1e6 / n as f64,
             wall / steps * 1e6,
-            wall
         ));
-        chain.push((n as f64, wall / evals, wall / steps, wall));
+        chain.push((n as f64, evaluation, setup, wall));
     }
     let x: Vec<f64> = chain.iter().map(|c| c.0).collect();
     md.push_str(&format!(
-        "\nGrowth exponent p (time ~ N^p): evaluation {:.2}, step {:.2}, run {:.2}.\n\n",
+        "\nGrowth exponent p (time ~ N^p): evaluation {:.2}, set-up {:.2}, run {:.2}.\n\n",
         growth(&x, &chain.iter().map(|c| c.1).collect::<Vec<_>>()),
         growth(&x, &chain.iter().map(|c| c.2).collect::<Vec<_>>()),
         growth(&x, &chain.iter().map(|c| c.3).collect::<Vec<_>>())

@@ -136,6 +136,10 @@ pub struct Workspace {
     /// meets a near-zero pivot, to decide which row is dependent.
     pub gram_small: Vec<f64>,
     pub rank_weight: Vec<f64>,
+    /// The sparse Schur complement's analysis of the active rows (many rows, few
+    /// couplings: `dae::sparse_schur`), and whether the last solve factored it.
+    pub(crate) sparse_schur: Option<crate::dae::sparse_schur::SparseSchur>,
+    pub(crate) schur_in_sparse: bool,
     /// Per joint friction element: the applied and the next [torque, force] of the
     /// evaluation's friction passes (`force::friction::resolve`).
     pub friction_loads: Vec<[[f64; 2]; 2]>,
@@ -148,6 +152,10 @@ pub struct Workspace {
     pub lambda: Vec<f64>,
     /// The (at most two) bodies each row touches, `usize::MAX` for ground.
     pub row_bodies: Vec<[usize; 2]>,
+    /// Per body, every row touching it (`row_bodies` inverted): the products with
+    /// `Phi_q^T` and the zeroing of `Phi_q` visit these blocks only, O(rows) not
+    /// O(rows x DOFs).
+    pub body_rows: Vec<Vec<usize>>,
     pub(crate) stack: MemBuffer,
     /// Accumulated wall time per force element and for the constraint solve.
     pub effect_time: Vec<f64>,
@@ -221,10 +229,13 @@ impl Workspace {
                     .max()
                     .unwrap_or(0)
             ],
+            sparse_schur: None,
+            schur_in_sparse: false,
             rank_weight: model.rank_scale().into_iter().map(|d| d * d).collect(),
             gamma_hat: vec![0.0; rows],
             lambda: vec![0.0; rows],
             row_bodies: row_bodies(model, rows),
+            body_rows: body_rows(model, &row_bodies(model, rows)),
             stack: MemBuffer::new(req),
             effect_time: vec![0.0; model.forces.len() + 2],
             constraint_time: 0.0,
@@ -235,6 +246,19 @@ impl Workspace {
             applied: Vec::new(),
         }
     }
+}
+
+/// Per body, the rows whose `row_bodies` name it.
+fn body_rows(model: &Model, row_bodies: &[[usize; 2]]) -> Vec<Vec<usize>> {
+    let mut out = vec![Vec::new(); model.bodies.len()];
+    for (r, bodies) in row_bodies.iter().enumerate() {
+        for &b in bodies.iter().filter(|&&b| b != usize::MAX) {
+            if out[b].last() != Some(&r) {
+                out[b].push(r);
+            }
+        }
+    }
+    out
 }
 
 /// The (at most two) bodies each constraint row touches (`usize::MAX` for ground).

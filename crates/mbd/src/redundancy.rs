@@ -1,5 +1,5 @@
-//! Redundant constraints: which rows are independent (a Gram-Schmidt rank test in a
-//! mass-independent metric), how a dependent row combines the independent ones, and so
+//! Redundant constraints: which rows are independent (a rank test in a mass-independent
+//! metric: Gram-Schmidt's, by the envelope Cholesky of the rows' Gram matrix), how a dependent row combines the independent ones, and so
 //! which joints share an indeterminate reaction.
 
 use crate::data::Workspace;
@@ -38,25 +38,88 @@ fn orthogonal_part(
     (v, norm0, norm)
 }
 
-/// Chooses the independent constraint rows among `candidates` by Gram-Schmidt on the rows
-/// of `Phi_q` scaled by [`Model::rank_scale`] (earlier rows win); returns (independent, dependent).
+/// Chooses the independent constraint rows among `candidates` in the metric of
+/// Gram-Schmidt on the rows of `Phi_q` scaled by [`Model::rank_scale`] (earlier rows
+/// win); returns (independent, dependent).
+///
+/// A row is independent when its part orthogonal to the earlier independent rows keeps
+/// more than [`RANK_TOL`] of its norm. That squared part is the pivot `d_r` of the
+/// Cholesky factor of the rows' Gram matrix `G = Phi_q D^2 Phi_q^T` in candidate order
+/// (on the rows kept so far), so the test is `d_r > RANK_TOL^2 G_rr`, factored row by row
+/// on G's envelope: `G_rc` is non-zero only for rows sharing a body, and the fill of a
+/// Cholesky factor stays inside the envelope (George and Liu, *Computer Solution of Large
+/// Sparse Positive Definite Systems*, ch. 4). A chain's envelope is a band, so the test is
+/// linear in its length, where Gram-Schmidt on dense rows was O(m^2 n). RANK_TOL^2 = 1e-8
+/// is far above the roundoff of the squared metric.
 pub fn independent_rows(
     model: &Model,
     ws: &Workspace,
     candidates: &[usize],
 ) -> (Vec<usize>, Vec<usize>) {
-    let scale = model.rank_scale();
-    let mut basis: Vec<Vec<f64>> = Vec::new();
-    let (mut ind, mut dep) = (Vec::new(), Vec::new());
-    for &row in candidates {
-        let (mut v, norm0, norm) = orthogonal_part(ws, &scale, &basis, row);
-        if norm0 > 0.0 && norm > RANK_TOL * norm0 {
-            v.iter_mut().for_each(|x| *x /= norm);
-            basis.push(v);
-            ind.push(row);
-        } else {
-            dep.push(row);
+    let m = candidates.len();
+    // Per body, the candidate positions whose rows touch it (ascending).
+    let mut by_body: Vec<Vec<usize>> = vec![Vec::new(); model.bodies.len()];
+    for (r, &row) in candidates.iter().enumerate() {
+        for &b in ws.row_bodies[row].iter().filter(|&&b| b != usize::MAX) {
+            if by_body[b].last() != Some(&r) {
+                by_body[b].push(r);
+            }
         }
+    }
+    let bodies = |r: usize| {
+        let [a, b] = ws.row_bodies[candidates[r]];
+        [a, if b == a { usize::MAX } else { b }]
+    };
+    // Envelope: row r of G (and of L) spans columns first[r]..=r.
+    let first: Vec<usize> = (0..m)
+        .map(|r| {
+            bodies(r)
+                .iter()
+                .filter(|&&b| b != usize::MAX)
+                .map(|&b| by_body[b][0])
+                .fold(r, usize::min)
+        })
+        .collect();
+    let gram = |r: usize, c: usize, b: usize| {
+        let (rigid, modal) = model.body_dofs(b);
+        let (pr, pc) = (candidates[r], candidates[c]);
+        rigid
+            .chain(modal)
+            .map(|d| ws.phi_q[(pr, d)] * ws.rank_weight[d] * ws.phi_q[(pc, d)])
+            .sum::<f64>()
+    };
+    let tol = RANK_TOL * RANK_TOL;
+    let mut l: Vec<Vec<f64>> = Vec::with_capacity(m);
+    let mut kept = vec![false; m];
+    let (mut ind, mut dep) = (Vec::new(), Vec::new());
+    for r in 0..m {
+        let mut row = vec![0.0; r + 1 - first[r]];
+        for &b in bodies(r).iter().filter(|&&b| b != usize::MAX) {
+            for &c in by_body[b].iter().take_while(|&&c| c <= r) {
+                row[c - first[r]] += gram(r, c, b);
+            }
+        }
+        let grr = row[r - first[r]];
+        for c in first[r]..r {
+            if !kept[c] {
+                row[c - first[r]] = 0.0;
+                continue;
+            }
+            let k0 = first[r].max(first[c]);
+            let lc = &l[c];
+            let s: f64 = (k0..c).map(|k| row[k - first[r]] * lc[k - first[c]]).sum();
+            row[c - first[r]] = (row[c - first[r]] - s) / lc[c - first[c]];
+        }
+        let d = grr - row[..r - first[r]].iter().map(|x| x * x).sum::<f64>();
+        if grr > 0.0 && d > tol * grr {
+            row[r - first[r]] = d.sqrt();
+            kept[r] = true;
+            ind.push(candidates[r]);
+        } else {
+            row.iter_mut().for_each(|x| *x = 0.0);
+            dep.push(candidates[r]);
+        }
+        l.push(row);
     }
     (ind, dep)
 }

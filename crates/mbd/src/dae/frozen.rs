@@ -53,7 +53,7 @@ pub fn frozen_derivative(
         power += force::friction::apply_at_multipliers(model, y, ws);
     }
     dy[l.dissipated()] = power;
-    accelerations_from_multipliers(model, st, dy, ws);
+    accelerations_from_multipliers(model, dy, ws);
     let (v, a0) = (&y[l.vel0()..], &f0[l.vel0()..]);
     let baum = model.baumgarte;
     for (r, &row) in st.active[..m].iter().enumerate() {

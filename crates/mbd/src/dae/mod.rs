@@ -18,6 +18,7 @@
 
 mod frozen;
 mod solve;
+pub(crate) mod sparse_schur;
 
 pub use crate::data::{BodyView, Layout, Workspace};
 use crate::flexible::geometric;
@@ -37,7 +38,15 @@ pub(crate) use solve::{solve_with_schur_factor, SMALL_SCHUR};
 
 /// Fills phi, Phi_q and gamma for every row (joints, drivers, locks in effect).
 pub fn constraints(model: &Model, st: &State, t: f64, y: &[f64], ws: &mut Workspace) {
-    ws.phi_q.fill(0.0);
+    // Only a row's bodies' blocks are ever written (`row_bodies`).
+    for (b, rows) in ws.body_rows.iter().enumerate() {
+        let (rigid, modal) = model.body_dofs(b);
+        for &row in rows {
+            for d in rigid.clone().chain(modal.clone()) {
+                ws.phi_q[(row, d)] = 0.0;
+            }
+        }
+    }
     for j in &model.joints {
         joint::rows(model, j, t, y, ws);
     }

@@ -2,6 +2,7 @@
 //! on the active rows, its factor (dense below [`SMALL_SCHUR`] rows, faer's beyond), the
 //! multipliers with their refinement, and the accelerations `M^-1 (Q - Phi_q^T lambda)`.
 
+use super::sparse_schur::SparseSchur;
 use super::{constraints, from_body_axes, to_body_axes, Workspace};
 use crate::flexible::inertia::{dot, FlexWork};
 use crate::model::Model;
@@ -23,6 +24,7 @@ pub(crate) fn solve_accelerations(
 ) -> bool {
     let l = ws.layout;
     ws.lambda.iter_mut().for_each(|v| *v = 0.0);
+    ws.schur_in_sparse = false;
     let m = st.n_active;
     if m > 0 {
         constraints(model, st, t, y, ws);
@@ -49,6 +51,22 @@ pub(crate) fn solve_accelerations(
                 }
             }
         }
+        if m > SMALL_SCHUR && sparse_schur_applies(model, st, ws) {
+            form_rhs(model, st, &y[l.vel0()..], ws, m);
+            if !factor_sparse_schur(model, ws) {
+                ws.failure = Some(format!(
+                    "singular constraint Jacobian ({m} independent equations in use)"
+                ));
+                return false;
+            }
+            solve_with_schur_factor(ws, m);
+            for (r, &row) in st.active[..m].iter().enumerate() {
+                ws.lambda[row] = ws.rhs_small[r];
+            }
+            accelerations_from_multipliers(model, dy, ws);
+            refine_multipliers(model, st, dy, ws);
+            return true;
+        }
         form_schur(model, st, &y[l.vel0()..], ws, m);
         if m <= SMALL_SCHUR {
             if !factor_small_schur(model, st, y, ws, m) {
@@ -67,7 +85,7 @@ pub(crate) fn solve_accelerations(
             return false;
         }
     }
-    accelerations_from_multipliers(model, st, dy, ws);
+    accelerations_from_multipliers(model, dy, ws);
     if m > 0 {
         refine_multipliers(model, st, dy, ws);
     }
@@ -100,40 +118,71 @@ pub(crate) fn resolve_accelerations(model: &Model, st: &State, dy: &mut [f64], w
             ws.lambda[row] = ws.rhs_small[r];
         }
     }
-    accelerations_from_multipliers(model, st, dy, ws);
+    accelerations_from_multipliers(model, dy, ws);
     if m > 0 {
         refine_multipliers(model, st, dy, ws);
     }
 }
 
 /// The Schur complement `Phi_q M^-1 Phi_q^T` of the active rows (both triangles) into
-/// `schur_small`, the right-hand side `Phi_q M^-1 Q - gamma_hat` into `rhs_small` and
-/// `gamma_hat` (Baumgarte's), from `minv_phit` and `phi_rows`; `v` the velocities.
+/// `schur_small`, and the right-hand side ([`form_rhs`]); `v` the velocities.
 fn form_schur(model: &Model, st: &State, v: &[f64], ws: &mut Workspace, m: usize) {
-    let baum = model.baumgarte;
+    form_rhs(model, st, v, ws, m);
     for (r, &row) in st.active[..m].iter().enumerate() {
-        let mut phidot = ws.phi_t[row];
-        let mut pq = 0.0;
-        let br = ws.row_bodies[row];
         let pr = ws.phi_rows.col_as_slice(r);
-        let xr = ws.minv_phit.col_as_slice(r);
-        for &b in br.iter().filter(|&&b| b != usize::MAX) {
-            let (rigid, modal) = model.body_dofs(b);
-            for range in [rigid, modal] {
-                phidot += dot(&pr[range.clone()], &v[range.clone()]);
-                pq += dot(&xr[range.clone()], &ws.tau[range]);
-            }
-        }
         // The Schur complement is symmetric: the lower triangle, mirrored.
         for (c, &col) in st.active[..=r].iter().enumerate() {
             let sum = shared_dot(model, ws, [row, col], pr, ws.minv_phit.col_as_slice(c));
             ws.schur_small[c * m + r] = sum;
             ws.schur_small[r * m + c] = sum;
         }
+    }
+}
+
+/// The right-hand side `Phi_q M^-1 Q - gamma_hat` into `rhs_small` and `gamma_hat`
+/// (Baumgarte's `gamma - 2 alpha Phi_dot - beta^2 Phi`), from `minv_phit` and
+/// `phi_rows`; `v` the velocities.
+fn form_rhs(model: &Model, st: &State, v: &[f64], ws: &mut Workspace, m: usize) {
+    let baum = model.baumgarte;
+    for (r, &row) in st.active[..m].iter().enumerate() {
+        let mut phidot = ws.phi_t[row];
+        let mut pq = 0.0;
+        let pr = ws.phi_rows.col_as_slice(r);
+        let xr = ws.minv_phit.col_as_slice(r);
+        for &b in ws.row_bodies[row].iter().filter(|&&b| b != usize::MAX) {
+            let (rigid, modal) = model.body_dofs(b);
+            for range in [rigid, modal] {
+                phidot += dot(&pr[range.clone()], &v[range.clone()]);
+                pq += dot(&xr[range.clone()], &ws.tau[range]);
+            }
+        }
         let gamma = ws.gamma[row] - 2.0 * baum.alpha * phidot - baum.beta * baum.beta * ws.phi[row];
         ws.rhs_small[r] = pq - gamma;
         ws.gamma_hat[r] = gamma;
     }
+}
+
+/// Whether this evaluation's Schur complement goes through [`SparseSchur`]: the analysis
+/// of the active rows is redone when they changed (outside the steps' evaluations: at
+/// the first one after a lock or a rank change), and says whether it is sparse enough.
+fn sparse_schur_applies(model: &Model, st: &State, ws: &mut Workspace) -> bool {
+    let active = &st.active[..st.n_active];
+    if !ws.sparse_schur.as_ref().is_some_and(|s| s.is_for(active)) {
+        ws.sparse_schur = Some(SparseSchur::analyse(model, &ws.row_bodies, active));
+    }
+    ws.sparse_schur.as_ref().is_some_and(|s| s.worth_it)
+}
+
+/// Forms and factors the sparse Schur complement; false if it is not positive definite.
+fn factor_sparse_schur(model: &Model, ws: &mut Workspace) -> bool {
+    let mut sparse = ws
+        .sparse_schur
+        .take()
+        .expect("analysed by sparse_schur_applies");
+    let ok = sparse.factor(model, ws);
+    ws.schur_in_sparse = ok;
+    ws.sparse_schur = Some(sparse);
+    ok
 }
 
 /// `x . y` over the DOFs of the bodies rows `rows[0]` and `rows[1]` share (the only
@@ -260,6 +309,12 @@ const REFINEMENTS: usize = 2;
 
 /// `rhs_small <- S^-1 rhs_small` with the factor the last solve left (dense or faer).
 pub(crate) fn solve_with_schur_factor(ws: &mut Workspace, m: usize) {
+    if m > SMALL_SCHUR && ws.schur_in_sparse {
+        if let Some(sparse) = ws.sparse_schur.as_mut() {
+            sparse.solve(&mut ws.rhs_small[..m]);
+            return;
+        }
+    }
     if m <= SMALL_SCHUR {
         crate::dense::solve_in_place(&ws.schur_small[..m * m], m, &mut ws.rhs_small[..m]);
         return;
@@ -329,14 +384,8 @@ fn solve_schur_faer(ws: &mut Workspace, st: &State, m: usize) -> bool {
 }
 
 /// `v_dot = M^-1 (Q - Phi_q^T lambda)` per body.
-pub(crate) fn accelerations_from_multipliers(
-    model: &Model,
-    st: &State,
-    dy: &mut [f64],
-    ws: &mut Workspace,
-) {
+pub(crate) fn accelerations_from_multipliers(model: &Model, dy: &mut [f64], ws: &mut Workspace) {
     let l = ws.layout;
-    let m = st.n_active;
     for (b, body) in model.bodies.iter().enumerate() {
         if let Some(fi) = body.flex {
             let fb = &model.flexible[fi];
@@ -344,9 +393,10 @@ pub(crate) fn accelerations_from_multipliers(
             // A, like the factor, from this evaluation's `flexible_terms`.
             let a = fw.rotation;
             let (rigid, modal) = model.body_dofs(b);
+            // `lambda` is 0 on the rows not in the solve.
             for (i, d) in rigid.chain(modal).enumerate() {
                 let mut s = ws.tau[d];
-                for &row in &st.active[..m] {
+                for &row in &ws.body_rows[b] {
                     s -= ws.phi_q[(row, d)] * ws.lambda[row];
                 }
                 fw.rhs[i] = s;
@@ -366,7 +416,7 @@ pub(crate) fn accelerations_from_multipliers(
         let mut f = [0.0; 6];
         for k in 0..6 {
             let mut s = ws.tau[6 * b + k];
-            for &row in &st.active[..m] {
+            for &row in &ws.body_rows[b] {
                 s -= ws.phi_q[(row, 6 * b + k)] * ws.lambda[row];
             }
             f[k] = s;
