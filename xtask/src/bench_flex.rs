@@ -49,8 +49,16 @@ const T_END: f64 = 1.0;
 
 /// The flexible pendulum: the panel on a revolute at its root edge, under gravity.
 pub(crate) fn pendulum_scene(rtol: f64) -> String {
+    pendulum_scene_with("dopri5", rtol)
+}
+
+/// [`pendulum_scene`] with `integrator` (sdirk2 and esdirk4 error-controlled, the
+/// structured Jacobian).
+fn pendulum_scene_with(integrator: &str, rtol: f64) -> String {
     use mbd::scene::{BodySpec, JointSpec, Scene, SimulationSpec};
     let sim = SimulationSpec::new(T_END, T_END)
+        .integrator(integrator)
+        .adaptive(integrator != "dopri5")
         .max_step(0.05)
         .tolerances(rtol, rtol * 1e-2);
     let scene = Scene::new(sim)
@@ -260,10 +268,11 @@ pub fn bench_flex(out: &Path) -> AnyResult<()> {
     };
     let nmodes = body.modes.len();
     let nn = body.mesh.nodes.len();
-    let run_ours = |rtol: f64| -> AnyResult<Outcome> {
-        let scene = dir.join(format!("pendulum-{rtol:e}.toml"));
-        write_text(&scene, &pendulum_scene(rtol))?;
-        let (v, header, last) = simulate(&exe, &scene, &dir.join(format!("run-{rtol:e}")))?;
+    let run_with = |integrator: &str, rtol: f64| -> AnyResult<Outcome> {
+        let scene = dir.join(format!("pendulum-{integrator}-{rtol:e}.toml"));
+        write_text(&scene, &pendulum_scene_with(integrator, rtol))?;
+        let run_dir = dir.join(format!("run-{integrator}-{rtol:e}"));
+        let (v, header, last) = simulate(&exe, &scene, &run_dir)?;
         let h: Vec<&str> = header.iter().map(String::as_str).collect();
         let q = (1..=nmodes)
             .map(|k| last[h.iter().position(|c| *c == format!("panel.q{k}")).unwrap()])
@@ -290,7 +299,7 @@ pub fn bench_flex(out: &Path) -> AnyResult<()> {
         ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
     };
     eprintln!("reference: flexmb dopri5 rtol 1e-12");
-    let ours_ref = run_ours(1e-12)?;
+    let ours_ref = run_with("dopri5", 1e-12)?;
     let freqs: Vec<String> = body
         .modes
         .iter()
@@ -301,11 +310,18 @@ pub fn bench_flex(out: &Path) -> AnyResult<()> {
     // inertia), so accuracy is what the integrator achieves on its own model.
     let mut rows: Vec<(String, String, usize, f64, f64, f64, f64)> = Vec::new();
     let mut ours = Vec::new();
-    for rtol in [1e-2, 1e-3, 1e-4, 1e-6, 1e-8, 1e-10] {
+    // DOPRI5 over the whole range; ESDIRK4 (L-stable: its steps are not bounded by the
+    // 401 Hz top mode that bounds DOPRI5's, `summary.explicit_step_limit`) where the
+    // peer's coarse steps are.
+    let settings = [1e-2, 1e-3, 1e-4, 1e-6, 1e-8, 1e-10]
+        .map(|r| ("dopri5", r))
+        .into_iter()
+        .chain([1e-2, 1e-3, 1e-4, 1e-5].map(|r| ("esdirk4", r)));
+    for (integrator, rtol) in settings {
         // Best of three: one short run's wall time is noisy on a shared machine.
-        let mut best = run_ours(rtol)?;
+        let mut best = run_with(integrator, rtol)?;
         for _ in 0..2 {
-            let again = run_ours(rtol)?;
+            let again = run_with(integrator, rtol)?;
             if again.0 < best.0 {
                 best = again;
             }
@@ -316,7 +332,7 @@ pub fn bench_flex(out: &Path) -> AnyResult<()> {
             dist(deflection(&q), deflection(&ours_ref.3)),
         );
         rows.push((
-            "flexmb dopri5".into(),
+            format!("flexmb {integrator}"),
             format!("rtol {rtol:e}"),
             steps,
             wall,

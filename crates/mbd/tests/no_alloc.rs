@@ -72,22 +72,11 @@ impl Stepper for Sdirk {
 
 #[test]
 fn step_loop_allocates_nothing() {
-    let mut s = String::from("[simulation]\nend_time = 10.0\noutput_step = 0.01\n[effects]\ngravity = [0.0, 0.0, -9.81]\n");
-    for k in 0..10 {
-        let prev = if k == 0 {
-            "ground".to_string()
-        } else {
-            format!("b{}", k - 1)
-        };
-        s.push_str(&format!(
-            "[[body]]\nname = \"b{k}\"\nmass = 1.0\ninertia = [1e-3, 0.02, 0.02]\nposition = [{}, 0.0, 0.0]\n[[joint]]\nname = \"j{k}\"\nkind = \"revolute\"\nbody1 = \"{prev}\"\nbody2 = \"b{k}\"\npoint = [{}, 0.0, 0.0]\naxis = [0.0, 1.0, 0.0]\n[[force]]\nkind = \"rsda\"\njoint = \"j{k}\"\nstiffness = 1.0\ndamping = 0.01\n",
-            0.5 * k as f64 + 0.25,
-            0.5 * k as f64
-        ));
+    // 10 bodies: the dense Schur complement (50 rows); 24: the sparse one (120 rows,
+    // `dae/sparse_schur.rs`), analysed at the first evaluation.
+    for links in [10, 24] {
+        chain_allocates_nothing(links);
     }
-    let scene = Scene::from_toml(&s, std::path::Path::new("chain.toml")).unwrap();
-    let (model, init) = scene.build("chain.toml").unwrap();
-    count_step_allocations(&model, &init, "10-body chain");
 
     // A rigid arm with a flexible panel on a revolute at an interface, a TSDA at its tip.
     let dir = std::env::temp_dir().join(format!("flexmb-noalloc-{}", std::process::id()));
@@ -114,6 +103,26 @@ fn step_loop_allocates_nothing() {
     let loaded = &model.flexible[0].geometric.as_ref().unwrap().loaded;
     assert_eq!(loaded, &[0, 1], "both interfaces carry load states");
     count_step_allocations(&model, &init, "arm with a stiffened flexible panel");
+}
+
+/// A chain of `links` revolutes with RSDAs under gravity.
+fn chain_allocates_nothing(links: usize) {
+    let mut s = String::from("[simulation]\nend_time = 10.0\noutput_step = 0.01\n[effects]\ngravity = [0.0, 0.0, -9.81]\n");
+    for k in 0..links {
+        let prev = if k == 0 {
+            "ground".to_string()
+        } else {
+            format!("b{}", k - 1)
+        };
+        s.push_str(&format!(
+            "[[body]]\nname = \"b{k}\"\nmass = 1.0\ninertia = [1e-3, 0.02, 0.02]\nposition = [{}, 0.0, 0.0]\n[[joint]]\nname = \"j{k}\"\nkind = \"revolute\"\nbody1 = \"{prev}\"\nbody2 = \"b{k}\"\npoint = [{}, 0.0, 0.0]\naxis = [0.0, 1.0, 0.0]\n[[force]]\nkind = \"rsda\"\njoint = \"j{k}\"\nstiffness = 1.0\ndamping = 0.01\n",
+            0.5 * k as f64 + 0.25,
+            0.5 * k as f64
+        ));
+    }
+    let scene = Scene::from_toml(&s, std::path::Path::new("chain.toml")).unwrap();
+    let (model, init) = scene.build("chain.toml").unwrap();
+    count_step_allocations(&model, &init, &format!("{links}-body chain"));
 }
 
 fn count_step_allocations(model: &mbd::model::Model, init: &mbd::scene::InitialState, what: &str) {
