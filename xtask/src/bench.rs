@@ -134,31 +134,37 @@ pub fn run(a: BenchArgs) -> AnyResult<()> {
             .into());
         }
         let ours: Value = serde_json::from_slice(&out.stdout)?;
-        let peer = match &python {
-            Ok(py) => {
-                eprintln!("   scipy eigsh ...");
-                let out = Command::new("timeout")
-                    .arg(a.peer_timeout.to_string())
-                    .arg(py)
-                    .arg(&script)
-                    .args([dir.join("K.mtx"), dir.join("M.mtx")])
-                    .args([a.modes.to_string(), "0.0".to_string()])
-                    .output()?;
-                if out.status.success() {
-                    Some(serde_json::from_slice::<Value>(&out.stdout)?)
-                } else if out.status.code() == Some(124) {
-                    eprintln!("   scipy stopped after {} s", a.peer_timeout);
-                    Some(serde_json::json!({ "timeout_s": a.peer_timeout }))
-                } else {
-                    eprintln!("   scipy failed: {}", String::from_utf8_lossy(&out.stderr));
-                    None
-                }
-            }
-            Err(_) => None,
+        // The peer's configurations: eigsh's default (sigma = 0, SuperLU), a shift below
+        // the lowest eigenvalue (K - sigma M positive definite: ARPACK converges faster),
+        // and the same shift with CHOLMOD as the solve.
+        let lambda1 = {
+            let f1 = ours["modes"][0]["frequency_hz"].as_f64().unwrap_or(1.0);
+            (2.0 * std::f64::consts::PI * f1).powi(2)
         };
+        let shift = format!("{:e}", -0.01 * lambda1);
+        let mut peers = Vec::new();
+        for (sigma, solver) in [
+            ("0.0", "superlu"),
+            (shift.as_str(), "superlu"),
+            (shift.as_str(), "cholmod"),
+        ] {
+            peers.push(match &python {
+                Ok(py) => run_eigsh(py, &script, &dir, &a, sigma, solver)?,
+                Err(_) => None,
+            });
+        }
         let _ = std::fs::remove_file(dir.join("K.mtx"));
         let _ = std::fs::remove_file(dir.join("M.mtx"));
-        rows.push(Row::new(&ours, peer.as_ref()));
+        let mut row = Row::new(&ours, peers[0].as_ref());
+        row.shifted = peers[1].as_ref().and_then(|p| p["time_s"].as_f64());
+        row.cholmod = match &peers[2] {
+            Some(p) => match p["time_s"].as_f64() {
+                Some(t) => Ok(t),
+                None => Err(p["unavailable"].as_str().unwrap_or("failed").to_string()),
+            },
+            None => Err("not run".into()),
+        };
+        rows.push(row);
         eprintln!("   {}", rows.last().unwrap().line());
     }
     let table = render(&rows, python.as_ref().err());
@@ -172,7 +178,44 @@ pub fn run(a: BenchArgs) -> AnyResult<()> {
     Ok(())
 }
 
+/// One eigsh run of the peer (one BLAS thread): its JSON, `timeout_s` when stopped,
+/// None when it failed.
+fn run_eigsh(
+    py: &Path,
+    script: &Path,
+    dir: &Path,
+    a: &BenchArgs,
+    sigma: &str,
+    solver: &str,
+) -> AnyResult<Option<Value>> {
+    eprintln!("   scipy eigsh sigma {sigma} {solver} ...");
+    let mut cmd = Command::new("timeout");
+    for var in ["OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"] {
+        cmd.env(var, "1");
+    }
+    let out = cmd
+        .arg(a.peer_timeout.to_string())
+        .arg(py)
+        .arg(script)
+        .args([dir.join("K.mtx"), dir.join("M.mtx")])
+        .args([a.modes.to_string(), sigma.to_string(), solver.to_string()])
+        .output()?;
+    Ok(if out.status.success() {
+        Some(serde_json::from_slice::<Value>(&out.stdout)?)
+    } else if out.status.code() == Some(124) {
+        eprintln!("   scipy stopped after {} s", a.peer_timeout);
+        Some(serde_json::json!({ "timeout_s": a.peer_timeout }))
+    } else {
+        eprintln!("   scipy failed: {}", String::from_utf8_lossy(&out.stderr));
+        None
+    })
+}
+
 struct Row {
+    /// The peer with a shift below the lowest eigenvalue (SuperLU), and with CHOLMOD (or
+    /// why it did not run).
+    shifted: Option<f64>,
+    cholmod: Result<f64, String>,
     dofs: f64,
     factor_nnz: f64,
     assembly: f64,
@@ -215,6 +258,8 @@ impl Row {
                 .fold(0.0, f64::max)
         });
         Self {
+            shifted: None,
+            cholmod: Err("not run".into()),
             dofs: f(&ours["dofs"]),
             factor_nnz: f(&ours["factor_nnz"]),
             assembly: f(&t["assembly"]),
@@ -302,6 +347,34 @@ fn render(rows: &[Row], scipy_missing: Option<&String>) -> String {
     if let Some(why) = scipy_missing {
         s.push_str(&format!("\nscipy column: {why}\n"));
     }
+    s.push_str("\nThe peer's best configuration, each with one BLAS thread, in the same run: eigsh at sigma = 0 (its default), at a shift sigma = -0.01 lambda_1 below the lowest eigenvalue (SuperLU), and with that shift on CHOLMOD (scikit-sparse) as `OPinv`.\n\n| DOF | flexmb factor+Lanczos s | scipy sigma = 0 s | scipy shifted s | CHOLMOD + ARPACK s | best peer / flexmb |\n|---:|---:|---:|---:|---:|---:|\n");
+    let mut unavailable = None;
+    for r in rows {
+        let cholmod = r.cholmod.as_ref().ok().copied();
+        if let Err(why) = &r.cholmod {
+            unavailable = Some(why.clone());
+        }
+        let best = [r.peer_time, r.shifted, cholmod]
+            .into_iter()
+            .flatten()
+            .fold(f64::INFINITY, f64::min);
+        s.push_str(&format!(
+            "| {} | {:.3} | {} | {} | {} | {} |\n",
+            r.dofs,
+            r.ours_solve,
+            fmt_opt(r.peer_time, 3),
+            fmt_opt(r.shifted, 3),
+            fmt_opt(cholmod, 3),
+            if best.is_finite() {
+                format!("{:.2}", best / r.ours_solve)
+            } else {
+                "n/a".into()
+            },
+        ));
+    }
+    if let Some(why) = unavailable {
+        s.push_str(&format!("\nCHOLMOD column: {why}\n"));
+    }
     s.push_str("\nflexmb time = supernodal Cholesky (symbolic + numeric) + block Lanczos incl. eigenvectors and residuals; the Sturm check is an extra LDL^T scipy does not do. scipy time = the eigsh call (SuperLU factorisation + ARPACK), matrices already in memory. Same matrices (exported by flexmb), sigma = 0.\n");
     s
 }
@@ -338,6 +411,17 @@ fn find_scipy(out: &Path) -> Result<PathBuf, String> {
             .map(|s| s.success())
             .unwrap_or(false);
     if ok && has_scipy(&py) {
+        // CHOLMOD for the peer's third configuration, where it builds (it needs
+        // SuiteSparse's headers and library on the machine): its absence only empties that
+        // column.
+        let cholmod = Command::new(&py)
+            .args(["-m", "pip", "install", "-q", "scikit-sparse"])
+            .status()
+            .map(|s| s.success())
+            .unwrap_or(false);
+        if !cholmod {
+            eprintln!("scikit-sparse did not install: no CHOLMOD column");
+        }
         Ok(py)
     } else {
         Err("scipy is not installed and pip could not install it".into())
