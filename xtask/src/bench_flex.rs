@@ -14,9 +14,12 @@ use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-const PANEL: &str = r#"units = "SI"
+/// The pendulum panel, 1.0 x 0.4 x 0.005 m aluminium, on `nx` x `ny` shells.
+fn panel_model(nx: usize, ny: usize) -> String {
+    format!(
+        r#"units = "SI"
 [mesh]
-rect = { lx = 1.0, ly = 0.4, nx = 10, ny = 4 }
+rect = {{ lx = 1.0, ly = 0.4, nx = {nx}, ny = {ny} }}
 [[node_set]]
 name = "tip"
 near = [1.0, 0.2, 0.0]
@@ -27,7 +30,14 @@ E = 7.0e10
 nu = 0.3
 density = 2700.0
 thickness = 0.005
-"#;
+"#
+    )
+}
+
+/// The pendulum cases against the peer: the 10 x 4 panel with 8 modes, and a finer
+/// 20 x 8 one with 30 (its top fixed-interface modes in the kHz, where an explicit
+/// integrator's steps are bounded by stability, not accuracy).
+const CASES: [(usize, usize, usize); 2] = [(10, 4, 8), (20, 8, 30)];
 
 /// The pendulum panel's body file with `n` fixed-interface modes at its root edge.
 fn panel_body(n: usize) -> String {
@@ -36,8 +46,17 @@ fn panel_body(n: usize) -> String {
 
 /// The pendulum panel with `n` modes: `dir/panel.toml`, `panel.body.toml`, `panel.modal`.
 pub(crate) fn prepare_panel(dir: &Path, n: usize) -> AnyResult<modes::modal_file::ModalBody> {
+    prepare_panel_mesh(dir, (10, 4), n)
+}
+
+/// [`prepare_panel`] on a `mesh = (nx, ny)` of shells.
+fn prepare_panel_mesh(
+    dir: &Path,
+    mesh: (usize, usize),
+    n: usize,
+) -> AnyResult<modes::modal_file::ModalBody> {
     std::fs::create_dir_all(dir)?;
-    write_text(&dir.join("panel.toml"), PANEL)?;
+    write_text(&dir.join("panel.toml"), &panel_model(mesh.0, mesh.1))?;
     write_text(&dir.join("panel.body.toml"), &panel_body(n))?;
     let spec = modes::BodySpec::from_file(dir.join("panel.body.toml"))?;
     let body = modes::reduce(&spec)?.body;
@@ -75,8 +94,8 @@ fn pendulum_scene_with(integrator: &str, rtol: f64) -> String {
 /// Builds the panel's modal file in `dir` and the peer's input `dir/exudyn_input.json`:
 /// nodes, the translational block of the FE mass (triplets), the modes' translations,
 /// their eigenvalues, the root and tip nodes and the scenario.
-fn prepare(dir: &Path) -> AnyResult<modes::modal_file::ModalBody> {
-    let body = prepare_panel(dir, 8)?;
+fn prepare(dir: &Path, mesh: (usize, usize), n: usize) -> AnyResult<modes::modal_file::ModalBody> {
+    let body = prepare_panel_mesh(dir, mesh, n)?;
     let model = fem::Model::from_file(dir.join("panel.toml"))?;
     let sys = fem::assembly::assemble(&model);
     // Global DOF of each equation (no fixes: every DOF is an equation).
@@ -258,9 +277,28 @@ pub(crate) fn exudyn_python(_out: &Path) -> Option<PathBuf> {
 type Outcome = (f64, usize, [f64; 3], Vec<f64>, f64);
 
 pub fn bench_flex(out: &Path) -> AnyResult<()> {
+    let mut table = String::new();
+    for (k, &(nx, ny, modes)) in CASES.iter().enumerate() {
+        // The first case keeps its folder (`bench jacobian` and the docs name it).
+        let dir = out.join(if k == 0 {
+            "flex".to_string()
+        } else {
+            format!("flex-{modes}")
+        });
+        table.push_str(&pendulum_case(out, &dir, (nx, ny), modes)?);
+        table.push_str("\n\n");
+    }
+    table.push_str(&bench_deploy(out)?);
+    println!("{table}");
+    write_text(&out.join("flex.md"), &table)?;
+    Ok(())
+}
+
+/// One pendulum case, flexmb against the peer: its table and the ratios at equal accuracy.
+fn pendulum_case(out: &Path, dir: &Path, mesh: (usize, usize), n: usize) -> AnyResult<String> {
     let exe = std::env::current_exe()?;
-    let dir = out.join("flex");
-    let body = prepare(&dir)?;
+    let dir = dir.to_path_buf();
+    let body = prepare(&dir, mesh, n)?;
     let tip: usize = {
         let v: Value =
             serde_json::from_str(&std::fs::read_to_string(dir.join("exudyn_input.json"))?)?;
@@ -419,7 +457,10 @@ pub fn bench_flex(out: &Path) -> AnyResult<()> {
         None => notes.push_str("\nExudyn: not installed (pip failed); no peer column.\n"),
     }
     let mut table = format!(
-        "Flexible pendulum: aluminium panel 1.0 x 0.4 x 0.005 m (10 x 4 MITC4 shells, 55 nodes), hinged along its root edge, {} fixed-interface modes ({} Hz), no damping, released horizontal under gravity, {T_END} s. Same mesh, mass and modes in both codes. Errors at {T_END} s, each code against its own converged run (flexmb dopri5 rtol 1e-12; Exudyn gen-alpha h 1e-5): the tip node's world position, and the tip's elastic deflection (the modal part, the harder one: the rigid swing dominates the position).\n\n| solver | setting | steps | wall s | tip position error m | tip deflection error m | peak MiB |\n|---|---|---:|---:|---:|---:|---:|\n",
+        "Flexible pendulum: aluminium panel 1.0 x 0.4 x 0.005 m ({} x {} MITC4 shells, {} nodes), hinged along its root edge, {} fixed-interface modes ({} Hz), no damping, released horizontal under gravity, {T_END} s. Same mesh, mass and modes in both codes. Errors at {T_END} s, each code against its own converged run (flexmb dopri5 rtol 1e-12; Exudyn gen-alpha h 1e-5): the tip node's world position, and the tip's elastic deflection (the modal part, the harder one: the rigid swing dominates the position).\n\n| solver | setting | steps | wall s | tip position error m | tip deflection error m | peak MiB |\n|---|---|---:|---:|---:|---:|---:|\n",
+        mesh.0,
+        mesh.1,
+        nn,
         nmodes,
         freqs.join(", ")
     );
@@ -435,11 +476,7 @@ pub fn bench_flex(out: &Path) -> AnyResult<()> {
             None => table.push_str(&format!("\nExudyn error {e:.1e} in {w:.3} s: no flexmb run here is that accurate.")),
         }
     }
-    table.push_str("\n\n");
-    table.push_str(&bench_deploy(out)?);
-    println!("{table}");
-    write_text(&out.join("flex.md"), &table)?;
-    Ok(())
+    Ok(table)
 }
 
 /// The deployment benchmark's panel: 1.0 m (span, FE x) x 0.8 m (hinge line, FE y),

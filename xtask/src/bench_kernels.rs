@@ -159,7 +159,7 @@ pub fn bench_kernels(out: &Path, sizes: &[usize], modes: usize) -> AnyResult<()>
     // mbd: rigid chains.
     let dir = out.join("kernels-mbd");
     std::fs::create_dir_all(&dir)?;
-    md.push_str("## mbd: an N-link rigid chain (revolute joints, gravity, 2 s, dopri5 rtol 1e-6)\n\nThe Schur complement (m = 5 N rows) goes dense up to 48 rows and sparse beyond (`dae/sparse_schur.rs`: block tridiagonal for a chain, its AMD-ordered Cholesky O(m)); the rank test factors the rows' Gram matrix on its envelope (`redundancy::independent_rows`). Set-up: a run of 1 ms (model checks, rank test, first evaluations); evaluation: the rest of the 2 s run over its evaluations.\n\n| links | rows m | set-up s | evaluation us | per link us | step us | run s | steps |\n|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    md.push_str("## mbd: an N-link rigid chain (revolute joints, gravity, 2 s, dopri5 rtol 1e-6)\n\nThe Schur complement (m = 5 N rows) goes dense up to 48 rows and sparse beyond (`mbd/src/sparse_schur.rs`: block tridiagonal for a chain, its AMD-ordered Cholesky O(m)); the rank test factors the rows' Gram matrix on its envelope (`redundancy::independent_rows`). Set-up: a run of 1 ms (model checks, rank test, first evaluations); evaluation: the rest of the 2 s run over its evaluations.\n\n| links | rows m | set-up s | evaluation us | per link us | step us | run s | steps |\n|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     let links = [8usize, 16, 32, 64, 128, 256, 512];
     let mut chain = Vec::new();
     for &n in &links {

@@ -137,8 +137,8 @@ pub struct Workspace {
     pub gram_small: Vec<f64>,
     pub rank_weight: Vec<f64>,
     /// The sparse Schur complement's analysis of the active rows (many rows, few
-    /// couplings: `dae::sparse_schur`), and whether the last solve factored it.
-    pub(crate) sparse_schur: Option<crate::dae::sparse_schur::SparseSchur>,
+    /// couplings: `sparse_schur`), and whether the last solve factored it.
+    pub(crate) sparse_schur: Option<crate::sparse_schur::SparseSchur>,
     pub(crate) schur_in_sparse: bool,
     /// Per joint friction element: the applied and the next [torque, force] of the
     /// evaluation's friction passes (`force::friction::resolve`).

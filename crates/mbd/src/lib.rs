@@ -50,6 +50,8 @@
 //! - [`joint`]: constraint equations, Jacobians and gamma (Nikravesh);
 //! - [`force`]: gravity, TSDA, RSDA with torque tables, cables, latch springs, energies;
 //! - [`dae`]: the saddle-point solve (A9-A11) with Baumgarte stabilisation, redundancy;
+//!   its Schur complement dense ([`dense`]) or, for many rows with few couplings (long
+//!   chains), sparse (`sparse_schur.rs`);
 //! - [`integrate`]: Dormand-Prince 5(4) with dense output, SDIRK2 and ESDIRK4 for stiff scenes;
 //! - [`simulate`]: events (latches), output rows, reactions, the run summary.
 //!
@@ -77,6 +79,7 @@ pub mod reactions;
 pub mod redundancy;
 pub mod scene;
 pub mod simulate;
+pub(crate) mod sparse_schur;
 pub mod state;
 
 pub use error::{MbdError, Result};

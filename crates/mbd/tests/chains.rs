@@ -1,5 +1,5 @@
 //! Long chains, where the constraint solve takes the sparse Schur complement
-//! (`dae/sparse_schur.rs`, beyond 48 rows) and the rank test factors the rows' Gram
+//! (`mbd/src/sparse_schur.rs`, beyond 48 rows) and the rank test factors the rows' Gram
 //! matrix on its envelope (`redundancy::independent_rows`): against closed forms (the
 //! weight each joint of a hanging chain carries, Grübler's count of a closed loop's
 //! redundant equations) and the conservation of energy.

@@ -73,7 +73,7 @@ impl Stepper for Sdirk {
 #[test]
 fn step_loop_allocates_nothing() {
     // 10 bodies: the dense Schur complement (50 rows); 24: the sparse one (120 rows,
-    // `dae/sparse_schur.rs`), analysed at the first evaluation.
+    // `mbd/src/sparse_schur.rs`), analysed at the first evaluation.
     for links in [10, 24] {
         chain_allocates_nothing(links);
     }

@@ -18,7 +18,6 @@
 
 mod frozen;
 mod solve;
-pub(crate) mod sparse_schur;
 
 pub use crate::data::{BodyView, Layout, Workspace};
 use crate::flexible::geometric;

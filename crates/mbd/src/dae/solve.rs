@@ -2,10 +2,10 @@
 //! on the active rows, its factor (dense below [`SMALL_SCHUR`] rows, faer's beyond), the
 //! multipliers with their refinement, and the accelerations `M^-1 (Q - Phi_q^T lambda)`.
 
-use super::sparse_schur::SparseSchur;
 use super::{constraints, from_body_axes, to_body_axes, Workspace};
 use crate::flexible::inertia::{dot, FlexWork};
 use crate::model::Model;
+use crate::sparse_schur::SparseSchur;
 use crate::state::State;
 use faer::dyn_stack::MemStack;
 use faer::linalg::cholesky::llt;
@@ -179,7 +179,7 @@ fn factor_sparse_schur(model: &Model, ws: &mut Workspace) -> bool {
         .sparse_schur
         .take()
         .expect("analysed by sparse_schur_applies");
-    let ok = sparse.factor(model, ws);
+    let ok = sparse.factor(model, &ws.phi_rows, &ws.minv_phit);
     ws.schur_in_sparse = ok;
     ws.sparse_schur = Some(sparse);
     ok

@@ -246,57 +246,6 @@ fn integrator(
     }
 }
 
-fn new_summary(
-    model: &Model,
-    settings: &Settings,
-    start: &Start,
-    components: Vec<String>,
-) -> Summary {
-    Summary {
-        steps: 0,
-        rejected_steps: 0,
-        evaluations: 0,
-        jacobians: 0,
-        factorizations: 0,
-        wall_s: 0.0,
-        redundant_constraints: start.redundant.clone(),
-        indeterminate_joints: start
-            .indeterminacy
-            .joints
-            .iter()
-            .map(|&j| model.joints[j].name.clone())
-            .collect(),
-        indeterminate_components: components,
-        indeterminate_components_final: Vec::new(),
-        max_constraint_violation: 0.0,
-        events: Vec::new(),
-        effects_wall_s: Default::default(),
-        integrator: settings.integrator.clone(),
-        jacobian: match (settings.integrator.as_str(), settings.structured_jacobian) {
-            ("dopri5", _) => String::new(),
-            (_, true) => "structured".into(),
-            (_, false) => "differences".into(),
-        },
-        jacobian_colours: 0,
-        explicit_step_limit: 0.0,
-        explicit_step_limit_source: String::new(),
-        baumgarte: model.baumgarte,
-        energy_initial: 0.0,
-        energy_final: 0.0,
-        completed: false,
-        end_time: settings.end_time,
-        rank_changes: Vec::new(),
-        dependent_row_solves: 0,
-        stopped_at: None,
-        stress_peaks: model
-            .flexible
-            .iter()
-            .filter(|f| f.stress.is_some())
-            .map(|f| summary::StressPeak::zero(&f.name))
-            .collect(),
-    }
-}
-
 /// The run-time rank check (at output steps, outside the step loop): a mechanism passing
 /// through a special configuration can gain or lose redundant equations. On a change the
 /// mask of indeterminate components is rebuilt; returns whether the rows changed.
@@ -453,7 +402,13 @@ impl<'m> Driver<'m> {
         let integ = integrator(settings, &ws, n, limit.as_ref());
         let jacobian = (matches!(integ, Integrator::Sdirk(_)) && settings.structured_jacobian)
             .then(|| crate::jacobian::StructuredJacobian::new(model));
-        let mut summary = new_summary(model, settings, &start, components);
+        let mut summary = summary::new_summary(
+            model,
+            settings,
+            &start.redundant,
+            &start.indeterminacy.joints,
+            components,
+        );
         summary.jacobian_colours = jacobian.as_ref().map_or(0, |j| j.colours());
         if let Some(l) = limit.filter(|l| l.h < settings.max_step) {
             summary.explicit_step_limit = l.h;

@@ -1,6 +1,9 @@
 //! What a run reports beside its rows: the latch events with their loads, and the run
 //! summary (`summary.json`, docs/scene-file.md).
 
+use super::Settings;
+use crate::model::Model;
+
 /// A discrete event of the run.
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Event {
@@ -142,5 +145,57 @@ impl StressPeak {
         if p.core_shear > self.core_shear {
             (self.core_shear, self.core_time, self.core_elem) = (p.core_shear, t, p.core_elem);
         }
+    }
+}
+
+/// The summary of a run before its first step: the start's redundancy and
+/// indeterminacy, every count zero.
+pub(super) fn new_summary(
+    model: &Model,
+    settings: &Settings,
+    redundant: &[String],
+    indeterminate_joints: &[usize],
+    components: Vec<String>,
+) -> Summary {
+    Summary {
+        steps: 0,
+        rejected_steps: 0,
+        evaluations: 0,
+        jacobians: 0,
+        factorizations: 0,
+        wall_s: 0.0,
+        redundant_constraints: redundant.to_vec(),
+        indeterminate_joints: indeterminate_joints
+            .iter()
+            .map(|&j| model.joints[j].name.clone())
+            .collect(),
+        indeterminate_components: components,
+        indeterminate_components_final: Vec::new(),
+        max_constraint_violation: 0.0,
+        events: Vec::new(),
+        effects_wall_s: Default::default(),
+        integrator: settings.integrator.clone(),
+        jacobian: match (settings.integrator.as_str(), settings.structured_jacobian) {
+            ("dopri5", _) => String::new(),
+            (_, true) => "structured".into(),
+            (_, false) => "differences".into(),
+        },
+        jacobian_colours: 0,
+        explicit_step_limit: 0.0,
+        explicit_step_limit_source: String::new(),
+        baumgarte: model.baumgarte,
+        energy_initial: 0.0,
+        energy_final: 0.0,
+        completed: false,
+        end_time: settings.end_time,
+        rank_changes: Vec::new(),
+        dependent_row_solves: 0,
+        stopped_at: None,
+        stress_peaks: model
+            .flexible
+            .iter()
+            .filter(|f| f.stress.is_some())
+            .map(|f| StressPeak::zero(&f.name))
+            .collect(),
     }
 }

@@ -10,7 +10,6 @@
 //! the length of a chain. The analysis is redone only when the active rows change
 //! (latch locks, rank changes): never inside a step's evaluations.
 
-use super::Workspace;
 use crate::flexible::inertia::dot;
 use crate::model::Model;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
@@ -19,10 +18,10 @@ use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, LltRef, SymbolicCholesky, SymmetricOrdering,
 };
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
-use faer::{Conj, MatMut, Par, Side};
+use faer::{Conj, Mat, MatMut, Par, Side};
 
 /// Up to this fraction of the lower triangle's entries a sparse factor pays; beyond, the
-/// dense one ([`super::solve`]) is faster.
+/// dense one (`dae/solve.rs`) is faster.
 const MAX_DENSITY: f64 = 0.2;
 
 /// One term of `S_rc`: the dot over body `body`'s DOFs of `Phi_r` and `M^-1 Phi_c^T`.
@@ -140,14 +139,20 @@ impl SparseSchur {
         }
     }
 
-    /// Forms S on the pattern from `phi_rows` and `minv_phit` (columns in solve order)
-    /// and factors it; false if it is not positive definite.
-    pub(crate) fn factor(&mut self, model: &Model, ws: &Workspace) -> bool {
+    /// Forms S on the pattern from the active rows' gradients `phi_rows` and
+    /// `minv_phit = M^-1 Phi_q^T` (columns in solve order) and factors it; false if it is
+    /// not positive definite.
+    pub(crate) fn factor(
+        &mut self,
+        model: &Model,
+        phi_rows: &Mat<f64>,
+        minv_phit: &Mat<f64>,
+    ) -> bool {
         let values = self.matrix.val_mut();
         values.iter_mut().for_each(|v| *v = 0.0);
         for k in &self.contributions {
-            let pr = ws.phi_rows.col_as_slice(k.r as usize);
-            let xc = ws.minv_phit.col_as_slice(k.c as usize);
+            let pr = phi_rows.col_as_slice(k.r as usize);
+            let xc = minv_phit.col_as_slice(k.c as usize);
             let (rigid, modal) = model.body_dofs(k.body as usize);
             values[k.slot] +=
                 dot(&pr[rigid.clone()], &xc[rigid]) + dot(&pr[modal.clone()], &xc[modal]);
