@@ -1326,9 +1326,27 @@ pub fn generate(family: Family, c: &mut Choices, lib: &Library) -> Case {
     let mut s = empty_scene(c);
     match family {
         Family::Chain => {
-            let n = 1 + c.below(4);
+            // One chain in ten is long (12 to 30 links: 60 to 150 rows and more), where the
+            // constraint solve takes the sparse Schur complement and the rank test its
+            // envelope factor; its links are rarely flexible (each one costs its modes).
+            let long = c.chance(0.1);
+            let n = if long {
+                12 + c.below(19)
+            } else {
+                1 + c.below(4)
+            };
+            let flexible_chance = if long { 0.05 } else { 0.4 };
             let q0 = random_orientation(c);
-            let ends = lay_chain(c, lib, &mut s, n, &q0, Some("ground"), &any_kind, 0.4);
+            let ends = lay_chain(
+                c,
+                lib,
+                &mut s,
+                n,
+                &q0,
+                Some("ground"),
+                &any_kind,
+                flexible_chance,
+            );
             for j in s.joints.iter_mut() {
                 if matches!(j.kind, "revolute" | "translational") && c.chance(0.1) {
                     let scale = if j.kind == "revolute" { 200.0 } else { 0.5 };
@@ -1630,6 +1648,12 @@ pub mod tol {
     /// scale (a Baumgarte term `beta^2 Phi` whose first derivative vanishes in that
     /// column), at most `7.5e-9` of it per unit of the coordinate.
     pub const JACOBIAN_FLOOR: f64 = 1e-7;
+    /// ... plus this many `eps` of the terms an acceleration sums (`|M^-1 Q|` and the
+    /// constraint forces' `|M^-1 Phi_q^T lambda|`) over the column's difference step: the
+    /// forward difference's roundoff. A loaded static structure's accelerations are 0 and
+    /// their Jacobian nearly so, while gravity and a spring's load on a 20 g body are
+    /// differenced in them (seed 777 scene 823: 1.8e-7 = 3 ulps of g over 1.5e-8).
+    pub const JACOBIAN_ROUNDOFF: f64 = 16.0;
     /// Energy balance: `max |E(t) - E(0)| <= ENERGY * N * sqrt(n) * rtol * E_scale` for
     /// dopri5 over a run of N steps of an n-component state, where `E_scale` is the
     /// largest kinetic energy plus the range and size of the potential plus the energy
@@ -2034,6 +2058,7 @@ fn jacobian_check(text: &str, lib: &Library) -> Result<Option<f64>, String> {
     let global = (0..nqv)
         .flat_map(|c| (0..nqv).map(move |r| (r, c)))
         .fold(0.0f64, |m, (r, c)| m.max(jac[(r, c)].abs()));
+    let terms = acceleration_terms(&model, &st, &y, &mut ws);
     let mut worst = 0.0f64;
     for c in 0..nqv {
         let Some((want, noise)) = central_column(&model, &st, &y, c, nqv, &mut ws) else {
@@ -2041,8 +2066,10 @@ fn jacobian_check(text: &str, lib: &Library) -> Result<Option<f64>, String> {
         };
         let scale = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let bound = tol::JACOBIAN * scale + tol::JACOBIAN_FLOOR * global + 2.0 * noise;
+        let step = sj.step_of(&y, c);
         for (r, w) in want.iter().enumerate() {
-            let e = (jac[(r, c)] - w).abs() / bound.max(f64::MIN_POSITIVE);
+            let roundoff = tol::JACOBIAN_ROUNDOFF * f64::EPSILON * terms[r] / step;
+            let e = (jac[(r, c)] - w).abs() / (bound + roundoff).max(f64::MIN_POSITIVE);
             if e > 1.0 {
                 return Err(format!(
                     "d y_dot[{r}] / d y[{c}]: structured {} against differences {w} (column scale {scale:e}, their own error {noise:e})",
@@ -2053,6 +2080,29 @@ fn jacobian_check(text: &str, lib: &Library) -> Result<Option<f64>, String> {
         }
     }
     Ok(Some(worst))
+}
+
+/// Per row of y (positions and velocities), the size of the terms its derivative sums:
+/// the rate itself, and for an acceleration `|M^-1 Q| + |M^-1 Phi_q^T lambda|` (the
+/// constraint forces' part, summed by magnitude; in a loaded static structure both are
+/// large and cancel). A forward difference of step h carries `eps` of them over h.
+fn acceleration_terms(
+    model: &mbd::model::Model,
+    st: &mbd::state::State,
+    y: &[f64],
+    ws: &mut mbd::dae::Workspace,
+) -> Vec<f64> {
+    let mut f = vec![0.0; y.len()];
+    let _ = mbd::dae::derivative(model, st, 0.0, y, &mut f, ws);
+    let vel0 = ws.layout.vel0();
+    let mut terms: Vec<f64> = f.iter().map(|v| v.abs()).collect();
+    for (k, &row) in st.active().iter().enumerate() {
+        let col = ws.minv_phit.col_as_slice(k);
+        for (d, x) in col.iter().enumerate().take(y.len() - vel0) {
+            terms[vel0 + d] += 2.0 * (x * ws.lambda[row]).abs();
+        }
+    }
+    terms
 }
 
 fn energy_check(s: &SceneDesc, lib: &Library, run: &Run) -> Result<f64, String> {

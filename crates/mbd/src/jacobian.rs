@@ -103,6 +103,12 @@ impl StructuredJacobian {
             .sum::<usize>()
     }
 
+    /// The difference step of coordinate `c` at `y`: `DIFFERENCE_STEP max(|y_c|, unit_c)`.
+    /// A column's roundoff is about `eps A / step` for terms of size A.
+    pub fn step_of(&self, y: &[f64], c: usize) -> f64 {
+        DIFFERENCE_STEP * y[c].abs().max(self.units[c])
+    }
+
     /// `jac = df/dy` at `(t, y)` (every entry written) and `f0 = f(t, y)`, with `ws` left
     /// holding that evaluation. False if an evaluation broke down (`ws.failure`).
     pub fn evaluate(

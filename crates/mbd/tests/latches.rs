@@ -154,6 +154,45 @@ fn latches_engage_only_when_the_angle_passes_in_their_direction() {
     );
 }
 
+#[test]
+fn a_driven_joint_keeps_its_law_through_another_joints_lock() {
+    // A rod swings down about the ground hinge (axis z, gravity -y) into a kinematic lock
+    // at -10 deg; a second rod on its tip is driven relative to it, theta_1 = -100 t^2
+    // deg (`driver = [0, 0, -100]`). The lock's plastic impact changes the velocities,
+    // but the driven joint's velocity is prescribed: through and after the impact its
+    // angle is -100 t^2 deg (the closed form; before, the projection took the driver's
+    // rate to zero and the joint fell off its law by 1e-3 deg, 2.5e-5 of constraint
+    // violation). Tolerance 1e-7 deg, and the run's violation below 1e-9.
+    let (l, m) = (0.5f64, 1.0f64);
+    let i = m * l * l / 12.0;
+    let scene = format!(
+        "[simulation]\nend_time = 0.6\noutput_step = 0.01\nrtol = 1e-10\natol = 1e-12\n[effects]\ngravity = [0.0, -9.81, 0.0]\n[[body]]\nname = \"upper\"\nmass = {m}\ninertia = [1e-4, {i}, {i}]\nposition = [{h}, 0.0, 0.0]\n[[joint]]\nname = \"shoulder\"\nkind = \"revolute\"\nbody1 = \"ground\"\nbody2 = \"upper\"\npoint = [0.0, 0.0, 0.0]\naxis = [0.0, 0.0, 1.0]\n[[body]]\nname = \"lower\"\nmass = {m}\ninertia = [1e-4, {i}, {i}]\nposition = [{x}, 0.0, 0.0]\n[[joint]]\nname = \"elbow\"\nkind = \"revolute\"\nbody1 = \"upper\"\nbody2 = \"lower\"\npoint = [{l}, 0.0, 0.0]\naxis = [0.0, 0.0, 1.0]\ndriver = [0.0, 0.0, -100.0]\n[[latch]]\njoint = \"shoulder\"\nangle_deg = -10.0\nkind = \"kinematic\"\n",
+        h = l / 2.0,
+        x = 1.5 * l,
+    );
+    let run = simulate(&scene);
+    assert_eq!(run.summary.events.len(), 1, "{:?}", run.summary.events);
+    let te = run.summary.events[0].time;
+    assert!(te > 0.05 && te < 0.5, "the lock engages mid-run: {te}");
+    let mut after = 0;
+    for i in 0..run.rows.len() {
+        let t = run.at(i, "time");
+        let angle = run.at(i, "elbow.angle");
+        assert!(
+            (angle + 100.0 * t * t).abs() < 1e-7,
+            "t = {t}: elbow at {angle} deg vs {}",
+            -100.0 * t * t
+        );
+        after += usize::from(t > te);
+    }
+    assert!(after > 10, "rows after the lock: {after}");
+    assert!(
+        run.summary.max_constraint_violation < 1e-9,
+        "{}",
+        run.summary.max_constraint_violation
+    );
+}
+
 /// A rotor on a revolute about world x, spinning at 3 rad/s, carrying a flap on two
 /// coaxial hinges along the rotor's z (world z at t = 0), 0.4 m apart.
 fn rotor_with_flap(extra: &str) -> String {

@@ -36,8 +36,10 @@ fn active_schur(
     (s, minv_phit)
 }
 
-/// Velocity projection onto the active constraints: `v <- v - M^-1 Phi^T S^-1 Phi v`
-/// (mass-weighted least change: a perfectly plastic impact when a lock engages).
+/// Velocity projection onto the active constraints' velocity level `Phi_q v + Phi_t = 0`:
+/// `v <- v - M^-1 Phi_q^T S^-1 (Phi_q v + Phi_t)` (mass-weighted least change: a perfectly
+/// plastic impact when a lock engages). `Phi_t` is a driver's prescribed rate: without it
+/// a driven joint would come out of an impact at rest relative to its law.
 pub(super) fn project_velocities(
     model: &Model,
     st: &State,
@@ -54,9 +56,8 @@ pub(super) fn project_velocities(
     let n = model.dofs();
     let (s, minv_phit) = active_schur(model, st, y, ws);
     let rhs = faer::Mat::<f64>::from_fn(m, 1, |r, _| {
-        (0..n)
-            .map(|d| ws.phi_q[(st.active[r], d)] * y[v0 + d])
-            .sum()
+        let row = st.active[r];
+        ws.phi_t[row] + (0..n).map(|d| ws.phi_q[(row, d)] * y[v0 + d]).sum::<f64>()
     });
     let Ok(f) = s.llt(faer::Side::Lower) else {
         return vec![0.0; m];
