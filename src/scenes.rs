@@ -1329,12 +1329,11 @@ pub fn generate(family: Family, c: &mut Choices, lib: &Library) -> Case {
             // One chain in ten is long (12 to 30 links: 60 to 150 rows and more), where the
             // constraint solve takes the sparse Schur complement and the rank test its
             // envelope factor; its links are rarely flexible (each one costs its modes).
-            let long = c.chance(0.1);
-            let n = if long {
-                12 + c.below(19)
-            } else {
-                1 + c.below(4)
-            };
+            // One choice for the length, as before there were long chains: a zero still
+            // gives one body, and the shrinker reaches it.
+            let k = c.below(40);
+            let long = k >= 36;
+            let n = if long { 12 + c.below(19) } else { 1 + k % 4 };
             let flexible_chance = if long { 0.05 } else { 0.4 };
             let q0 = random_orientation(c);
             let ends = lay_chain(

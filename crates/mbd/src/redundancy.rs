@@ -49,13 +49,56 @@ fn orthogonal_part(
 /// on G's envelope: `G_rc` is non-zero only for rows sharing a body, and the fill of a
 /// Cholesky factor stays inside the envelope (George and Liu, *Computer Solution of Large
 /// Sparse Positive Definite Systems*, ch. 4). A chain's envelope is a band, so the test is
-/// linear in its length, where Gram-Schmidt on dense rows was O(m^2 n). RANK_TOL^2 = 1e-8
-/// is far above the roundoff of the squared metric.
+/// linear in its length, where Gram-Schmidt on dense rows was O(m^2 n). A pivot near the
+/// threshold is beyond what the squared metric resolves: then Gram-Schmidt decides
+/// ([`AMBIGUOUS_PIVOTS`]).
 pub fn independent_rows(
     model: &Model,
     ws: &Workspace,
     candidates: &[usize],
 ) -> (Vec<usize>, Vec<usize>) {
+    envelope_rank_test(model, ws, candidates)
+        .unwrap_or_else(|| gram_schmidt_rank_test(model, ws, candidates))
+}
+
+/// A pivot ratio `d_r / G_rr` in this band (a row independent of the earlier ones by
+/// 1e-6 to 1e-2 of its norm) is decided by Gram-Schmidt: the Gram matrix squares the
+/// conditioning, so a pivot that small carries a relative roundoff of `eps / ratio`, and
+/// the rows after it inherit it through the factor (an exactly dependent row whose
+/// combination leans on such a row could pass the test). Exactly dependent rows sit at
+/// roundoff (1e-16 to 1e-13) and independent ones near 1, outside the band.
+const AMBIGUOUS_PIVOTS: std::ops::RangeInclusive<f64> = 1e-12..=1e-4;
+
+/// Gram-Schmidt (twice) on the scaled rows against the kept ones, in order: the
+/// reference form of the test, O(m^2 n), for scenes [`envelope_rank_test`] cannot decide.
+fn gram_schmidt_rank_test(
+    model: &Model,
+    ws: &Workspace,
+    candidates: &[usize],
+) -> (Vec<usize>, Vec<usize>) {
+    let scale = model.rank_scale();
+    let mut basis: Vec<Vec<f64>> = Vec::new();
+    let (mut ind, mut dep) = (Vec::new(), Vec::new());
+    for &row in candidates {
+        let (mut v, norm0, norm) = orthogonal_part(ws, &scale, &basis, row);
+        if norm0 > 0.0 && norm > RANK_TOL * norm0 {
+            v.iter_mut().for_each(|x| *x /= norm);
+            basis.push(v);
+            ind.push(row);
+        } else {
+            dep.push(row);
+        }
+    }
+    (ind, dep)
+}
+
+/// The test on the envelope of the Gram matrix (see [`independent_rows`]); None when a
+/// pivot falls in [`AMBIGUOUS_PIVOTS`].
+fn envelope_rank_test(
+    model: &Model,
+    ws: &Workspace,
+    candidates: &[usize],
+) -> Option<(Vec<usize>, Vec<usize>)> {
     let m = candidates.len();
     // Per body, the candidate positions whose rows touch it (ascending).
     let mut by_body: Vec<Vec<usize>> = vec![Vec::new(); model.bodies.len()];
@@ -111,6 +154,9 @@ pub fn independent_rows(
             row[c - first[r]] = (row[c - first[r]] - s) / lc[c - first[c]];
         }
         let d = grr - row[..r - first[r]].iter().map(|x| x * x).sum::<f64>();
+        if grr > 0.0 && AMBIGUOUS_PIVOTS.contains(&(d / grr)) {
+            return None;
+        }
         if grr > 0.0 && d > tol * grr {
             row[r - first[r]] = d.sqrt();
             kept[r] = true;
@@ -121,7 +167,7 @@ pub fn independent_rows(
         }
         l.push(row);
     }
-    (ind, dep)
+    Some((ind, dep))
 }
 
 /// The row among `rows` least independent of the others, in the metric of

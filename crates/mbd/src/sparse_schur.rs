@@ -7,8 +7,8 @@
 //! (N^1.7 measured at 64 links). Here the pattern of the active rows is analysed once
 //! (AMD ordering and symbolic Cholesky, faer's), each evaluation adds the shared-body dot
 //! products into the pattern's slots and factors numerically: O(nnz(L)) work, linear in
-//! the length of a chain. The analysis is redone only when the active rows change
-//! (latch locks, rank changes): never inside a step's evaluations.
+//! the length of a chain. The analysis is redone (and allocates) only in the first
+//! evaluation after the active rows change (a latch lock, a rank change).
 
 use crate::flexible::inertia::dot;
 use crate::model::Model;

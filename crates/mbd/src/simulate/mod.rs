@@ -396,7 +396,8 @@ impl<'m> Driver<'m> {
             }
         }
         let n = y.len();
-        let limit = (settings.integrator == "dopri5")
+        // Every name but the implicit ones runs DOPRI5 (`integrator`).
+        let limit = (!matches!(settings.integrator.as_str(), "sdirk2" | "esdirk4"))
             .then(|| stability::explicit_step_limit(model, &state, 0.0, &y, &mut ws))
             .flatten();
         let integ = integrator(settings, &ws, n, limit.as_ref());
