@@ -63,12 +63,8 @@ pub(crate) fn solve_accelerations(
             for (r, &row) in st.active[..m].iter().enumerate() {
                 ws.lambda[row] = ws.rhs_small[r];
             }
-            accelerations_from_multipliers(model, dy, ws);
-            refine_multipliers(model, st, dy, ws);
-            return true;
-        }
-        form_schur(model, st, &y[l.vel0()..], ws, m);
-        if m <= SMALL_SCHUR {
+        } else if m <= SMALL_SCHUR {
+            form_schur(model, st, &y[l.vel0()..], ws, m);
             if !factor_small_schur(model, st, y, ws, m) {
                 ws.failure = Some(format!("singular constraint Jacobian ({m} independent equations in use; a special configuration or nearly dependent equations)"));
                 return false;
@@ -78,11 +74,14 @@ pub(crate) fn solve_accelerations(
             for (r, &row) in st.active[..m].iter().enumerate() {
                 ws.lambda[row] = ws.rhs_small[r];
             }
-        } else if !solve_schur_faer(ws, st, m) {
-            ws.failure = Some(format!(
-                "singular constraint Jacobian ({m} independent equations in use)"
-            ));
-            return false;
+        } else {
+            form_schur(model, st, &y[l.vel0()..], ws, m);
+            if !solve_schur_faer(ws, st, m) {
+                ws.failure = Some(format!(
+                    "singular constraint Jacobian ({m} independent equations in use)"
+                ));
+                return false;
+            }
         }
     }
     accelerations_from_multipliers(model, dy, ws);

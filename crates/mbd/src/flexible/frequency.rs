@@ -50,9 +50,7 @@ impl FlexibleBody {
 
     /// `sqrt(lambda_max(Omega^2, M_c))`, None if `M_rr` or `M_c` is not positive definite.
     fn condensed_highest(&self, n: usize) -> Option<f64> {
-        let s = nalgebra::Matrix3::new(
-            0.0, -self.s0.z, self.s0.y, self.s0.z, 0.0, -self.s0.x, -self.s0.y, self.s0.x, 0.0,
-        );
+        let s = self.s0.cross_matrix();
         let mut m_rr = Matrix6::<f64>::zeros();
         m_rr.fixed_view_mut::<3, 3>(0, 0)
             .copy_from(&(nalgebra::Matrix3::identity() * self.mass));
