@@ -222,6 +222,8 @@ struct Row {
     factor: f64,
     lanczos: f64,
     sturm: f64,
+    /// What the Sturm check added after Lanczos (less than `sturm` when it ran beside it).
+    sturm_wait: f64,
     ours_solve: f64,
     max_residual: f64,
     peak: f64,
@@ -266,6 +268,8 @@ impl Row {
             factor,
             lanczos,
             sturm: f(&t["sturm"]),
+            // Reports before the field: the check ran after Lanczos.
+            sturm_wait: t["sturm_wait"].as_f64().unwrap_or(f(&t["sturm"])),
             ours_solve: factor + lanczos,
             max_residual,
             peak: f(&ours["peak_rss_mib"]),
@@ -305,18 +309,21 @@ pub(crate) fn growth(x: &[f64], y: &[f64]) -> f64 {
 
 fn render(rows: &[Row], scipy_missing: Option<&String>) -> String {
     let mut s = String::new();
-    s.push_str("| DOF | nnz(L) | assembly s | factor s | Lanczos s | Sturm s | flexmb factor+Lanczos s | scipy eigsh s | scipy / flexmb | assembly share | max rel. freq. diff | max residual | Sturm | peak MiB flexmb | peak MiB scipy |\n");
-    s.push_str("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:--:|---:|---:|\n");
+    s.push_str("| DOF | nnz(L) | assembly s | factor s | Lanczos s | Sturm s | Sturm waited for s | flexmb factor+Lanczos s | scipy eigsh s | scipy / flexmb | assembly share | max rel. freq. diff | max residual | Sturm | peak MiB flexmb | peak MiB scipy |\n");
+    s.push_str(
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:--:|---:|---:|\n",
+    );
     for r in rows {
-        let total = r.assembly + r.ours_solve + r.sturm;
+        let total = r.assembly + r.ours_solve + r.sturm_wait;
         s.push_str(&format!(
-            "| {} | {:.3e} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {:.1}% | {} | {:.1e} | {} | {:.0} | {} |\n",
+            "| {} | {:.3e} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {:.1}% | {} | {:.1e} | {} | {:.0} | {} |\n",
             r.dofs,
             r.factor_nnz,
             r.assembly,
             r.factor,
             r.lanczos,
             r.sturm,
+            r.sturm_wait,
             r.ours_solve,
             r.peer_timeout.map_or(fmt_opt(r.peer_time, 3), |t| format!("> {t:.0} (stopped)")),
             r.peer_timeout.map_or(fmt_opt(r.peer_time.map(|p| p / r.ours_solve), 2), |t| format!("> {:.0}", t / r.ours_solve)),
@@ -513,8 +520,10 @@ fn bench_modes(a: &BenchArgs) -> AnyResult<()> {
         ])?;
         let f = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
         let et = &e["timing_s"];
-        let eigen_alone =
-            f(&et["assembly"]) + f(&et["factorization"]) + f(&et["eigensolve"]) + f(&et["sturm"]);
+        let eigen_alone = f(&et["assembly"])
+            + f(&et["factorization"])
+            + f(&et["eigensolve"])
+            + f(&et["sturm_wait"]);
         let mt = &m["timing_s"];
         let modes_total = f(&mt["total"]) + f(&mt["write"]);
         table.push_str(&format!(

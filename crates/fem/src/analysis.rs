@@ -47,7 +47,13 @@ pub struct TimingReport {
     pub eigensolve: f64,
     pub total: f64,
     pub symbolic: f64,
+    /// The Sturm check's own factorisation.
     pub sturm: f64,
+    /// How long the solve waited for the Sturm check after Lanczos (`sturm` when it ran
+    /// after, less when it ran beside Lanczos on a second core; 0 in reports written
+    /// before this field).
+    #[serde(default)]
+    pub sturm_wait: f64,
 }
 
 /// The `eigen --json` object.
@@ -119,6 +125,7 @@ impl EigenReport {
                 total: total_s,
                 symbolic: sol.timing.symbolic,
                 sturm: sol.timing.sturm,
+                sturm_wait: sol.timing.sturm_wait,
             },
             sturm: sol.sturm.map(Into::into),
             units: units.to_string(),

@@ -74,11 +74,34 @@ pub struct NotConverged {
     pub restarts: usize,
 }
 
+/// The `nev`-th largest Ritz value after a Rayleigh-Ritz step, what a caller can act on
+/// before the iteration ends (the eigen solve starts its Sturm check from it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RitzEstimate {
+    /// The `nev`-th largest Ritz value. It never decreases over the restarts (the kept
+    /// space holds the previous Ritz vectors: Courant-Fischer), so `sigma + 1 / theta`
+    /// bounds the final `nev`-th eigenvalue from above, up to roundoff.
+    pub theta: f64,
+    /// Its residual over itself, `||C y - theta y|| / theta`.
+    pub relative_residual: f64,
+}
+
 /// The `nev` largest eigenpairs of `op` by thick-restart block Lanczos.
 pub fn largest(
     op: &mut dyn BlockOperator,
     nev: usize,
     s: &LanczosSettings,
+) -> Result<LanczosResult, NotConverged> {
+    largest_observed(op, nev, s, &mut |_| {})
+}
+
+/// [`largest`], reporting the `nev`-th Ritz value to `observe` after every Rayleigh-Ritz
+/// step (once per restart and once at the end).
+pub fn largest_observed(
+    op: &mut dyn BlockOperator,
+    nev: usize,
+    s: &LanczosSettings,
+    observe: &mut dyn FnMut(RitzEstimate),
 ) -> Result<LanczosResult, NotConverged> {
     let n = op.dim();
     let b = s.block.max(1).min(n);
@@ -209,6 +232,11 @@ pub fn largest(
         let converged = (0..nev)
             .take_while(|&k| res[k] <= s.tol * vals[order[k]].abs().max(1e-3 * theta_max))
             .count();
+        let last = vals[order[nev - 1]];
+        observe(RitzEstimate {
+            theta: last,
+            relative_residual: res[nev - 1] / last.abs().max(f64::MIN_POSITIVE),
+        });
         let done = converged >= nev;
         if done || restarts >= s.max_restarts {
             if !done {

@@ -13,6 +13,7 @@
 mod buckling;
 mod factor;
 pub mod lanczos;
+mod sturm;
 
 pub use buckling::buckling;
 pub use factor::{permute_symmetric, LltFactor, SymbolicFactor};
@@ -67,7 +68,11 @@ pub struct EigenTiming {
     pub symbolic: f64,
     pub factorization: f64,
     pub eigensolve: f64,
+    /// The Sturm check's own factorisation.
     pub sturm: f64,
+    /// How long the solve waited for the Sturm check after Lanczos: `sturm` when it ran
+    /// after, less when it ran beside Lanczos on a second core.
+    pub sturm_wait: f64,
 }
 
 /// Modes in ascending order, mass-normalised (`phi^T M phi = 1`), on the free DOFs.
@@ -259,7 +264,8 @@ fn pencil_scale(k: &SparseColMat<usize, f64>, m: &SparseColMat<usize, f64>) -> R
 
 /// The eigen solve with an existing factorisation of `K - opts.shift M` (`None`: 0), for
 /// callers that reuse the factor, such as the static modes of `modes`, which need
-/// `K_II^-1` at sigma 0.
+/// `K_II^-1` at sigma 0. With a second core the Sturm check's factorisation runs beside
+/// the end of Lanczos (`sturm` module docs).
 pub fn solve_with_factor(
     k: &SparseColMat<usize, f64>,
     m: &SparseColMat<usize, f64>,
@@ -268,10 +274,70 @@ pub fn solve_with_factor(
     factor: &LltFactor<'_>,
     mut timing: EigenTiming,
 ) -> Result<EigenSolution> {
-    let n = k.nrows();
     let sigma = opts.shift.unwrap_or(0.0);
-    check_mode_count(n, opts.modes)?;
-    let t = Instant::now();
+    check_mode_count(k.nrows(), opts.modes)?;
+    let concurrent =
+        opts.sturm_check && std::thread::available_parallelism().is_ok_and(|p| p.get() > 1);
+    std::thread::scope(|scope| {
+        let t = Instant::now();
+        let mut speculation = None;
+        let mut observe = |e: lanczos::RitzEstimate| {
+            if concurrent
+                && speculation.is_none()
+                && e.relative_residual <= sturm::SPECULATE_RESIDUAL
+            {
+                let estimate = sigma + 1.0 / e.theta;
+                speculation = Some(sturm::Speculation::start(
+                    scope, k, m, symbolic, estimate, sigma,
+                ));
+            }
+        };
+        let ritz = ritz_pairs(m, opts, factor, &mut observe)?;
+        let modes = recover_modes(k, m, factor, sigma, &ritz.theta, ritz.vectors);
+        timing.eigensolve = t.elapsed().as_secs_f64();
+        let sturm = if opts.sturm_check {
+            let top = *modes.eigenvalues.last().expect("at least one mode");
+            let (check, cost) =
+                sturm::check(k, m, symbolic, (top, sigma, opts.modes), speculation)?;
+            (timing.sturm, timing.sturm_wait) = (cost.own, cost.wait);
+            Some(check)
+        } else {
+            None
+        };
+        Ok(EigenSolution {
+            eigenvalues: modes.eigenvalues,
+            vectors: modes.vectors,
+            residuals: modes.residuals,
+            backward_errors: modes.backward_errors,
+            sturm,
+            timing,
+            factor_len: symbolic.factor_len(),
+            factor_flops: symbolic.factor_flops(),
+            block: ritz.block,
+            restarts: ritz.restarts,
+            operator_applications: ritz.applications,
+            shift: sigma,
+            shift_automatic: false,
+        })
+    })
+}
+
+/// The operator's largest eigenpairs `theta`, `y` (Lanczos, or dense for small problems).
+struct RitzPairs {
+    theta: Vec<f64>,
+    vectors: Mat<f64>,
+    block: usize,
+    restarts: usize,
+    applications: usize,
+}
+
+fn ritz_pairs(
+    m: &SparseColMat<usize, f64>,
+    opts: &EigenOptions,
+    factor: &LltFactor<'_>,
+    observe: &mut dyn FnMut(lanczos::RitzEstimate),
+) -> Result<RitzPairs> {
+    let n = m.nrows();
     let mp = permute_symmetric(m, &factor.fwd)?;
     let b = opts.lanczos.block.max(1).min(n);
     let nev = opts.modes;
@@ -283,26 +349,50 @@ pub fn solve_with_factor(
         z: Mat::zeros(n, zcols),
         mp,
     };
-    let (theta, y, next_theta, restarts, applications) = if dense {
-        let (theta, y) = dense_largest(&mut op, nev);
-        (theta.clone(), y, vec![], 0, 1)
-    } else {
-        let r = lanczos::largest(&mut op, nev, &opts.lanczos).map_err(|e| {
-            FemError::NoConvergence(format!(
-                "{} of {} modes converged after {} restarts; raise max_restarts or the basis size",
-                e.converged, e.wanted, e.restarts
-            ))
-        })?;
-        (
-            r.theta,
-            r.vectors,
-            r.next_theta,
-            r.restarts,
-            r.operator_applications,
-        )
-    };
-    let _ = next_theta;
-    // phi = P^T L^-T y, then mass-normalise.
+    if dense {
+        let (theta, vectors) = dense_largest(&mut op, nev);
+        return Ok(RitzPairs {
+            theta,
+            vectors,
+            block: b,
+            restarts: 0,
+            applications: 1,
+        });
+    }
+    let r = lanczos::largest_observed(&mut op, nev, &opts.lanczos, observe).map_err(|e| {
+        FemError::NoConvergence(format!(
+            "{} of {} modes converged after {} restarts; raise max_restarts or the basis size",
+            e.converged, e.wanted, e.restarts
+        ))
+    })?;
+    Ok(RitzPairs {
+        theta: r.theta,
+        vectors: r.vectors,
+        block: b,
+        restarts: r.restarts,
+        applications: r.operator_applications,
+    })
+}
+
+/// Mass-normalised modes in ascending order with their residuals.
+struct Modes {
+    eigenvalues: Vec<f64>,
+    vectors: Mat<f64>,
+    residuals: Vec<f64>,
+    backward_errors: Vec<f64>,
+}
+
+/// `phi = P^T L^-T y`, mass-normalised, `lambda = sigma + 1 / theta`, sorted ascending,
+/// with each mode's residual and backward error ([`EigenSolution`]).
+fn recover_modes(
+    k: &SparseColMat<usize, f64>,
+    m: &SparseColMat<usize, f64>,
+    factor: &LltFactor<'_>,
+    sigma: f64,
+    theta: &[f64],
+    y: Mat<f64>,
+) -> Modes {
+    let (n, nev) = (k.nrows(), theta.len());
     let mut phi_p = y;
     let mut work = factor.workspace(nev);
     factor.backward(phi_p.as_mut(), &mut work);
@@ -313,24 +403,19 @@ pub fn solve_with_factor(
         }
     }
     drop(phi_p);
-    let mut kphi = Mat::<f64>::zeros(n, nev);
-    let mut mphi = Mat::<f64>::zeros(n, nev);
-    sparse_dense_matmul(
-        kphi.as_mut(),
-        Accum::Replace,
-        k.as_ref(),
-        phi.as_ref(),
-        1.0,
-        Par::Seq,
-    );
-    sparse_dense_matmul(
-        mphi.as_mut(),
-        Accum::Replace,
-        m.as_ref(),
-        phi.as_ref(),
-        1.0,
-        Par::Seq,
-    );
+    let product = |a: &SparseColMat<usize, f64>, x: &Mat<f64>| {
+        let mut out = Mat::<f64>::zeros(n, nev);
+        sparse_dense_matmul(
+            out.as_mut(),
+            Accum::Replace,
+            a.as_ref(),
+            x.as_ref(),
+            1.0,
+            Par::Seq,
+        );
+        out
+    };
+    let (kphi, mphi) = (product(k, &phi), product(m, &phi));
     let mut pairs: Vec<(f64, usize)> = Vec::with_capacity(nev);
     let mut residuals_by_col = vec![0.0; nev];
     let mut backward_by_col = vec![0.0; nev];
@@ -339,9 +424,7 @@ pub fn solve_with_factor(
         let mass = phi.as_ref().col(c).transpose() * mphi.as_ref().col(c);
         let scale = 1.0 / mass.abs().sqrt();
         let lambda = sigma + 1.0 / theta[c];
-        let mut rr = 0.0;
-        let mut kk = 0.0;
-        let mut mm = 0.0;
+        let (mut rr, mut kk, mut mm) = (0.0, 0.0, 0.0);
         for i in 0..n {
             let (kv, mv) = (kphi[(i, c)] * scale, mphi[(i, c)] * scale);
             rr += (kv - lambda * mv).powi(2);
@@ -359,7 +442,6 @@ pub fn solve_with_factor(
         pairs.push((lambda, c));
     }
     pairs.sort_by(|x, y| x.0.total_cmp(&y.0));
-    let eigenvalues: Vec<f64> = pairs.iter().map(|p| p.0).collect();
     let mut vectors = Mat::<f64>::zeros(n, nev);
     for (new, &(_, old)) in pairs.iter().enumerate() {
         vectors
@@ -367,55 +449,12 @@ pub fn solve_with_factor(
             .col_mut(new)
             .copy_from(phi.as_ref().col(old));
     }
-    let residuals = pairs.iter().map(|p| residuals_by_col[p.1]).collect();
-    let backward_errors = pairs.iter().map(|p| backward_by_col[p.1]).collect();
-    timing.eigensolve = t.elapsed().as_secs_f64();
-
-    let sturm = if opts.sturm_check {
-        let t = Instant::now();
-        let top = *eigenvalues.last().expect("at least one mode");
-        let scale = top.abs().max(sigma.abs()).max(f64::MIN_POSITIVE);
-        let mut tau = top + 1e-6 * scale;
-        let mut below = None;
-        for _ in 0..4 {
-            let at = crate::assembly::shifted(k, m, tau);
-            below = symbolic.negative_pivots(at.as_ref(), Par::Seq)?;
-            if below.is_some() {
-                break;
-            }
-            tau += 1e-7 * scale; // an exactly zero pivot: move tau a little
-        }
-        timing.sturm = t.elapsed().as_secs_f64();
-        // A check that cannot run is an error, never a silent skip.
-        let below = below.ok_or_else(|| {
-            FemError::Numeric(format!(
-                "the Sturm check could not run: K - tau M has an exactly zero pivot at every tau tried up to {tau:e}"
-            ))
-        })?;
-        Some(SturmCheck {
-            tau,
-            below,
-            returned: nev,
-            ok: below == nev,
-        })
-    } else {
-        None
-    };
-    Ok(EigenSolution {
-        eigenvalues,
+    Modes {
+        eigenvalues: pairs.iter().map(|p| p.0).collect(),
         vectors,
-        residuals,
-        backward_errors,
-        sturm,
-        timing,
-        factor_len: symbolic.factor_len(),
-        factor_flops: symbolic.factor_flops(),
-        block: b,
-        restarts,
-        operator_applications: applications,
-        shift: sigma,
-        shift_automatic: false,
-    })
+        residuals: pairs.iter().map(|p| residuals_by_col[p.1]).collect(),
+        backward_errors: pairs.iter().map(|p| backward_by_col[p.1]).collect(),
+    }
 }
 
 /// Maximum absolute column sum.
