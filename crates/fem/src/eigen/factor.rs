@@ -228,6 +228,29 @@ impl LltFactor<'_> {
             .l_transpose_solve_with_conj(Conj::No, x, self.par, MemStack::new(work));
     }
 
+    #[cfg(test)]
+    pub(crate) fn symbolic_supernodal(&self) -> &SymbolicSupernodalCholesky<usize> {
+        self.sym.supernodal()
+    }
+
+    #[cfg(test)]
+    pub(crate) fn values(&self) -> &[f64] {
+        &self.values
+    }
+
+    /// `x <- L^-1 x` for a block of `B` right-hand sides stored interleaved (row i is
+    /// `x[i]`; permuted ordering): [`super::interleaved`], the Lanczos operator's kernel.
+    pub fn forward_interleaved<const B: usize>(&self, x: &mut [[f64; B]]) {
+        assert_eq!(x.len(), self.fwd.len(), "one row per unknown");
+        super::interleaved::forward(self.sym.supernodal(), &self.values, x);
+    }
+
+    /// `x <- L^-T x` for an interleaved block ([`Self::forward_interleaved`]).
+    pub fn backward_interleaved<const B: usize>(&self, x: &mut [[f64; B]]) {
+        assert_eq!(x.len(), self.fwd.len(), "one row per unknown");
+        super::interleaved::backward(self.sym.supernodal(), &self.values, x);
+    }
+
     /// Solves `A X = B` for a block of right-hand sides in the original ordering, in place.
     pub fn solve_block(&self, mut b: MatMut<'_, f64>) {
         let (n, k) = (b.nrows(), b.ncols());

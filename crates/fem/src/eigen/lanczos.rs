@@ -123,6 +123,7 @@ pub fn largest_observed(
     let mut coef2 = Mat::<f64>::zeros(m + b, b);
     let mut r = Mat::<f64>::zeros(b, b);
     let mut applications = 0;
+    let mut kept: Option<Mat<f64>> = None;
 
     // Start block: random, orthonormalised.
     for j in 0..b {
@@ -278,18 +279,20 @@ pub fn largest_observed(
                 sel[(i, c)] = u[(i, col)];
             }
         }
-        let mut y = Mat::<f64>::zeros(n, k);
+        // The kept vectors into scratch allocated once (an n x k block per restart would
+        // be fresh, page-faulted memory each time), then back into the basis.
+        let kept = kept.get_or_insert_with(|| Mat::<f64>::zeros(n, k));
         matmul(
-            y.as_mut(),
+            kept.as_mut(),
             Accum::Replace,
             v.as_ref().subcols(0, j),
             sel.as_ref(),
             1.0,
             Par::Seq,
         );
-        let resid = v.as_ref().subcols(j, b).to_owned();
-        v.as_mut().subcols_mut(0, k).copy_from(y.as_ref());
-        v.as_mut().subcols_mut(k, b).copy_from(resid.as_ref());
+        w.copy_from(v.as_ref().subcols(j, b)); // the residual block
+        v.as_mut().subcols_mut(0, k).copy_from(kept.as_ref());
+        v.as_mut().subcols_mut(k, b).copy_from(w.as_ref());
         h.fill(0.0);
         for (c, &col) in order.iter().take(k).enumerate() {
             h[(c, c)] = vals[col];

@@ -12,6 +12,7 @@
 
 mod buckling;
 mod factor;
+mod interleaved;
 pub mod lanczos;
 mod sturm;
 
@@ -120,7 +121,14 @@ struct ShiftInvert<'a> {
     mp: SparseColMat<usize, f64>,
     work: faer::dyn_stack::MemBuffer,
     z: Mat<f64>,
+    /// Interleaved rows for blocks of [`INTERLEAVED`] vectors (`interleaved` module).
+    rows: Vec<[f64; INTERLEAVED]>,
+    product: Vec<[f64; INTERLEAVED]>,
 }
+
+/// The block size the interleaved kernels are compiled for (Lanczos' default); other
+/// block sizes take faer's supernodal solve.
+const INTERLEAVED: usize = 8;
 
 impl BlockOperator for ShiftInvert<'_> {
     fn dim(&self) -> usize {
@@ -128,6 +136,9 @@ impl BlockOperator for ShiftInvert<'_> {
     }
     fn apply(&mut self, x: MatRef<'_, f64>, mut y: MatMut<'_, f64>) {
         let b = x.ncols();
+        if b == INTERLEAVED && self.rows.len() == x.nrows() {
+            return self.apply_interleaved(x, y);
+        }
         let mut z = self.z.as_mut().subcols_mut(0, b);
         z.copy_from(x);
         self.factor.backward(z.rb_mut(), &mut self.work);
@@ -140,6 +151,24 @@ impl BlockOperator for ShiftInvert<'_> {
             Par::Seq,
         );
         self.factor.forward(y, &mut self.work);
+    }
+}
+
+impl ShiftInvert<'_> {
+    /// `y = L^-1 M L^-T x` with the block's rows interleaved: the two solves read each
+    /// value of L once, the product each value of M once.
+    fn apply_interleaved(&mut self, x: MatRef<'_, f64>, mut y: MatMut<'_, f64>) {
+        for (i, row) in self.rows.iter_mut().enumerate() {
+            *row = std::array::from_fn(|c| x[(i, c)]);
+        }
+        self.factor.backward_interleaved(&mut self.rows);
+        interleaved::product(self.mp.as_ref(), &self.rows, &mut self.product);
+        self.factor.forward_interleaved(&mut self.product);
+        for (i, row) in self.product.iter().enumerate() {
+            for (c, &v) in row.iter().enumerate() {
+                y[(i, c)] = v;
+            }
+        }
     }
 }
 
@@ -343,11 +372,14 @@ fn ritz_pairs(
     let nev = opts.modes;
     let dense = n <= opts.dense_below || n < nev + 4 * b + 1;
     let zcols = if dense { n.min(256) } else { b };
+    let interleaved = if !dense && b == INTERLEAVED { n } else { 0 };
     let mut op = ShiftInvert {
         factor,
         work: factor.workspace(zcols),
         z: Mat::zeros(n, zcols),
         mp,
+        rows: vec![[0.0; INTERLEAVED]; interleaved],
+        product: vec![[0.0; INTERLEAVED]; interleaved],
     };
     if dense {
         let (theta, vectors) = dense_largest(&mut op, nev);
@@ -383,7 +415,8 @@ struct Modes {
 }
 
 /// `phi = P^T L^-T y`, mass-normalised, `lambda = sigma + 1 / theta`, sorted ascending,
-/// with each mode's residual and backward error ([`EigenSolution`]).
+/// with each mode's residual and backward error ([`EigenSolution`]). Eight modes at a
+/// time through the interleaved kernels: one pass over L, K and M per eight.
 fn recover_modes(
     k: &SparseColMat<usize, f64>,
     m: &SparseColMat<usize, f64>,
@@ -392,55 +425,55 @@ fn recover_modes(
     theta: &[f64],
     y: Mat<f64>,
 ) -> Modes {
+    const W: usize = INTERLEAVED;
     let (n, nev) = (k.nrows(), theta.len());
-    let mut phi_p = y;
-    let mut work = factor.workspace(nev);
-    factor.backward(phi_p.as_mut(), &mut work);
+    let (knorm, mnorm) = (norm_1(k), norm_1(m));
     let mut phi = Mat::<f64>::zeros(n, nev);
-    for c in 0..nev {
-        for i in 0..n {
-            phi[(factor.fwd[i], c)] = phi_p[(i, c)];
-        }
-    }
-    drop(phi_p);
-    let product = |a: &SparseColMat<usize, f64>, x: &Mat<f64>| {
-        let mut out = Mat::<f64>::zeros(n, nev);
-        sparse_dense_matmul(
-            out.as_mut(),
-            Accum::Replace,
-            a.as_ref(),
-            x.as_ref(),
-            1.0,
-            Par::Seq,
-        );
-        out
-    };
-    let (kphi, mphi) = (product(k, &phi), product(m, &phi));
-    let mut pairs: Vec<(f64, usize)> = Vec::with_capacity(nev);
+    let (mut rows, mut kx, mut mx) = (vec![[0.0; W]; n], vec![[0.0; W]; n], vec![[0.0; W]; n]);
     let mut residuals_by_col = vec![0.0; nev];
     let mut backward_by_col = vec![0.0; nev];
-    let (knorm, mnorm) = (norm_1(k), norm_1(m));
-    for c in 0..nev {
-        let mass = phi.as_ref().col(c).transpose() * mphi.as_ref().col(c);
-        let scale = 1.0 / mass.abs().sqrt();
-        let lambda = sigma + 1.0 / theta[c];
-        let (mut rr, mut kk, mut mm) = (0.0, 0.0, 0.0);
-        for i in 0..n {
-            let (kv, mv) = (kphi[(i, c)] * scale, mphi[(i, c)] * scale);
-            rr += (kv - lambda * mv).powi(2);
-            kk += kv * kv;
-            mm += mv * mv;
-            phi[(i, c)] *= scale;
+    for first in (0..nev).step_by(W) {
+        let cols = W.min(nev - first);
+        // Row i of the permuted solve is DOF fwd[i]; padding columns stay zero.
+        let mut permuted: Vec<[f64; W]> = (0..n)
+            .map(|i| std::array::from_fn(|c| if c < cols { y[(i, first + c)] } else { 0.0 }))
+            .collect();
+        factor.backward_interleaved(&mut permuted);
+        for (i, row) in permuted.iter().enumerate() {
+            rows[factor.fwd[i]] = *row;
         }
-        residuals_by_col[c] = rr.sqrt()
-            / kk.sqrt()
-                .max(sigma.abs() * mm.sqrt())
-                .max(f64::MIN_POSITIVE);
-        let phinorm = phi.as_ref().col(c).norm_l2();
-        backward_by_col[c] =
-            rr.sqrt() / ((knorm + lambda.abs() * mnorm) * phinorm).max(f64::MIN_POSITIVE);
-        pairs.push((lambda, c));
+        drop(permuted);
+        interleaved::product(k.as_ref(), &rows, &mut kx);
+        interleaved::product(m.as_ref(), &rows, &mut mx);
+        for c in 0..cols {
+            let lambda = sigma + 1.0 / theta[first + c];
+            let (mut mass, mut rr, mut kk, mut mm, mut pp) = (0.0, 0.0, 0.0, 0.0, 0.0);
+            for i in 0..n {
+                let (p, kv, mv) = (rows[i][c], kx[i][c], mx[i][c]);
+                mass += p * mv;
+                rr += (kv - lambda * mv).powi(2);
+                kk += kv * kv;
+                mm += mv * mv;
+                pp += p * p;
+            }
+            // Everything above scales with phi; normalise to phi^T M phi = 1.
+            let scale = 1.0 / mass.abs().sqrt();
+            let (r, kn, mn, pn) = (
+                rr.sqrt() * scale,
+                kk.sqrt() * scale,
+                mm.sqrt() * scale,
+                pp.sqrt() * scale,
+            );
+            residuals_by_col[first + c] = r / kn.max(sigma.abs() * mn).max(f64::MIN_POSITIVE);
+            backward_by_col[first + c] =
+                r / ((knorm + lambda.abs() * mnorm) * pn).max(f64::MIN_POSITIVE);
+            for i in 0..n {
+                phi[(i, first + c)] = rows[i][c] * scale;
+            }
+        }
     }
+    drop(y);
+    let mut pairs: Vec<(f64, usize)> = (0..nev).map(|c| (sigma + 1.0 / theta[c], c)).collect();
     pairs.sort_by(|x, y| x.0.total_cmp(&y.0));
     let mut vectors = Mat::<f64>::zeros(n, nev);
     for (new, &(_, old)) in pairs.iter().enumerate() {
