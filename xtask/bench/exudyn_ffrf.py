@@ -8,6 +8,10 @@ Usage:  python exudyn_ffrf.py INPUT.json H
 INPUT.json (written by flexmb) holds nodes, the translational FE mass matrix as
 triplets, fixed-interface mode shapes, their eigenvalues (omega^2), the root node
 set, hinge axis/point, tip node, gravity and end time (see README of the bench).
+Optional: "bodies" (default 1), "link_nodes", "link_offset": a chain of that many
+copies of the body, body k at k * link_offset, each hinged (same axis) at its root
+nodes to the previous body's link nodes; the tip, modal coordinates and hinge angle
+reported are the last body's, the energy the whole chain's.
 
 Prints exactly one JSON object on stdout; everything Exudyn itself prints (C++
 std::cout or Python print) is redirected to stderr while the model is built and
@@ -111,6 +115,39 @@ def frame_with_z_along(axis):
     return np.column_stack([x, y, z])
 
 
+def add_gravity(mbs, eii, oFFRF, fGrav, gvec, N):
+    """Gravity as the exact nodal forces f_i = (M (1 x g))_i on a body (see docstring)."""
+    if gvec @ gvec == 0:
+        return
+    mNodal = fGrav @ gvec / (gvec @ gvec)                     # f_i = m_i g if M is m_ij (x) I3
+    if np.abs(fGrav - np.outer(mNodal, gvec)).max() <= 1e-12 * np.abs(fGrav).max():
+        # one marker at the mass-weighted mean of the deformed nodes (= deformed COM),
+        # loaded with m g: generalised force sum_i J_i^T m_i g, identical to the nodal forces
+        # and ~2.5x cheaper than one marker + load per node
+        mTot = mNodal.sum()
+        mGrav = mbs.AddMarker(eii.MarkerSuperElementPosition(
+            bodyNumber=oFFRF, meshNodeNumbers=list(range(N)), weightingFactors=list(mNodal / mTot)))
+        mbs.AddLoad(eii.LoadForceVector(markerNumber=mGrav, loadVector=list(mTot * gvec)))
+    else:
+        for i in range(N):
+            if not fGrav[i].any():
+                continue
+            mNode = mbs.AddMarker(eii.MarkerSuperElementPosition(bodyNumber=oFFRF, meshNodeNumbers=[i],
+                                                                 weightingFactors=[1.0]))
+            mbs.AddLoad(eii.LoadForceVector(markerNumber=mNode, loadVector=list(fGrav[i])))
+
+
+def rigid_marker(mbs, eii, exu, oFFRF, nodes, members, R, point):
+    """MarkerSuperElementRigid on the member nodes (equal weights), its frame at `point`
+    (body-local) with local z along the hinge axis (standard approach: see docstring)."""
+    w = np.ones(len(members)) / len(members)
+    avg = w @ nodes[members]
+    return mbs.AddMarker(eii.MarkerSuperElementRigid(
+        bodyNumber=oFFRF, meshNodeNumbers=members, weightingFactors=list(w),
+        localHT=exu.HT(rotation=R, translation=list(np.asarray(point) - avg)),
+        useAlternativeApproach=False))
+
+
 def run(input_path, H):
     import exudyn as exu
     import exudyn.itemInterface as eii
@@ -150,47 +187,39 @@ def run(input_path, H):
     SC = exu.SystemContainer()
     mbs = SC.AddSystem()
 
-    ffrf = cms.AddObjectFFRFreducedOrder(mbs, positionRef=[0, 0, 0], initialVelocity=[0, 0, 0],
-                                         initialAngularVelocity=[0, 0, 0],
-                                         massProportionalDamping=0, stiffnessProportionalDamping=0,
-                                         gravity=[0, 0, 0])         # gravity: nodal forces below
-    oFFRF = ffrf["oFFRFreducedOrder"]
-    nRigid = ffrf["nRigidBody"]
-    nModal = ffrf["nGenericODE2"]
-
-    # ---- gravity: exact nodal forces f_i = (M (1 x g))_i on the mesh nodes (see docstring) ----
+    # ---- the bodies: a chain of nBodies copies of the same reduced body, body k at
+    # k * link_offset, each hinged at its root edge to the previous body's link nodes
+    # (the first to ground); one body is the single pendulum ----
+    nBodies = int(d.get("bodies", 1))
+    link_nodes = [int(i) for i in d.get("link_nodes", [])]
+    link_offset = np.asarray(d.get("link_offset", [0.0, 0.0, 0.0]), dtype=float)
+    if nBodies > 1 and not link_nodes:
+        raise ValueError("bodies > 1 needs link_nodes (where the next body is hinged)")
+    R = frame_with_z_along(hinge_axis)                         # joint z = hinge axis
     gvec = np.asarray(g, dtype=float)
     fGrav = np.asarray(M @ np.tile(gvec, N)).reshape(N, 3)
-    if gvec @ gvec > 0:
-        mNodal = fGrav @ gvec / (gvec @ gvec)                 # f_i = m_i g if M is m_ij (x) I3
-        if np.abs(fGrav - np.outer(mNodal, gvec)).max() <= 1e-12 * np.abs(fGrav).max():
-            # one marker at the mass-weighted mean of the deformed nodes (= deformed COM),
-            # loaded with m g: generalised force sum_i J_i^T m_i g, identical to the nodal forces
-            # and ~2.5x cheaper than one marker + load per node
-            mTot = mNodal.sum()
-            mGrav = mbs.AddMarker(eii.MarkerSuperElementPosition(
-                bodyNumber=oFFRF, meshNodeNumbers=list(range(N)), weightingFactors=list(mNodal / mTot)))
-            mbs.AddLoad(eii.LoadForceVector(markerNumber=mGrav, loadVector=list(mTot * gvec)))
-        else:
-            for i in range(N):
-                if not fGrav[i].any():
-                    continue
-                mNode = mbs.AddMarker(eii.MarkerSuperElementPosition(bodyNumber=oFFRF, meshNodeNumbers=[i],
-                                                                     weightingFactors=[1.0]))
-                mbs.AddLoad(eii.LoadForceVector(markerNumber=mNode, loadVector=list(fGrav[i])))
-
-    # ---- hinge: super-element rigid marker on root edge <-> ground ----
-    w = np.ones(len(root)) / len(root)
-    avg = w @ nodes[root]
-    R = frame_with_z_along(hinge_axis)                         # joint z = hinge axis
-    mRoot = mbs.AddMarker(eii.MarkerSuperElementRigid(
-        bodyNumber=oFFRF, meshNodeNumbers=root, weightingFactors=list(w),
-        localHT=exu.HT(rotation=R, translation=list(hinge_point - avg)),
-        useAlternativeApproach=False))
     oGround = mbs.AddObject(eii.ObjectGround())
-    mGround = mbs.AddMarker(eii.MarkerBodyRigid(
-        bodyNumber=oGround, localHT=exu.HT(rotation=R, translation=list(hinge_point))))
-    mbs.AddObject(eii.ObjectJointRevoluteZ(markerNumbers=[mGround, mRoot]))
+    bodies = []
+    for k in range(nBodies):
+        ffrf = cms.AddObjectFFRFreducedOrder(mbs, positionRef=list(k * link_offset),
+                                             initialVelocity=[0, 0, 0],
+                                             initialAngularVelocity=[0, 0, 0],
+                                             massProportionalDamping=0, stiffnessProportionalDamping=0,
+                                             gravity=[0, 0, 0])     # gravity: nodal forces below
+        oFFRF = ffrf["oFFRFreducedOrder"]
+        bodies.append((oFFRF, ffrf["nRigidBody"], ffrf["nGenericODE2"]))
+        add_gravity(mbs, eii, oFFRF, fGrav, gvec, N)
+        # hinge: super-element rigid marker on the root edge <-> ground or the previous
+        # body's link nodes (local coordinates: every body's own are those of the mesh)
+        mRoot = rigid_marker(mbs, eii, exu, oFFRF, nodes, root, R, hinge_point)
+        if k == 0:
+            mParent = mbs.AddMarker(eii.MarkerBodyRigid(
+                bodyNumber=oGround, localHT=exu.HT(rotation=R, translation=list(hinge_point))))
+        else:
+            mParent = rigid_marker(mbs, eii, exu, bodies[k - 1][0], nodes, link_nodes, R,
+                                   hinge_point + link_offset)
+        mbs.AddObject(eii.ObjectJointRevoluteZ(markerNumbers=[mParent, mRoot]))
+    oFFRF, nRigid, nModal = bodies[-1]                          # the compared body: the last
 
     mbs.Assemble()
 
@@ -216,22 +245,27 @@ def run(input_path, H):
     tipPos = np.array(mbs.GetObjectOutputSuperElement(
         objectNumber=oFFRF, variableType=exu.OutputVariableType.Position, meshNodeNumber=tip))
 
-    # ---- post-processing (not timed): energy, consistency checks ----
-    X = np.zeros((N, 3))
-    V = np.zeros((N, 3))
-    for i in range(N):
-        X[i] = mbs.GetObjectOutputSuperElement(oFFRF, exu.OutputVariableType.Position, i)
-        V[i] = mbs.GetObjectOutputSuperElement(oFFRF, exu.OutputVariableType.Velocity, i)
-    q = np.array(mbs.GetNodeOutput(nModal, exu.OutputVariableType.Coordinates))
+    # ---- post-processing (not timed): energy over all bodies, consistency checks ----
     gv = np.array(g)
-    x0 = nodes.flatten()
-    Mx0 = M @ x0
-    Mxf = M @ X.flatten()
-    # potential of gravity: -sum_k (M x)_k . g (translational mass matrix)
-    pot0 = -float(sum(Mx0[k::3].sum() * gv[k] for k in range(3)))
-    potf = -float(sum(Mxf[k::3].sum() * gv[k] for k in range(3)))
-    kin = 0.5 * float(V.flatten() @ (M @ V.flatten()))
-    strain = 0.5 * float(q @ (lam * q))
+
+    def potential(x_flat):
+        """-sum_k (M x)_k . g: gravity's potential of one body (translational mass)."""
+        Mx = M @ x_flat
+        return -float(sum(Mx[k::3].sum() * gv[k] for k in range(3)))
+
+    E0 = pot0 = potf = kin = strain = 0.0
+    for k, (oB, _, nB) in enumerate(bodies):
+        X = np.zeros((N, 3))
+        V = np.zeros((N, 3))
+        for i in range(N):
+            X[i] = mbs.GetObjectOutputSuperElement(oB, exu.OutputVariableType.Position, i)
+            V[i] = mbs.GetObjectOutputSuperElement(oB, exu.OutputVariableType.Velocity, i)
+        qB = np.array(mbs.GetNodeOutput(nB, exu.OutputVariableType.Coordinates))
+        pot0 += potential((nodes + k * link_offset).flatten())
+        potf += potential(X.flatten())
+        kin += 0.5 * float(V.flatten() @ (M @ V.flatten()))
+        strain += 0.5 * float(qB @ (lam * qB))
+    q = np.array(mbs.GetNodeOutput(nModal, exu.OutputVariableType.Coordinates))
     E0 = pot0
     Ef = potf + kin + strain
 
@@ -239,7 +273,7 @@ def run(input_path, H):
     ax = hinge_axis / np.linalg.norm(hinge_axis)
     com_rel = np.asarray(cms.chiU) - hinge_point
     com_rad = com_rel - (com_rel @ ax) * ax
-    E_scale = float(cms.totalMass * np.linalg.norm(gv) * np.linalg.norm(com_rad))
+    E_scale = float(nBodies * cms.totalMass * np.linalg.norm(gv) * np.linalg.norm(com_rad))
 
     # floating frame state and an independent reconstruction of the tip position
     pF = np.array(mbs.GetNodeOutput(nRigid, exu.OutputVariableType.Position))

@@ -35,6 +35,10 @@ pub struct BenchArgs {
     /// Stop the scipy run after this many seconds (its column then says so).
     #[arg(long, default_value_t = 900)]
     pub peer_timeout: u64,
+    /// `flex`: run only these cases (comma separated: `pendulum`, `pendulum-30`,
+    /// `double`, `deploy`); default all.
+    #[arg(long, value_delimiter = ',')]
+    pub cases: Option<Vec<String>>,
 }
 
 /// The benchmark panel: a sandwich panel 2.2 m x 1.2 m clamped along x = 0, SI units.
@@ -68,7 +72,7 @@ pub fn run(a: BenchArgs) -> AnyResult<()> {
         "eigen" => {}
         "modes" => return bench_modes(&a),
         "mbd" => return bench_mbd(&a),
-        "flex" => return crate::bench_flex::bench_flex(&a.out),
+        "flex" => return crate::bench_flex::bench_flex(&a.out, a.cases.as_deref()),
         "kernels" => {
             let sizes = a.sizes.clone().unwrap_or(vec![10_000, 40_000, 160_000]);
             return crate::bench_kernels::bench_kernels(&a.out, &sizes, a.modes);
@@ -382,7 +386,7 @@ fn render(rows: &[Row], scipy_missing: Option<&String>) -> String {
     if let Some(why) = unavailable {
         s.push_str(&format!("\nCHOLMOD column: {why}\n"));
     }
-    s.push_str("\nflexmb time = supernodal Cholesky (symbolic + numeric) + block Lanczos incl. eigenvectors and residuals; the Sturm check is an extra LDL^T scipy does not do. scipy time = the eigsh call (SuperLU factorisation + ARPACK), matrices already in memory. Same matrices (exported by flexmb), sigma = 0.\n");
+    s.push_str("\nflexmb time = supernodal Cholesky (symbolic + numeric) + block Lanczos incl. eigenvectors and residuals; the Sturm check is an extra LDL^T scipy does not do, run beside Lanczos on the second core (the column Sturm waited for: what it added after Lanczos). scipy time = the eigsh call (SuperLU factorisation + ARPACK), matrices already in memory. Same matrices (exported by flexmb), sigma = 0.\n");
     s
 }
 

@@ -64,23 +64,27 @@ fn prepare_panel_mesh(
     Ok(body)
 }
 
-const T_END: f64 = 1.0;
+pub(crate) const T_END: f64 = 1.0;
 
 /// The flexible pendulum: the panel on a revolute at its root edge, under gravity.
 pub(crate) fn pendulum_scene(rtol: f64) -> String {
     pendulum_scene_with("dopri5", rtol)
 }
 
-/// [`pendulum_scene`] with `integrator` (sdirk2 and esdirk4 error-controlled, the
-/// structured Jacobian).
-fn pendulum_scene_with(integrator: &str, rtol: f64) -> String {
-    use mbd::scene::{BodySpec, JointSpec, Scene, SimulationSpec};
-    let sim = SimulationSpec::new(T_END, T_END)
+/// The pendulum cases' run: 1 s with `integrator` (sdirk2 and esdirk4 error-controlled,
+/// the structured Jacobian), atol = rtol / 100.
+fn pendulum_simulation(integrator: &str, rtol: f64) -> mbd::scene::SimulationSpec {
+    mbd::scene::SimulationSpec::new(T_END, T_END)
         .integrator(integrator)
         .adaptive(integrator != "dopri5")
         .max_step(0.05)
-        .tolerances(rtol, rtol * 1e-2);
-    let scene = Scene::new(sim)
+        .tolerances(rtol, rtol * 1e-2)
+}
+
+/// [`pendulum_scene`] with `integrator` ([`pendulum_simulation`]).
+fn pendulum_scene_with(integrator: &str, rtol: f64) -> String {
+    use mbd::scene::{BodySpec, JointSpec, Scene};
+    let scene = Scene::new(pendulum_simulation(integrator, rtol))
         .gravity([0.0, 0.0, -9.81])
         .body(BodySpec::flexible("panel", "panel.modal", [0.0; 3]))
         .joint(
@@ -96,6 +100,16 @@ fn pendulum_scene_with(integrator: &str, rtol: f64) -> String {
 /// their eigenvalues, the root and tip nodes and the scenario.
 fn prepare(dir: &Path, mesh: (usize, usize), n: usize) -> AnyResult<modes::modal_file::ModalBody> {
     let body = prepare_panel_mesh(dir, mesh, n)?;
+    let input = peer_input(dir, &body)?;
+    write_text(
+        &dir.join("exudyn_input.json"),
+        &serde_json::to_string(&input)?,
+    )?;
+    Ok(body)
+}
+
+/// The peer's input for the panel `body` reduced in `dir` (module docs of the script).
+fn peer_input(dir: &Path, body: &modes::modal_file::ModalBody) -> AnyResult<Value> {
     let model = fem::Model::from_file(dir.join("panel.toml"))?;
     let sys = fem::assembly::assemble(&model);
     // Global DOF of each equation (no fixes: every DOF is an equation).
@@ -125,7 +139,7 @@ fn prepare(dir: &Path, mesh: (usize, usize), n: usize) -> AnyResult<modes::modal
                 .collect()
         })
         .collect();
-    let input = json!({
+    Ok(json!({
         "nodes": body.mesh.nodes,
         "mass_triplets": triplets,
         "modes": modes_t,
@@ -136,40 +150,7 @@ fn prepare(dir: &Path, mesh: (usize, usize), n: usize) -> AnyResult<modes::modal
         "hinge_axis": [0.0, 1.0, 0.0],
         "gravity": [0.0, 0.0, -9.81],
         "end_time": T_END,
-    });
-    write_text(
-        &dir.join("exudyn_input.json"),
-        &serde_json::to_string(&input)?,
-    )?;
-    Ok(body)
-}
-
-/// World position of the panel's tip node from a results row.
-fn tip_position(
-    body: &modes::modal_file::ModalBody,
-    tip: usize,
-    header: &[&str],
-    row: &[f64],
-) -> [f64; 3] {
-    let col = |n: &str| row[header.iter().position(|h| *h == n).unwrap()];
-    let r = nalgebra::Vector3::new(col("panel.x"), col("panel.y"), col("panel.z"));
-    let p = nalgebra::Vector4::new(
-        col("panel.e0"),
-        col("panel.e1"),
-        col("panel.e2"),
-        col("panel.e3"),
-    );
-    let a = mbd::kinematics::rotation(&p.normalize());
-    let nn = body.mesh.nodes.len();
-    let mut u = nalgebra::Vector3::from(body.mesh.nodes[tip]);
-    for k in 0..body.modes.len() {
-        let q = col(&format!("panel.q{}", k + 1));
-        for c in 0..3 {
-            u[c] += body.mesh.shapes[(k * nn + tip) * 6 + c] * q;
-        }
-    }
-    let x = r + a * u;
-    [x[0], x[1], x[2]]
+    }))
 }
 
 pub(crate) fn simulate(
@@ -272,211 +253,156 @@ pub(crate) fn exudyn_python(_out: &Path) -> Option<PathBuf> {
     None
 }
 
-/// One run's result: wall time, steps, tip world position, modal coordinates.
-/// (wall s, steps, tip position, modal coordinates, peak MiB of the process).
-type Outcome = (f64, usize, [f64; 3], Vec<f64>, f64);
+/// One pendulum case against the peer: the panel on `mesh` with `n` modes.
+fn pendulum_case(out: &Path, dir: &Path, mesh: (usize, usize), n: usize) -> AnyResult<String> {
+    let body = prepare(dir, mesh, n)?;
+    let nodes = body.mesh.nodes.len();
+    crate::flex_peer::compare(
+        out,
+        &crate::flex_peer::PeerCase {
+            dir: dir.to_path_buf(),
+            tip: tip_node(dir)?,
+            body,
+            compared: "panel".into(),
+            scene: pendulum_scene_with,
+            title: format!(
+                "Flexible pendulum: aluminium panel 1.0 x 0.4 x 0.005 m ({} x {} MITC4 shells, {nodes} nodes), hinged along its root edge, no damping, released horizontal under gravity, {T_END} s, fixed-interface modes.",
+                mesh.0, mesh.1
+            ),
+        },
+    )
+}
 
-pub fn bench_flex(out: &Path) -> AnyResult<()> {
+/// The tip node the peer's input names.
+fn tip_node(dir: &Path) -> AnyResult<usize> {
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("exudyn_input.json"))?)?;
+    Ok(v["tip_node"]
+        .as_u64()
+        .ok_or("exudyn_input.json: no tip_node")? as usize)
+}
+
+/// The double pendulum's panel: fixed-interface modes with both edges held, and the six
+/// constraint modes of the edge the second panel hangs from (`link`; root held):
+/// Craig-Bampton at the loaded interface, the paper's choice for a joint that carries
+/// force (the root's modes vanish there, as the single pendulum's).
+fn chain_panel_body(n: usize) -> String {
+    let mut s = format!("model = \"panel.toml\"\n[[interface]]\nname = \"root\"\nnodes = \"x0\"\nspider = \"rigid\"\n[[interface]]\nname = \"link\"\nnodes = \"x1\"\nspider = \"rigid\"\n[normal_modes]\ncount = {n}\n[damping]\nratio = 0.0\n");
+    for unit in 0..6 {
+        let dofs: Vec<&str> = (0..6)
+            .map(|k| if k == unit { "\"unit\"" } else { "\"fixed\"" })
+            .collect();
+        s.push_str(&format!(
+            "[[static_mode]]\nkind = \"constraint\"\nlink = [{}]\n",
+            dofs.join(", ")
+        ));
+    }
+    s
+}
+
+/// Two panels in a chain: `upper` hinged to ground at its root edge, `lower` hinged at
+/// its root edge to the upper's free edge (`link`), both about y, released horizontal.
+fn double_pendulum_scene(integrator: &str, rtol: f64) -> String {
+    use mbd::scene::{BodySpec, JointSpec, Scene};
+    let scene = Scene::new(pendulum_simulation(integrator, rtol))
+        .gravity([0.0, 0.0, -9.81])
+        .body(BodySpec::flexible("upper", "panel.modal", [0.0; 3]))
+        .body(BodySpec::flexible("lower", "panel.modal", [1.0, 0.0, 0.0]))
+        .joint(
+            JointSpec::new("hinge", "revolute", "ground", "upper")
+                .interface2("root")
+                .axis([0.0, 1.0, 0.0]),
+        )
+        .joint(
+            JointSpec::new("elbow", "revolute", "upper", "lower")
+                .interface1("link")
+                .interface2("root")
+                .axis([0.0, 1.0, 0.0]),
+        );
+    toml::to_string(&scene).expect("a scene serialises to TOML")
+}
+
+/// Fixed-interface modes of the double pendulum's panel (besides its 6 constraint modes).
+const DOUBLE_PENDULUM_MODES: usize = 6;
+
+/// The double pendulum against the peer (several flexible bodies, coupled through a
+/// joint between two flexible interfaces); the lower panel's tip is compared.
+fn double_pendulum_case(out: &Path, dir: &Path) -> AnyResult<String> {
+    std::fs::create_dir_all(dir)?;
+    write_text(&dir.join("panel.toml"), &panel_model(10, 4))?;
+    write_text(
+        &dir.join("panel.body.toml"),
+        &chain_panel_body(DOUBLE_PENDULUM_MODES),
+    )?;
+    let spec = modes::BodySpec::from_file(dir.join("panel.body.toml"))?;
+    let body = modes::reduce(&spec)?.body;
+    modes::modal_file::codec::write(&dir.join("panel.modal"), &body)?;
+    let mut input = peer_input(dir, &body)?;
+    let model = fem::Model::from_file(dir.join("panel.toml"))?;
+    input["bodies"] = json!(2);
+    input["link_nodes"] = json!(model.mesh.node_sets["x1"]);
+    input["link_offset"] = json!([1.0, 0.0, 0.0]);
+    write_text(
+        &dir.join("exudyn_input.json"),
+        &serde_json::to_string(&input)?,
+    )?;
+    let nodes = body.mesh.nodes.len();
+    crate::flex_peer::compare(
+        out,
+        &crate::flex_peer::PeerCase {
+            dir: dir.to_path_buf(),
+            tip: tip_node(dir)?,
+            body,
+            compared: "lower".into(),
+            scene: double_pendulum_scene,
+            title: format!(
+                "Flexible double pendulum: two of the panels (10 x 4 shells, {nodes} nodes each), the first hinged along its root edge to ground, the second along its root edge to the first's free edge, no damping, released horizontal, {T_END} s; the lower panel's tip compared; each panel {DOUBLE_PENDULUM_MODES} fixed-interface and 6 constraint modes of the free edge, orthonormalised."
+            ),
+        },
+    )
+}
+
+/// The cases of `bench flex` by name (`--cases`), in their order.
+const FLEX_CASES: [&str; 4] = ["pendulum", "pendulum-30", "double", "deploy"];
+
+pub fn bench_flex(out: &Path, only: Option<&[String]>) -> AnyResult<()> {
+    if let Some(unknown) = only
+        .into_iter()
+        .flatten()
+        .find(|c| !FLEX_CASES.contains(&c.as_str()))
+    {
+        return Err(format!(
+            "bench flex --cases: unknown case \"{unknown}\"; available: {}",
+            FLEX_CASES.join(", ")
+        )
+        .into());
+    }
+    let wanted = |name: &str| only.is_none_or(|o| o.iter().any(|c| c == name));
     let mut table = String::new();
     for (k, &(nx, ny, modes)) in CASES.iter().enumerate() {
         // The first case keeps its folder (`bench jacobian` and the docs name it).
-        let dir = out.join(if k == 0 {
-            "flex".to_string()
+        let (name, dir) = if k == 0 {
+            ("pendulum".to_string(), out.join("flex"))
         } else {
-            format!("flex-{modes}")
-        });
-        table.push_str(&pendulum_case(out, &dir, (nx, ny), modes)?);
+            (
+                format!("pendulum-{modes}"),
+                out.join(format!("flex-{modes}")),
+            )
+        };
+        if wanted(&name) {
+            table.push_str(&pendulum_case(out, &dir, (nx, ny), modes)?);
+            table.push_str("\n\n");
+        }
+    }
+    if wanted("double") {
+        table.push_str(&double_pendulum_case(out, &out.join("flex-double"))?);
         table.push_str("\n\n");
     }
-    table.push_str(&bench_deploy(out)?);
+    if wanted("deploy") {
+        table.push_str(&bench_deploy(out)?);
+    }
     println!("{table}");
     write_text(&out.join("flex.md"), &table)?;
     Ok(())
-}
-
-/// One pendulum case, flexmb against the peer: its table and the ratios at equal accuracy.
-fn pendulum_case(out: &Path, dir: &Path, mesh: (usize, usize), n: usize) -> AnyResult<String> {
-    let exe = std::env::current_exe()?;
-    let dir = dir.to_path_buf();
-    let body = prepare(&dir, mesh, n)?;
-    let tip: usize = {
-        let v: Value =
-            serde_json::from_str(&std::fs::read_to_string(dir.join("exudyn_input.json"))?)?;
-        v["tip_node"].as_u64().unwrap() as usize
-    };
-    let nmodes = body.modes.len();
-    let nn = body.mesh.nodes.len();
-    let run_with = |integrator: &str, rtol: f64| -> AnyResult<Outcome> {
-        let scene = dir.join(format!("pendulum-{integrator}-{rtol:e}.toml"));
-        write_text(&scene, &pendulum_scene_with(integrator, rtol))?;
-        let run_dir = dir.join(format!("run-{integrator}-{rtol:e}"));
-        let (v, header, last) = simulate(&exe, &scene, &run_dir)?;
-        let h: Vec<&str> = header.iter().map(String::as_str).collect();
-        let q = (1..=nmodes)
-            .map(|k| last[h.iter().position(|c| *c == format!("panel.q{k}")).unwrap()])
-            .collect();
-        Ok((
-            v["wall_s"].as_f64().unwrap_or(f64::NAN),
-            v["steps"].as_u64().unwrap_or(0) as usize,
-            tip_position(&body, tip, &h, &last),
-            q,
-            v["peak_rss_mib"].as_f64().unwrap_or(f64::NAN),
-        ))
-    };
-    // The tip's elastic deflection (body axes): sum_a Phi_tip,a q_a.
-    let deflection = |q: &[f64]| -> [f64; 3] {
-        let mut d = [0.0f64; 3];
-        for a in 0..nmodes {
-            for c in 0..3 {
-                d[c] += body.mesh.shapes[(a * nn + tip) * 6 + c] * q[a];
-            }
-        }
-        d
-    };
-    let dist = |a: [f64; 3], b: [f64; 3]| {
-        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-    };
-    eprintln!("reference: flexmb dopri5 rtol 1e-12");
-    let ours_ref = run_with("dopri5", 1e-12)?;
-    let freqs: Vec<String> = body
-        .modes
-        .iter()
-        .map(|m| format!("{:.1}", m.frequency_hz))
-        .collect();
-    // Each code against its own converged run (the two models differ slightly: Exudyn's
-    // FFRFreducedOrder takes the translational mass only, without the shell's rotary
-    // inertia), so accuracy is what the integrator achieves on its own model.
-    let mut rows: Vec<(String, String, usize, f64, f64, f64, f64)> = Vec::new();
-    let mut ours = Vec::new();
-    // DOPRI5 over the whole range; ESDIRK4 (L-stable: its steps are not bounded by the
-    // 401 Hz top mode that bounds DOPRI5's, `summary.explicit_step_limit`) where the
-    // peer's coarse steps are.
-    let settings = [1e-2, 1e-3, 1e-4, 1e-6, 1e-8, 1e-10]
-        .map(|r| ("dopri5", r))
-        .into_iter()
-        .chain([1e-2, 1e-3, 1e-4, 1e-5].map(|r| ("esdirk4", r)));
-    for (integrator, rtol) in settings {
-        // Best of three: one short run's wall time is noisy on a shared machine.
-        let mut best = run_with(integrator, rtol)?;
-        for _ in 0..2 {
-            let again = run_with(integrator, rtol)?;
-            if again.0 < best.0 {
-                best = again;
-            }
-        }
-        let (wall, steps, p, q, peak) = best;
-        let (ep, ed) = (
-            dist(p, ours_ref.2),
-            dist(deflection(&q), deflection(&ours_ref.3)),
-        );
-        rows.push((
-            format!("flexmb {integrator}"),
-            format!("rtol {rtol:e}"),
-            steps,
-            wall,
-            ep,
-            ed,
-            peak,
-        ));
-        ours.push((ep.max(ed), wall));
-    }
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("bench/exudyn_ffrf.py");
-    let mut peer = Vec::new();
-    let mut notes = String::new();
-    match exudyn_python(out) {
-        Some(py) => {
-            let run_peer = |h: f64| -> AnyResult<(Value, Outcome)> {
-                let o = Command::new(&py)
-                    .arg(&script)
-                    .arg(dir.join("exudyn_input.json"))
-                    .arg(h.to_string())
-                    .output()?;
-                if !o.status.success() {
-                    return Err(String::from_utf8_lossy(&o.stderr)
-                        .lines()
-                        .last()
-                        .unwrap_or("failed")
-                        .to_string()
-                        .into());
-                }
-                let v: Value = serde_json::from_slice(&o.stdout)?;
-                let p = v["tip_position"].as_array().ok_or("no tip_position")?;
-                let p = [
-                    p[0].as_f64().unwrap(),
-                    p[1].as_f64().unwrap(),
-                    p[2].as_f64().unwrap(),
-                ];
-                let q: Vec<f64> = v["modal_coordinates"]
-                    .as_array()
-                    .map(|a| a.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect())
-                    .unwrap_or_default();
-                let outcome = (
-                    v["wall_s"].as_f64().unwrap_or(f64::NAN),
-                    v["steps"].as_u64().unwrap_or(0) as usize,
-                    p,
-                    q,
-                    v["peak_rss_mib"].as_f64().unwrap_or(f64::NAN),
-                );
-                Ok((v, outcome))
-            };
-            eprintln!("reference: Exudyn h 1e-5");
-            match run_peer(1e-5) {
-                Ok((v, peer_ref)) => {
-                    let version = v["exudyn"].as_str().unwrap_or("").to_string();
-                    notes.push_str(&format!(
-                        "\nModel difference (the two references): tip position {:.2e} m, tip deflection {:.2e} m of {:.3e} m.\n",
-                        dist(peer_ref.2, ours_ref.2),
-                        dist(deflection(&peer_ref.3), deflection(&ours_ref.3)),
-                        dist(deflection(&ours_ref.3), [0.0; 3])
-                    ));
-                    for h in [1e-2, 3e-3, 1e-3, 3e-4, 1e-4] {
-                        match run_peer(h) {
-                            Ok((_, (wall, steps, p, q, peak))) => {
-                                let (ep, ed) = (
-                                    dist(p, peer_ref.2),
-                                    dist(deflection(&q), deflection(&peer_ref.3)),
-                                );
-                                rows.push((
-                                    format!("Exudyn {version} FFRFreducedOrder gen-alpha"),
-                                    format!("h {h:e}"),
-                                    steps,
-                                    wall,
-                                    ep,
-                                    ed,
-                                    peak,
-                                ));
-                                peer.push((ep.max(ed), wall));
-                            }
-                            Err(e) => notes.push_str(&format!("\nExudyn at h {h:e} failed: {e}\n")),
-                        }
-                    }
-                }
-                Err(e) => notes.push_str(&format!("\nExudyn reference run failed: {e}\n")),
-            }
-        }
-        None => notes.push_str("\nExudyn: not installed (pip failed); no peer column.\n"),
-    }
-    let mut table = format!(
-        "Flexible pendulum: aluminium panel 1.0 x 0.4 x 0.005 m ({} x {} MITC4 shells, {} nodes), hinged along its root edge, {} fixed-interface modes ({} Hz), no damping, released horizontal under gravity, {T_END} s. Same mesh, mass and modes in both codes. Errors at {T_END} s, each code against its own converged run (flexmb dopri5 rtol 1e-12; Exudyn gen-alpha h 1e-5): the tip node's world position, and the tip's elastic deflection (the modal part, the harder one: the rigid swing dominates the position).\n\n| solver | setting | steps | wall s | tip position error m | tip deflection error m | peak MiB |\n|---|---|---:|---:|---:|---:|---:|\n",
-        mesh.0,
-        mesh.1,
-        nn,
-        nmodes,
-        freqs.join(", ")
-    );
-    for (solver, setting, steps, wall, ep, ed, peak) in &rows {
-        table.push_str(&format!(
-            "| {solver} | {setting} | {steps} | {wall:.4} | {ep:.2e} | {ed:.2e} | {peak:.0} |\n"
-        ));
-    }
-    table.push_str(&notes);
-    for (e, w) in &peer {
-        match ours.iter().filter(|(oe, _)| oe <= e).min_by(|x, y| x.1.total_cmp(&y.1)) {
-            Some((oe, ow)) => table.push_str(&format!("\nExudyn error {e:.1e} (the larger of the two) in {w:.3} s; flexmb reaches {oe:.1e} in {ow:.3} s: {:.1}x {}.", (w / ow).max(ow / w), if w >= ow { "faster" } else { "slower" })),
-            None => table.push_str(&format!("\nExudyn error {e:.1e} in {w:.3} s: no flexmb run here is that accurate.")),
-        }
-    }
-    Ok(table)
 }
 
 /// The deployment benchmark's panel: 1.0 m (span, FE x) x 0.8 m (hinge line, FE y),

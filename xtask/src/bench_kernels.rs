@@ -32,6 +32,8 @@ struct FemRow {
     factor_flops: f64,
     factor_nnz: f64,
     lanczos: f64,
+    /// The part of `lanczos` inside the operator's applications.
+    operator: f64,
     applications: f64,
     block: f64,
     static_modes: f64,
@@ -86,6 +88,7 @@ fn fem_row(exe: &Path, dir: &Path, target: usize, modes: usize) -> AnyResult<Fem
         factor_flops: f(&e["factor_flops"]),
         factor_nnz: f(&e["factor_nnz"]),
         lanczos: f(&t["eigensolve"]),
+        operator: f(&t["operator"]),
         applications: f(&e["block_applications"]),
         block: f(&e["block_size"]),
         static_modes: f(&m["timing_s"]["static_modes"]),
@@ -128,29 +131,29 @@ pub fn bench_kernels(out: &Path, sizes: &[usize], modes: usize) -> AnyResult<()>
             modes,
         )?);
     }
-    md.push_str(&format!("## fem: assembly, factorisation, Lanczos ({modes} modes), static modes\n\nFloors: factorisation = its flops / dgemm rate; one operator application (forward + backward solve on a block of b vectors) = max(2 x 8 nnz(L) bytes / read rate, 4 nnz(L) b flops / dgemm rate).\n\n| DOF | assembly s | nnz(L) | factor GFlop | factor s | factor floor s | ratio | Lanczos s | applications (b) | per application ms | its floor ms | ratio | static modes (8) s | peak MiB eigen | peak MiB modes |\n|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n"));
+    md.push_str(&format!("## fem: assembly, factorisation, Lanczos ({modes} modes), static modes\n\nFloors: factorisation = its flops / dgemm rate; one operator application (forward + backward solve on a block of b vectors) = max(2 x 8 nnz(L) bytes / read rate, 4 nnz(L) b flops / dgemm rate). \"operator ms\": one application (the two solves and the product with M); \"Lanczos per application ms\": the whole Lanczos time (with orthogonalisation, restarts, eigenvectors and residuals) over the applications.\n\n| DOF | assembly s | nnz(L) | factor GFlop | factor s | factor floor s | ratio | Lanczos s | applications (b) | operator ms | its floor ms | ratio | Lanczos per application ms | ratio | static modes (8) s | peak MiB eigen | peak MiB modes |\n|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n"));
     for r in &rows {
         let ff = r.factor_flops / gemm;
-        let per_app = r.lanczos / r.applications;
+        let (per_app, op) = (r.lanczos / r.applications, r.operator / r.applications);
         let app_floor = (16.0 * r.factor_nnz / bw).max(4.0 * r.factor_nnz * r.block / gemm);
         md.push_str(&format!(
-            "| {:.0} | {:.3} | {:.3e} | {:.2} | {:.3} | {:.3} | {:.1} | {:.3} | {:.0} ({:.0}) | {:.3} | {:.3} | {:.1} | {:.3} | {:.0} | {:.0} |\n",
+            "| {:.0} | {:.3} | {:.3e} | {:.2} | {:.3} | {:.3} | {:.1} | {:.3} | {:.0} ({:.0}) | {:.3} | {:.3} | {:.1} | {:.3} | {:.1} | {:.3} | {:.0} | {:.0} |\n",
             r.dofs, r.assembly, r.factor_nnz, r.factor_flops * 1e-9, r.factor, ff, r.factor / ff, r.lanczos,
-            r.applications, r.block, per_app * 1e3, app_floor * 1e3, per_app / app_floor, r.static_modes,
-            r.peak_eigen, r.peak_modes
+            r.applications, r.block, op * 1e3, app_floor * 1e3, op / app_floor, per_app * 1e3, per_app / app_floor,
+            r.static_modes, r.peak_eigen, r.peak_modes
         ));
     }
     if rows.len() >= 2 {
         let x: Vec<f64> = rows.iter().map(|r| r.dofs).collect();
         let p = |f: &dyn Fn(&FemRow) -> f64| growth(&x, &rows.iter().map(f).collect::<Vec<_>>());
         md.push_str(&format!(
-            "\nGrowth exponent p (time ~ DOF^p): assembly {:.2}, factorisation {:.2} (its flops {:.2}, nnz(L) {:.2}), Lanczos {:.2}, per application {:.2}, static modes {:.2}; peak memory {:.2}.\n\n",
+            "\nGrowth exponent p (time ~ DOF^p): assembly {:.2}, factorisation {:.2} (its flops {:.2}, nnz(L) {:.2}), Lanczos {:.2}, operator application {:.2}, static modes {:.2}; peak memory {:.2}.\n\n",
             p(&|r| r.assembly),
             p(&|r| r.factor),
             p(&|r| r.factor_flops),
             p(&|r| r.factor_nnz),
             p(&|r| r.lanczos),
-            p(&|r| r.lanczos / r.applications),
+            p(&|r| r.operator / r.applications),
             p(&|r| r.static_modes),
             p(&|r| r.peak_eigen)
         ));

@@ -15,6 +15,7 @@ pub mod bench_flex;
 pub mod bench_jacobian;
 pub mod bench_kernels;
 pub mod design_loads;
+pub mod flex_peer;
 pub mod fold;
 pub mod fuzz_scenes;
 pub mod paper;

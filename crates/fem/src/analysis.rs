@@ -54,6 +54,10 @@ pub struct TimingReport {
     /// before this field).
     #[serde(default)]
     pub sturm_wait: f64,
+    /// The part of `eigensolve` inside the Lanczos operator's applications (0 in reports
+    /// written before this field).
+    #[serde(default)]
+    pub operator: f64,
 }
 
 /// The `eigen --json` object.
@@ -126,6 +130,7 @@ impl EigenReport {
                 symbolic: sol.timing.symbolic,
                 sturm: sol.timing.sturm,
                 sturm_wait: sol.timing.sturm_wait,
+                operator: sol.timing.operator,
             },
             sturm: sol.sturm.map(Into::into),
             units: units.to_string(),

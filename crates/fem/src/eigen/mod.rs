@@ -69,6 +69,9 @@ pub struct EigenTiming {
     pub symbolic: f64,
     pub factorization: f64,
     pub eigensolve: f64,
+    /// The part of `eigensolve` inside the operator's applications (the two triangular
+    /// solves and the product with M, per block of vectors).
+    pub operator: f64,
     /// The Sturm check's own factorisation.
     pub sturm: f64,
     /// How long the solve waited for the Sturm check after Lanczos: `sturm` when it ran
@@ -124,6 +127,8 @@ struct ShiftInvert<'a> {
     /// Interleaved rows for blocks of [`INTERLEAVED`] vectors (`interleaved` module).
     rows: Vec<[f64; INTERLEAVED]>,
     product: Vec<[f64; INTERLEAVED]>,
+    /// Wall time inside [`BlockOperator::apply`] so far.
+    seconds: f64,
 }
 
 /// The block size the interleaved kernels are compiled for (Lanczos' default); other
@@ -134,7 +139,15 @@ impl BlockOperator for ShiftInvert<'_> {
     fn dim(&self) -> usize {
         self.mp.nrows()
     }
-    fn apply(&mut self, x: MatRef<'_, f64>, mut y: MatMut<'_, f64>) {
+    fn apply(&mut self, x: MatRef<'_, f64>, y: MatMut<'_, f64>) {
+        let t = Instant::now();
+        self.apply_untimed(x, y);
+        self.seconds += t.elapsed().as_secs_f64();
+    }
+}
+
+impl ShiftInvert<'_> {
+    fn apply_untimed(&mut self, x: MatRef<'_, f64>, mut y: MatMut<'_, f64>) {
         let b = x.ncols();
         if b == INTERLEAVED && self.rows.len() == x.nrows() {
             return self.apply_interleaved(x, y);
@@ -152,9 +165,7 @@ impl BlockOperator for ShiftInvert<'_> {
         );
         self.factor.forward(y, &mut self.work);
     }
-}
 
-impl ShiftInvert<'_> {
     /// `y = L^-1 M L^-T x` with the block's rows interleaved: the two solves read each
     /// value of L once, the product each value of M once.
     fn apply_interleaved(&mut self, x: MatRef<'_, f64>, mut y: MatMut<'_, f64>) {
@@ -324,6 +335,7 @@ pub fn solve_with_factor(
         let ritz = ritz_pairs(m, opts, factor, &mut observe)?;
         let modes = recover_modes(k, m, factor, sigma, &ritz.theta, ritz.vectors);
         timing.eigensolve = t.elapsed().as_secs_f64();
+        timing.operator = ritz.operator_seconds;
         let sturm = if opts.sturm_check {
             let top = *modes.eigenvalues.last().expect("at least one mode");
             let (check, cost) =
@@ -358,6 +370,8 @@ struct RitzPairs {
     block: usize,
     restarts: usize,
     applications: usize,
+    /// Time inside the operator's applications.
+    operator_seconds: f64,
 }
 
 fn ritz_pairs(
@@ -380,6 +394,7 @@ fn ritz_pairs(
         mp,
         rows: vec![[0.0; INTERLEAVED]; interleaved],
         product: vec![[0.0; INTERLEAVED]; interleaved],
+        seconds: 0.0,
     };
     if dense {
         let (theta, vectors) = dense_largest(&mut op, nev);
@@ -389,6 +404,7 @@ fn ritz_pairs(
             block: b,
             restarts: 0,
             applications: 1,
+            operator_seconds: op.seconds,
         });
     }
     let r = lanczos::largest_observed(&mut op, nev, &opts.lanczos, observe).map_err(|e| {
@@ -403,6 +419,7 @@ fn ritz_pairs(
         block: b,
         restarts: r.restarts,
         applications: r.operator_applications,
+        operator_seconds: op.seconds,
     })
 }
 
