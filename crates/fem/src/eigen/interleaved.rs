@@ -227,21 +227,24 @@ fn backward_all<const B: usize, const F: bool>(sym: &Symbolic, v: &[f64], x: &mu
     }
 }
 
-/// `y = A x` for A in full (both triangles) compressed-column storage.
+/// `y = A x` for a symmetric A in full (both triangles) compressed-column storage, by
+/// rows: column j of A is its row j, so `y_j = sum_i A_ij x_i` gathers the rows of x and
+/// writes each row of y once (a scatter would read and write a row of y per value).
 #[inline(always)]
 fn product_all<const B: usize, const F: bool>(
     a: SparseColMatRef<'_, usize, f64>,
     x: &[Row<B>],
     y: &mut [Row<B>],
 ) {
-    y.fill([0.0; B]);
-    for (j, xj) in x.iter().enumerate() {
+    for (j, yj) in y.iter_mut().enumerate() {
+        let mut acc = [0.0; B];
         for (&i, &v) in a.row_idx_of_col_raw(j).iter().zip(a.val_of_col(j)) {
-            let out = &mut y[i];
+            let xi = &x[i];
             for c in 0..B {
-                out[c] = madd::<F>(v, xj[c], out[c]);
+                acc[c] = madd::<F>(v, xi[c], acc[c]);
             }
         }
+        *yj = acc;
     }
 }
 
@@ -302,8 +305,12 @@ pub(crate) fn backward<const B: usize>(sym: &Symbolic, values: &[f64], x: &mut [
 }
 
 /// `y = A x` for interleaved blocks, A symmetric in full storage (each value read once
-/// per block instead of once per vector).
-pub fn product<const B: usize>(a: SparseColMatRef<'_, usize, f64>, x: &[Row<B>], y: &mut [Row<B>]) {
+/// per block instead of once per vector). A nonsymmetric A gives `A^T x`.
+pub(crate) fn product<const B: usize>(
+    a: SparseColMatRef<'_, usize, f64>,
+    x: &[Row<B>],
+    y: &mut [Row<B>],
+) {
     assert!(
         x.len() == a.ncols() && y.len() == a.nrows(),
         "one row per unknown"
