@@ -28,8 +28,12 @@ const TAU_MARGIN: f64 = 1e-6;
 
 /// The count starts early when the `nev`-th Ritz value's relative residual is this small:
 /// its eigenvalue is then within about `residual^2 / gap` of the final one (Kato-Temple),
-/// 1e-12 relative for a gap of 1e-4, far inside [`TAU_MARGIN`].
-pub(crate) const SPECULATE_RESIDUAL: f64 = 1e-4;
+/// 1e-4 relative for a gap of 1e-2, so tau rarely passes the next mode. Earlier would
+/// hide more of the count behind Lanczos on large models and slows small ones, whose count
+/// finishes early anyway and shares the memory bandwidth longer (measured on the
+/// bench panel: 1e-3 hides it fully at 100k DOF and all but 0.8 s of 4.8 s at 400k; 1e-4
+/// left 1.7 s at 400k, 1e-2 cost 0.3 s at 100k).
+pub(crate) const SPECULATE_RESIDUAL: f64 = 1e-3;
 
 /// The pencil's scale at lambda, against which tau's margin is measured.
 fn scale(lambda: f64, sigma: f64) -> f64 {
