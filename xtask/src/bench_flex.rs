@@ -9,6 +9,7 @@
 //!    modes on coaxial hinge pairs with RSDAs and spring latches, 10 s, with the explicit
 //!    and the implicit integrator.
 
+use crate::flex_peer::PeerCase;
 use crate::util::{write_text, AnyResult};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -256,29 +257,14 @@ pub(crate) fn exudyn_python(_out: &Path) -> Option<PathBuf> {
 /// One pendulum case against the peer: the panel on `mesh` with `n` modes.
 fn pendulum_case(out: &Path, dir: &Path, mesh: (usize, usize), n: usize) -> AnyResult<String> {
     let body = prepare(dir, mesh, n)?;
-    let nodes = body.mesh.nodes.len();
-    crate::flex_peer::compare(
-        out,
-        &crate::flex_peer::PeerCase {
-            dir: dir.to_path_buf(),
-            tip: tip_node(dir)?,
-            body,
-            compared: "panel".into(),
-            scene: pendulum_scene_with,
-            title: format!(
-                "Flexible pendulum: aluminium panel 1.0 x 0.4 x 0.005 m ({} x {} MITC4 shells, {nodes} nodes), hinged along its root edge, no damping, released horizontal under gravity, {T_END} s, fixed-interface modes.",
-                mesh.0, mesh.1
-            ),
-        },
-    )
-}
-
-/// The tip node the peer's input names.
-fn tip_node(dir: &Path) -> AnyResult<usize> {
-    let v: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("exudyn_input.json"))?)?;
-    Ok(v["tip_node"]
-        .as_u64()
-        .ok_or("exudyn_input.json: no tip_node")? as usize)
+    let title = format!(
+        "Flexible pendulum: aluminium panel 1.0 x 0.4 x 0.005 m ({} x {} MITC4 shells, {} nodes), hinged along its root edge, no damping, released horizontal under gravity, {T_END} s, fixed-interface modes.",
+        mesh.0,
+        mesh.1,
+        body.mesh.nodes.len()
+    );
+    let case = PeerCase::in_dir(dir, body, "panel", pendulum_scene_with, title)?;
+    crate::flex_peer::compare(out, &case)
 }
 
 /// The double pendulum's panel: fixed-interface modes with both edges held, and the six
@@ -345,20 +331,12 @@ fn double_pendulum_case(out: &Path, dir: &Path) -> AnyResult<String> {
         &dir.join("exudyn_input.json"),
         &serde_json::to_string(&input)?,
     )?;
-    let nodes = body.mesh.nodes.len();
-    crate::flex_peer::compare(
-        out,
-        &crate::flex_peer::PeerCase {
-            dir: dir.to_path_buf(),
-            tip: tip_node(dir)?,
-            body,
-            compared: "lower".into(),
-            scene: double_pendulum_scene,
-            title: format!(
-                "Flexible double pendulum: two of the panels (10 x 4 shells, {nodes} nodes each), the first hinged along its root edge to ground, the second along its root edge to the first's free edge, no damping, released horizontal, {T_END} s; the lower panel's tip compared; each panel {DOUBLE_PENDULUM_MODES} fixed-interface and 6 constraint modes of the free edge, orthonormalised."
-            ),
-        },
-    )
+    let title = format!(
+        "Flexible double pendulum: two of the panels (10 x 4 shells, {} nodes each), the first hinged along its root edge to ground, the second along its root edge to the first's free edge, no damping, released horizontal, {T_END} s; the lower panel's tip compared; each panel {DOUBLE_PENDULUM_MODES} fixed-interface and 6 constraint modes of the free edge, orthonormalised.",
+        body.mesh.nodes.len()
+    );
+    let case = PeerCase::in_dir(dir, body, "lower", double_pendulum_scene, title)?;
+    crate::flex_peer::compare(out, &case)
 }
 
 /// The cases of `bench flex` by name (`--cases`), in their order.

@@ -27,6 +27,31 @@ pub(crate) struct PeerCase {
     pub title: String,
 }
 
+impl PeerCase {
+    /// The case in `dir`, whose `exudyn_input.json` (written already) names the tip node.
+    pub fn in_dir(
+        dir: &Path,
+        body: modes::modal_file::ModalBody,
+        compared: &str,
+        scene: fn(&str, f64) -> String,
+        title: String,
+    ) -> AnyResult<Self> {
+        let input: Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("exudyn_input.json"))?)?;
+        let tip = input["tip_node"]
+            .as_u64()
+            .ok_or("exudyn_input.json: no tip_node")? as usize;
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            body,
+            tip,
+            compared: compared.to_string(),
+            scene,
+            title,
+        })
+    }
+}
+
 /// World position of body `name`'s tip node from a results row.
 fn tip_position(
     body: &modes::modal_file::ModalBody,
