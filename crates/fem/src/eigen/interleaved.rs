@@ -252,18 +252,24 @@ fn product_all<const B: usize, const F: bool>(
 mod fma {
     use super::*;
 
+    /// # Safety
+    /// The CPU must have AVX2 and FMA.
     #[target_feature(enable = "avx2,fma")]
-    pub(super) fn forward<const B: usize>(sym: &Symbolic, v: &[f64], x: &mut [Row<B>]) {
+    pub(super) unsafe fn forward<const B: usize>(sym: &Symbolic, v: &[f64], x: &mut [Row<B>]) {
         forward_all::<B, true>(sym, v, x)
     }
 
+    /// # Safety
+    /// The CPU must have AVX2 and FMA.
     #[target_feature(enable = "avx2,fma")]
-    pub(super) fn backward<const B: usize>(sym: &Symbolic, v: &[f64], x: &mut [Row<B>]) {
+    pub(super) unsafe fn backward<const B: usize>(sym: &Symbolic, v: &[f64], x: &mut [Row<B>]) {
         backward_all::<B, true>(sym, v, x)
     }
 
+    /// # Safety
+    /// The CPU must have AVX2 and FMA.
     #[target_feature(enable = "avx2,fma")]
-    pub(super) fn product<const B: usize>(
+    pub(super) unsafe fn product<const B: usize>(
         a: SparseColMatRef<'_, usize, f64>,
         x: &[Row<B>],
         y: &mut [Row<B>],
@@ -412,9 +418,12 @@ mod tests {
         let mut pi = vec![[0.0; 8]; n];
         product(a.as_ref(), &rows(&x), &mut pi);
         assert!(worst(&ax, &pi) < 1e-14, "product {:e}", worst(&ax, &pi));
-        // Both instruction sets give the same solves.
-        let mut plain = rows(&x);
-        forward_all::<8, false>(f.symbolic_supernodal(), f.values(), &mut plain);
-        assert!(worst(&fwd, &plain) < 1e-13);
+        // The kernels without FMA (other CPUs) give the same results.
+        let (s, v) = (f.symbolic_supernodal(), f.values());
+        let (mut pf, mut pb, mut pp) = (rows(&x), rows(&x), vec![[0.0; 8]; n]);
+        forward_all::<8, false>(s, v, &mut pf);
+        backward_all::<8, false>(s, v, &mut pb);
+        product_all::<8, false>(a.as_ref(), &rows(&x), &mut pp);
+        assert!(worst(&fwd, &pf) < 1e-13 && worst(&bwd, &pb) < 1e-13 && worst(&ax, &pp) < 1e-14);
     }
 }

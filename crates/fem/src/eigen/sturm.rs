@@ -8,11 +8,15 @@
 //! ([`super::lanczos::RitzEstimate`]), so once it has nearly converged, a tau just above it
 //! is above the final highest mode, and the count at that tau proves the same thing. The
 //! solve starts the count then, on a second thread ([`Speculation`]), and Lanczos
-//! finishes beside it. The count is accepted only if the final highest mode lies below
-//! that tau by the usual margin and the count matches; otherwise (a mode whose Ritz value
-//! moved further than the margin, a close pair straddling tau, a real miss) the check runs
-//! again at the final tau, as it would without the second thread, so the verdict never
-//! depends on the speculation.
+//! finishes beside it. The count is accepted only if its tau lies between half the
+//! margin and [`ACCEPT_MARGINS`] margins above the final highest mode and the count
+//! matches; otherwise (an estimate that moved further, a close pair straddling tau, a
+//! real miss) the check runs again at the final tau, as it would without the second
+//! thread. The verdict is therefore that of a count at a tau between 0.5 and 10
+//! margins (5e-7 to 1e-5 of the pencil's scale) above the highest mode, which differs
+//! from the one-thread check's (1e-6) only if an eigenvalue lies in that sliver above
+//! the highest returned mode. A solve whose Lanczos fails returns its error after the
+//! count's thread has finished.
 
 use super::{SturmCheck, SymbolicFactor};
 use crate::{FemError, Result};
@@ -34,6 +38,10 @@ const TAU_MARGIN: f64 = 1e-6;
 /// bench panel: 1e-3 hides it fully at 100k DOF and all but 0.8 s of 4.8 s at 400k; 1e-4
 /// left 1.7 s at 400k, 1e-2 cost 0.3 s at 100k).
 pub(crate) const SPECULATE_RESIDUAL: f64 = 1e-3;
+
+/// A speculative count settles the check only if its tau is at most this many margins
+/// above the final highest mode (module docs).
+const ACCEPT_MARGINS: f64 = 10.0;
 
 /// The pencil's scale at lambda, against which tau's margin is measured.
 fn scale(lambda: f64, sigma: f64) -> f64 {
@@ -73,8 +81,10 @@ pub(crate) struct Speculation<'scope> {
     handle: ScopedJoinHandle<'scope, (Result<(f64, usize)>, f64)>,
 }
 
-/// What the check cost: its own factorisation's time, and how much of it the solve
-/// waited for after Lanczos (all of it when it ran after, less when it ran beside).
+/// What the check cost: its own factorisation's time (the accepted count's: a
+/// speculative count that was not accepted is not in it), and how long the solve waited
+/// for the check after Lanczos (all of it when it ran after, less when it ran beside; a
+/// rejected speculation's rerun included).
 pub(crate) struct SturmTiming {
     pub own: f64,
     pub wait: f64,
@@ -120,8 +130,8 @@ pub(crate) fn check(
         let (r, own) = s.handle.join().expect("the Sturm count's thread panicked");
         let wait = t.elapsed().as_secs_f64();
         if let Ok((tau, below)) = r {
-            let clear_of_top = tau >= top + 0.5 * TAU_MARGIN * scale(top, sigma);
-            if clear_of_top && below == returned {
+            let above = (tau - top) / (TAU_MARGIN * scale(top, sigma));
+            if (0.5..=ACCEPT_MARGINS).contains(&above) && below == returned {
                 return Ok((verdict(tau, below), SturmTiming { own, wait }));
             }
         }
@@ -185,10 +195,17 @@ mod tests {
         let (_, _, lambda) = chain();
         let nev = 5;
         let (top, next) = (lambda[nev - 1], lambda[nev]);
-        // Estimate a little above the top (a Ritz value not yet converged): its tau is used.
-        let (c, _) = checked(top * (1.0 + 1e-5), top, nev);
+        // Estimate a little above the top (a Ritz value not yet converged): its tau, 6
+        // margins above the top, is used.
+        let (c, _) = checked(top * (1.0 + 5e-6), top, nev);
         assert!(c.ok && c.below == nev);
-        assert_eq!(c.tau, tau_above(top * (1.0 + 1e-5), 0.0));
+        assert_eq!(c.tau, tau_above(top * (1.0 + 5e-6), 0.0));
+        // Estimate further above (101 margins, still below the next eigenvalue): not
+        // accepted, the check runs at the top's own tau.
+        assert!(top * (1.0 + 1e-4) < next);
+        let (c, own) = checked(top * (1.0 + 1e-4), top, nev);
+        assert!(c.ok && c.below == nev);
+        assert_eq!(c.tau, own);
         // Estimate past the next eigenvalue: the count sees nev + 1, the check runs again
         // at the top's own tau and passes.
         let (c, own) = checked(0.5 * (next + lambda[nev + 1]), top, nev);
