@@ -152,9 +152,53 @@ pub fn solve_in_place(l: &[f64], n: usize, x: &mut [f64]) {
     }
 }
 
+/// [`solve_in_place`] for a size known at compile time (the 6 x 6 frame Schur complement
+/// of every flexible body, solved several times per evaluation): the loops unroll, where
+/// the general one spends most of its time on loop control at this size.
+pub fn solve_fixed<const N: usize>(l: &[f64], x: &mut [f64; N]) {
+    let l = &l[..N * N];
+    for j in 0..N {
+        let yj = x[j] * l[j * N + j];
+        x[j] = yj;
+        for i in j + 1..N {
+            x[i] -= l[j * N + i] * yj;
+        }
+    }
+    for j in (0..N).rev() {
+        let xj = x[j] * l[j * N + j];
+        x[j] = xj;
+        for i in 0..j {
+            x[i] -= l[j * N + i] * xj;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_fixed_size_solve_equals_the_general_one() {
+        // A general SPD 6 x 6 (diagonally dominant, unequal entries).
+        let n = 6;
+        let mut a: Vec<f64> = (0..n * n)
+            .map(|k| {
+                let (i, j) = (k % n, k / n);
+                let v = 0.3 + 0.1 * ((i * 7 + j * 7 + i * j) % 5) as f64;
+                v + if i == j { 4.0 + i as f64 } else { 0.0 }
+            })
+            .collect();
+        assert!(cholesky_in_place(&mut a, n));
+        prepare_solve(&mut a, n);
+        let b = [1.5, -2.0, 0.25, 3.0, -0.75, 1.0];
+        let mut general = b.to_vec();
+        solve_in_place(&a, n, &mut general);
+        let mut fixed = b;
+        solve_fixed::<6>(&a, &mut fixed);
+        for (g, f) in general.iter().zip(&fixed) {
+            assert!((g - f).abs() <= 1e-15 * g.abs().max(1.0), "{g} {f}");
+        }
+    }
 
     #[test]
     fn solves_a_general_spd_system_like_faer() {

@@ -274,9 +274,14 @@ fn refine_multipliers(model: &Model, st: &State, dy: &mut [f64], ws: &mut Worksp
             let (mut s, mut size) = (0.0, ws.gamma_hat[r].abs());
             for &b in ws.row_bodies[row].iter().filter(|&&b| b != usize::MAX) {
                 let (rigid, modal) = model.body_dofs(b);
-                for d in rigid.chain(modal) {
-                    s += pr[d] * dy[vel0 + d];
-                    size += (pr[d] * dy[vel0 + d]).abs();
+                // Each range as a pair of slices: a loop without index checks.
+                for dofs in [rigid, modal] {
+                    let a = &dy[vel0 + dofs.start..vel0 + dofs.end];
+                    for (p, a) in pr[dofs].iter().zip(a) {
+                        let term = p * a;
+                        s += term;
+                        size += term.abs();
+                    }
                 }
             }
             let res = s - ws.gamma_hat[r];
@@ -295,8 +300,11 @@ fn refine_multipliers(model: &Model, st: &State, dy: &mut [f64], ws: &mut Worksp
             let xr = ws.minv_phit.col_as_slice(r);
             for &b in ws.row_bodies[row].iter().filter(|&&b| b != usize::MAX) {
                 let (rigid, modal) = model.body_dofs(b);
-                for d in rigid.chain(modal) {
-                    dy[vel0 + d] -= xr[d] * dl;
+                for dofs in [rigid, modal] {
+                    let a = &mut dy[vel0 + dofs.start..vel0 + dofs.end];
+                    for (a, x) in a.iter_mut().zip(&xr[dofs]) {
+                        *a -= x * dl;
+                    }
                 }
             }
         }

@@ -67,20 +67,13 @@ impl ModalContractions {
 
     /// Contractions at `eta` (and `eta_dot` if given; `v` is left as it was otherwise).
     pub fn update(&mut self, fb: &FlexibleBody, eta: &[f64], eta_dot: Option<&[f64]>) {
-        let n = eta.len();
         let mc: &ModeCross = &fb.mode_cross;
-        for (row, u) in mc.cross_k.chunks_exact(n).zip(self.u.iter_mut()) {
-            *u = dot(row, eta);
-        }
+        rows_times(&mc.cross_k, eta, &mut self.u);
         if let Some(ed) = eta_dot {
-            for (row, v) in mc.cross_k.chunks_exact(n).zip(self.v.iter_mut()) {
-                *v = dot(row, ed);
-            }
+            rows_times(&mc.cross_k, ed, &mut self.v);
         }
         if let (Some(so), Some(t)) = (&fb.second_order, self.t.as_mut()) {
-            for (row, t) in so.s_kl.chunks_exact(n).zip(t.iter_mut()) {
-                *t = dot(row, eta);
-            }
+            rows_times(&so.s_kl, eta, t);
         }
     }
 
@@ -107,6 +100,33 @@ impl ModalContractions {
             dot(eta, &self.v[n..2 * n]),
             dot(eta, &self.v[2 * n..]),
         )
+    }
+}
+
+/// `out = A x` for A stored by rows (`out.len()` rows of `x.len()` values), four rows at
+/// a time: four independent sums per value of x read. (A dot per row, [`dot`], spends
+/// most of its time on loop control for the few modes of a typical body.)
+fn rows_times(a: &[f64], x: &[f64], out: &mut [f64]) {
+    let n = x.len();
+    assert_eq!(a.len(), n * out.len(), "one row of A per output");
+    let mut rows = a.chunks_exact(4 * n);
+    let mut outs = out.chunks_exact_mut(4);
+    for (block, o) in (&mut rows).zip(&mut outs) {
+        let (r0, rest) = block.split_at(n);
+        let (r1, rest) = rest.split_at(n);
+        let (r2, r3) = rest.split_at(n);
+        let mut acc = [0.0f64; 4];
+        for k in 0..n {
+            let xk = x[k];
+            acc[0] += r0[k] * xk;
+            acc[1] += r1[k] * xk;
+            acc[2] += r2[k] * xk;
+            acc[3] += r3[k] * xk;
+        }
+        o.copy_from_slice(&acc);
+    }
+    for (row, o) in rows.remainder().chunks_exact(n).zip(outs.into_remainder()) {
+        *o = dot(row, x);
     }
 }
 
@@ -257,7 +277,8 @@ impl FlexWork {
                 xr[k] -= col[k] * e;
             }
         }
-        crate::dense::solve_in_place(&self.factor, 6, xr);
+        let xr: &mut [f64; 6] = xr.try_into().expect("six frame unknowns");
+        crate::dense::solve_fixed::<6>(&self.factor, xr);
         // x_e = b_e - C^T x_r
         for a in 0..m {
             let col = &self.coupling[6 * a..6 * a + 6];
