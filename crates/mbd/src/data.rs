@@ -104,6 +104,12 @@ impl BodyView {
     };
 }
 
+/// Effects are timed on one evaluation in this many (`Workspace::timing`): reading the
+/// clock around every effect of every evaluation cost 3% of a small model's run (the
+/// bench-flex pendulum), the sampled estimate is within a few percent of it on any run
+/// of more than a few hundred evaluations.
+pub const TIMING_STRIDE: u64 = 8;
+
 /// Preallocated buffers of one evaluation.
 pub struct Workspace {
     pub layout: Layout,
@@ -160,7 +166,12 @@ pub struct Workspace {
     /// Accumulated wall time per force element and for the constraint solve.
     pub effect_time: Vec<f64>,
     pub constraint_time: f64,
+    /// Whether effects are timed (`summary.effects_wall_s`): on every
+    /// [`TIMING_STRIDE`]-th evaluation, each sample counted that many times.
     pub timing: bool,
+    /// Evaluations until the next timed one, and whether the current one is timed.
+    until_sample: u64,
+    sampled: bool,
     /// Per flexible body: its factored mass matrix.
     pub flex: Vec<FlexWork>,
     /// Index in `effect_time` of the flexible bodies' inertia and elastic terms.
@@ -173,6 +184,22 @@ pub struct Workspace {
 }
 
 impl Workspace {
+    /// Starts an evaluation: whether its effects are timed this time.
+    pub(crate) fn begin_evaluation(&mut self) {
+        self.sampled = self.timing && self.until_sample == 0;
+        self.until_sample = self.until_sample.checked_sub(1).unwrap_or(TIMING_STRIDE - 1);
+    }
+
+    /// The start of a timed effect, on sampled evaluations.
+    pub(crate) fn timer(&self) -> Option<std::time::Instant> {
+        self.sampled.then(std::time::Instant::now)
+    }
+
+    /// The time since `t0` counted for every evaluation its sample stands for.
+    pub(crate) fn timed(&self, t0: std::time::Instant) -> f64 {
+        t0.elapsed().as_secs_f64() * TIMING_STRIDE as f64
+    }
+
     pub fn new(model: &Model) -> Self {
         let layout = Layout {
             bodies: model.bodies.len(),
@@ -240,6 +267,8 @@ impl Workspace {
             effect_time: vec![0.0; model.forces.len() + 2],
             constraint_time: 0.0,
             timing: false,
+            until_sample: 0,
+            sampled: false,
             flex: model.flexible.iter().map(FlexWork::new).collect(),
             flex_time: model.forces.len() + 1,
             failure: None,

@@ -65,12 +65,13 @@ pub fn derivative(
     dy: &mut [f64],
     ws: &mut Workspace,
 ) -> bool {
+    ws.begin_evaluation();
     kinematics(model, y, dy, ws.layout);
     let Some(power_dissipated) = applied_forces(model, st, y, ws) else {
         return false;
     };
     dy[ws.layout.dissipated()] = power_dissipated;
-    let t0 = ws.timing.then(std::time::Instant::now);
+    let t0 = ws.timer();
     let mut ok = solve_accelerations(model, st, t, y, dy, ws);
     // The re-solves below change the forces only: the first solve's factor serves.
     if ok && add_solved_stiffening(model, st, t, y, dy, ws) {
@@ -84,7 +85,7 @@ pub fn derivative(
         });
     }
     if let Some(t0) = t0 {
-        ws.constraint_time += t0.elapsed().as_secs_f64();
+        ws.constraint_time += ws.timed(t0);
     }
     ok
 }
@@ -106,17 +107,17 @@ pub(crate) fn applied_forces(
     }
     let mut power_dissipated = 0.0;
     if let Some(g) = model.gravity {
-        let t0 = ws.timing.then(std::time::Instant::now);
+        let t0 = ws.timer();
         add_gravity(model, &g, y, ws);
         if let Some(t0) = t0 {
-            ws.effect_time[0] += t0.elapsed().as_secs_f64();
+            ws.effect_time[0] += ws.timed(t0);
         }
     }
     for (e, fe) in model.forces.iter().enumerate() {
-        let t0 = ws.timing.then(std::time::Instant::now);
+        let t0 = ws.timer();
         power_dissipated += force::apply(model, fe, st, y, ws);
         if let Some(t0) = t0 {
-            ws.effect_time[1 + e] += t0.elapsed().as_secs_f64();
+            ws.effect_time[1 + e] += ws.timed(t0);
         }
     }
     power_dissipated += force::latch_springs(model, st, y, ws);
@@ -128,7 +129,7 @@ pub(crate) fn applied_forces(
     }
     add_rigid_gyroscopic(model, y, ws);
     if !model.flexible.is_empty() {
-        let t0 = ws.timing.then(std::time::Instant::now);
+        let t0 = ws.timer();
         match flexible_terms(model, y, ws) {
             Some(p) => power_dissipated += p,
             None => {
@@ -143,7 +144,7 @@ pub(crate) fn applied_forces(
             }
         }
         if let Some(t0) = t0 {
-            ws.effect_time[ws.flex_time] += t0.elapsed().as_secs_f64();
+            ws.effect_time[ws.flex_time] += ws.timed(t0);
         }
     }
     Some(power_dissipated)
@@ -163,7 +164,7 @@ pub(crate) fn add_solved_stiffening(
     ws: &mut Workspace,
 ) -> bool {
     let l = ws.layout;
-    let t0 = ws.timing.then(std::time::Instant::now);
+    let t0 = ws.timer();
     let mut any = false;
     let mut reactions = false;
     for (fi, fb) in model.flexible.iter().enumerate() {
@@ -191,7 +192,7 @@ pub(crate) fn add_solved_stiffening(
         any = true;
     }
     if let Some(t0) = t0.filter(|_| any) {
-        ws.effect_time[ws.flex_time] += t0.elapsed().as_secs_f64();
+        ws.effect_time[ws.flex_time] += ws.timed(t0);
     }
     any
 }
