@@ -187,7 +187,10 @@ impl Workspace {
     /// Starts an evaluation: whether its effects are timed this time.
     pub(crate) fn begin_evaluation(&mut self) {
         self.sampled = self.timing && self.until_sample == 0;
-        self.until_sample = self.until_sample.checked_sub(1).unwrap_or(TIMING_STRIDE - 1);
+        self.until_sample = self
+            .until_sample
+            .checked_sub(1)
+            .unwrap_or(TIMING_STRIDE - 1);
     }
 
     /// The start of a timed effect, on sampled evaluations.
