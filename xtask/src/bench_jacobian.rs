@@ -2,7 +2,8 @@
 //! (`[simulation] jacobian`, `mbd::jacobian`) side by side on the same scenes in one run:
 //! the deployment-like scene of `bench deploy` (built here) and, when the pipeline has
 //! run, its satellite scenes (`out/pipeline/runs/*/scene.toml`: the 43-mode static-mode
-//! orbit run at the finest shift and the 12 m ground test). Machine-independent counts
+//! orbit run at the finest shift and the 12 m ground test), structured with and without
+//! the interface reduction of the modal columns. Machine-independent counts
 //! (steps, evaluations, Jacobians, evaluations per Jacobian) beside the wall time.
 
 use crate::bench_flex::{deployment_scene, prepare_deploy_panel, simulate};
@@ -59,11 +60,11 @@ fn scenes(out: &Path) -> AnyResult<Vec<(String, String, PathBuf)>> {
 
 pub fn bench_jacobian(out: &Path) -> AnyResult<String> {
     let exe = std::env::current_exe()?;
-    let mut table = String::from("| scene | integrator | Jacobian | steps | rejected | evaluations | Jacobians | evaluations per Jacobian | wall s | evaluations vs differences | wall vs differences |\n|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    let mut table = String::from("| scene | integrator | Jacobian | steps | rejected | evaluations | Jacobians | evaluations per Jacobian | own-term evaluations per Jacobian | wall s | evaluations vs differences | wall vs differences |\n|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     for (name, text, base) in scenes(out)? {
         for integrator in ["sdirk2", "esdirk4"] {
             let mut reference: Option<(f64, f64)> = None;
-            for jacobian in ["differences", "structured"] {
+            for jacobian in ["differences", "structured-coordinates", "structured"] {
                 let tag = format!(
                     "{}-{integrator}-{jacobian}",
                     name.split(' ').nth(1).unwrap_or("deploy")
@@ -77,12 +78,13 @@ pub fn bench_jacobian(out: &Path) -> AnyResult<String> {
                 let (evals, wall) = (num("evaluations"), num("wall_s"));
                 // Differences: one evaluation per position and velocity.
                 let per = match jacobian {
-                    "structured" => format!("{}", num("jacobian_colours")),
-                    _ => "nq + nv".into(),
+                    "differences" => "nq + nv".into(),
+                    _ => format!("{}", num("jacobian_colours")),
                 };
+                let own = num("jacobian_own_evaluations");
                 let (re, rw) = *reference.get_or_insert((evals, wall));
                 table.push_str(&format!(
-                    "| {name} | {integrator} | {jacobian} | {} | {} | {evals} | {} | {} | {wall:.2} | {:.2} | {:.2} |\n",
+                    "| {name} | {integrator} | {jacobian} | {} | {} | {evals} | {} | {} | {own} | {wall:.2} | {:.2} | {:.2} |\n",
                     v["steps"],
                     v["rejected_steps"],
                     v["jacobians"],

@@ -227,20 +227,30 @@ fn add_gravity(model: &Model, g: &Vector3<f64>, y: &[f64], ws: &mut Workspace) {
         }
         let Some(f) = body.flex else { continue };
         let fb = &model.flexible[f];
-        let a = rotation(&quat(y, l.p(b)).normalize());
-        let (eta, _) = l.modal(y, fb);
-        let mut q_w = Vector3::zeros();
         let c0 = 6 * l.bodies + fb.eta0;
-        inertia::add_gravity(
-            fb,
-            eta,
-            &(a.transpose() * g),
-            &mut q_w,
-            &mut ws.tau[c0..c0 + fb.modes()],
-        );
-        for k in 0..3 {
-            ws.tau[6 * b + 3 + k] += q_w[k];
-        }
+        let (frame_part, modal_part) = ws.tau.split_at_mut(c0);
+        let frame = &mut frame_part[6 * b..6 * b + 6];
+        add_flexible_gravity(fb, l, g, y, frame, &mut modal_part[..fb.modes()]);
+    }
+}
+
+/// Gravity's terms on a flexible body beyond `m g`, which depend on its own coordinates:
+/// the torque of its deformed first moment into `frame[3..6]` and the modal forces into
+/// `q_eta` (`inertia::add_gravity`).
+pub(crate) fn add_flexible_gravity(
+    fb: &crate::flexible::FlexibleBody,
+    l: Layout,
+    g: &Vector3<f64>,
+    y: &[f64],
+    frame: &mut [f64],
+    q_eta: &mut [f64],
+) {
+    let a = rotation(&quat(y, l.p(fb.body)).normalize());
+    let (eta, _) = l.modal(y, fb);
+    let mut q_w = Vector3::zeros();
+    inertia::add_gravity(fb, eta, &(a.transpose() * g), &mut q_w, q_eta);
+    for k in 0..3 {
+        frame[3 + k] += q_w[k];
     }
 }
 
@@ -265,13 +275,13 @@ fn quat(y: &[f64], i: usize) -> Vector4<f64> {
 }
 
 /// `x_r <- A^T x_r` on the first three entries (W to B axes).
-fn to_body_axes(a: &nalgebra::Matrix3<f64>, x: &mut [f64]) {
+pub(crate) fn to_body_axes(a: &nalgebra::Matrix3<f64>, x: &mut [f64]) {
     let v = a.transpose() * Vector3::new(x[0], x[1], x[2]);
     x[..3].copy_from_slice(v.as_slice());
 }
 
 /// `x_r <- A x_r` on the first three entries (B to W axes).
-fn from_body_axes(a: &nalgebra::Matrix3<f64>, x: &mut [f64]) {
+pub(crate) fn from_body_axes(a: &nalgebra::Matrix3<f64>, x: &mut [f64]) {
     let v = a * Vector3::new(x[0], x[1], x[2]);
     x[..3].copy_from_slice(v.as_slice());
 }
@@ -296,52 +306,73 @@ pub fn update_flexible_mass(model: &Model, y: &[f64], ws: &mut Workspace) -> boo
 /// matrix is not positive definite.
 fn flexible_terms(model: &Model, y: &[f64], ws: &mut Workspace) -> Option<f64> {
     let l = ws.layout;
-    let nb = l.bodies;
     let mut power = 0.0;
     for (fi, fb) in model.flexible.iter().enumerate() {
-        let b = fb.body;
-        let (eta, eta_dot) = l.modal(y, fb);
-        let a = rotation(&quat(y, l.p(b)).normalize());
-        let w = Vector3::new(y[l.w(b)], y[l.w(b) + 1], y[l.w(b) + 2]);
-        let (mut q_r, mut q_w) = (Vector3::zeros(), Vector3::zeros());
-        let c0 = 6 * nb + fb.eta0;
-        let q_eta = &mut ws.tau[c0..c0 + fb.modes()];
+        // The body's frame entries come before every modal one (`6 b + 6 <= 6 nb`).
+        let c0 = 6 * l.bodies + fb.eta0;
+        let (frame_part, modal_part) = ws.tau.split_at_mut(c0);
+        let frame = &mut frame_part[6 * fb.body..6 * fb.body + 6];
         let fw = &mut ws.flex[fi];
-        fw.prepare(fb, eta, Some(eta_dot));
-        fw.rotation = a;
-        inertia::add_quadratic_velocity_forces(
-            fb,
-            eta,
-            eta_dot,
-            &w,
-            &fw.s,
-            &fw.j,
-            Some(&fw.terms),
-            &mut q_r,
-            &mut q_w,
-            q_eta,
-        );
-        for a in 0..fb.modes() {
-            let fd = fb.damping[a] * eta_dot[a];
-            q_eta[a] -= fb.stiffness[a] * eta[a] + fd;
-            power += fd * eta_dot[a];
-        }
-        if let Some(gs) = &fb.geometric {
-            // The velocity and gravity states; the acceleration ones after the solve.
-            let g_b = model
-                .gravity
-                .map_or(Vector3::zeros(), |g| a.transpose() * g);
-            let c = geometric::amplitudes(&Vector3::zeros(), &g_b, &Vector3::zeros(), &w);
-            gs.add_forces(&c, 0..geometric::STATES, eta, q_eta);
-        }
-        let q_r = a * q_r;
-        for k in 0..3 {
-            ws.tau[6 * b + k] += q_r[k];
-            ws.tau[6 * b + 3 + k] += q_w[k];
-        }
-        if !ws.flex[fi].factor(fb) {
+        power +=
+            add_flexible_body_forces(model, fb, l, y, fw, frame, &mut modal_part[..fb.modes()]);
+        if !fw.factor(fb) {
             return None;
         }
     }
     Some(power)
+}
+
+/// One flexible body's forces that depend on its own coordinates and velocities only,
+/// added to `frame` (force in W axes, torque in B) and `q_eta`: the quadratic-velocity
+/// forces (`inertia`), the modal stiffness and damping, geometric stiffening's velocity
+/// and gravity load states. Prepares `fw` (A, the mode-mode contractions) for the factor
+/// of `M(eta)`; returns the modal damping power.
+pub(crate) fn add_flexible_body_forces(
+    model: &Model,
+    fb: &crate::flexible::FlexibleBody,
+    l: Layout,
+    y: &[f64],
+    fw: &mut inertia::FlexWork,
+    frame: &mut [f64],
+    q_eta: &mut [f64],
+) -> f64 {
+    let b = fb.body;
+    let (eta, eta_dot) = l.modal(y, fb);
+    let a = rotation(&quat(y, l.p(b)).normalize());
+    let w = Vector3::new(y[l.w(b)], y[l.w(b) + 1], y[l.w(b) + 2]);
+    let (mut q_r, mut q_w) = (Vector3::zeros(), Vector3::zeros());
+    fw.prepare(fb, eta, Some(eta_dot));
+    fw.rotation = a;
+    inertia::add_quadratic_velocity_forces(
+        fb,
+        eta,
+        eta_dot,
+        &w,
+        &fw.s,
+        &fw.j,
+        Some(&fw.terms),
+        &mut q_r,
+        &mut q_w,
+        q_eta,
+    );
+    let mut power = 0.0;
+    for a in 0..fb.modes() {
+        let fd = fb.damping[a] * eta_dot[a];
+        q_eta[a] -= fb.stiffness[a] * eta[a] + fd;
+        power += fd * eta_dot[a];
+    }
+    if let Some(gs) = &fb.geometric {
+        // The velocity and gravity states; the acceleration ones after the solve.
+        let g_b = model
+            .gravity
+            .map_or(Vector3::zeros(), |g| a.transpose() * g);
+        let c = geometric::amplitudes(&Vector3::zeros(), &g_b, &Vector3::zeros(), &w);
+        gs.add_forces(&c, 0..geometric::STATES, eta, q_eta);
+    }
+    let q_r = a * q_r;
+    for k in 0..3 {
+        frame[k] += q_r[k];
+        frame[3 + k] += q_w[k];
+    }
+    power
 }

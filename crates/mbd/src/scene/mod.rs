@@ -136,11 +136,11 @@ fn check_simulation(sim: &SimulationSpec, file: &str) -> Result<()> {
             ),
         ));
     }
-    if !["structured", "differences"].contains(&sim.jacobian.as_str()) {
+    if !["structured", "structured-coordinates", "differences"].contains(&sim.jacobian.as_str()) {
         return Err(bad(
             &c("simulation.jacobian"),
             format!(
-                "unknown Jacobian \"{}\"; available: structured, differences",
+                "unknown Jacobian \"{}\"; available: structured, structured-coordinates, differences",
                 sim.jacobian
             ),
         ));

@@ -77,8 +77,10 @@ pub struct SimulationSpec {
     pub adaptive: bool,
     /// sdirk2 and esdirk4: how the Jacobian is formed, `"structured"` (default: the
     /// constraint solve's implicit function, one evaluation per colour of the body graph,
-    /// `mbd::jacobian`) or `"differences"` (forward differences of the whole derivative,
-    /// one evaluation per coordinate).
+    /// `mbd::jacobian`, a flexible body's modal columns through its interfaces),
+    /// `"structured-coordinates"` (the same, every coordinate differenced on its own) or
+    /// `"differences"` (forward differences of the whole derivative, one evaluation per
+    /// coordinate).
     #[serde(default = "default_jacobian")]
     pub jacobian: String,
 }

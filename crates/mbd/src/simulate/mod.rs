@@ -59,6 +59,10 @@ pub struct Settings {
     /// sdirk2, esdirk4: the Jacobian by the constraint solve's structure
     /// ([`crate::jacobian`]) instead of differences of the whole derivative.
     pub structured_jacobian: bool,
+    /// The structured Jacobian takes a flexible body's modal columns through its
+    /// interfaces where that is cheaper (`jacobian = "structured"`; false with
+    /// `"structured-coordinates"`).
+    pub interface_reduction: bool,
 }
 
 impl Settings {
@@ -74,6 +78,7 @@ impl Settings {
             projection: s.projection,
             adaptive: s.adaptive,
             structured_jacobian: s.jacobian != "differences",
+            interface_reduction: s.jacobian == "structured",
         }
     }
 }
@@ -402,7 +407,12 @@ impl<'m> Driver<'m> {
             .flatten();
         let integ = integrator(settings, &ws, n, limit.as_ref());
         let jacobian = (matches!(integ, Integrator::Sdirk(_)) && settings.structured_jacobian)
-            .then(|| crate::jacobian::StructuredJacobian::new(model));
+            .then(|| {
+                crate::jacobian::StructuredJacobian::with_interface_reduction(
+                    model,
+                    settings.interface_reduction,
+                )
+            });
         let mut summary = summary::new_summary(
             model,
             settings,
@@ -411,6 +421,9 @@ impl<'m> Driver<'m> {
             components,
         );
         summary.jacobian_colours = jacobian.as_ref().map_or(0, |j| j.colours());
+        summary.jacobian_own_evaluations = jacobian
+            .as_ref()
+            .map_or(0, |j| j.own_evaluations_per_jacobian());
         if let Some(l) = limit.filter(|l| l.h < settings.max_step) {
             summary.explicit_step_limit = l.h;
             summary.explicit_step_limit_source = l.source;

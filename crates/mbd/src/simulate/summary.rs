@@ -56,13 +56,20 @@ pub struct Summary {
     /// solution held (counted in `evaluations` as whole ones).
     #[serde(default)]
     pub jacobians: usize,
-    /// How the Jacobians were formed: `"structured"`, `"differences"`, or empty (dopri5).
+    /// How the Jacobians were formed: `"structured"`, `"structured-coordinates"`,
+    /// `"differences"`, or empty (dopri5).
     #[serde(default)]
     pub jacobian: String,
     /// Evaluations per structured Jacobian (one per colour of the body graph, and one at
     /// the base state); 0 otherwise.
     #[serde(default)]
     pub jacobian_colours: usize,
+    /// Per structured Jacobian, evaluations of a single flexible body's own terms (its
+    /// inertia, elastic and gravity forces and mass factor, `O(n^2)` each), which take
+    /// its modal columns through its interfaces (`mbd::jacobian`); not counted in
+    /// `evaluations`. 0 when no body is reduced.
+    #[serde(default)]
+    pub jacobian_own_evaluations: usize,
     /// dopri5: the step bound the scene's highest elastic frequency sets (s), when it is
     /// below `max_step` (`simulate::stability`); 0 otherwise.
     #[serde(default)]
@@ -177,10 +184,12 @@ pub(super) fn new_summary(
         integrator: settings.integrator.clone(),
         jacobian: match (settings.integrator.as_str(), settings.structured_jacobian) {
             ("dopri5", _) => String::new(),
-            (_, true) => "structured".into(),
+            (_, true) if settings.interface_reduction => "structured".into(),
+            (_, true) => "structured-coordinates".into(),
             (_, false) => "differences".into(),
         },
         jacobian_colours: 0,
+        jacobian_own_evaluations: 0,
         explicit_step_limit: 0.0,
         explicit_step_limit_source: String::new(),
         baumgarte: model.baumgarte,

@@ -32,10 +32,13 @@
 //! is evaluated at the held solution. The energy quadrature's row is left zero (nothing
 //! depends on it; its Newton increments then follow the positions' and velocities').
 
+mod interface;
+
 use crate::dae::{derivative, frozen_derivative, solve_with_schur_factor, Workspace};
 use crate::model::{BodyRef, ForceElement, Model};
 use crate::state::State;
 use faer::Mat;
+use interface::{InterfaceReduction, Probe};
 
 /// The relative difference step, `sqrt(eps)`, on `max(|y_c|, unit_c)`: a coordinate near
 /// zero (a position on an axis, a modal coordinate) is stepped by 1.5e-8 of its unit,
@@ -43,6 +46,9 @@ use faer::Mat;
 /// proportional to a tiny `|y_c|` lets it grow as `eps / |y_c|`) and its truncation
 /// `h f''/2` at `sqrt(eps)` of the scale on which the equations are nonlinear.
 const DIFFERENCE_STEP: f64 = 1.49e-8;
+
+const MASS_NOT_DEFINITE: &str =
+    "a flexible body's mass matrix is not positive definite at a Jacobian's difference step";
 
 /// The body graph's colouring and the frozen evaluations' scratch (allocated once).
 pub struct StructuredJacobian {
@@ -52,6 +58,12 @@ pub struct StructuredJacobian {
     groups: Vec<Vec<usize>>,
     /// Per body: its coordinates in y (positions, then velocities).
     columns: Vec<Vec<usize>>,
+    /// Per body: what its frozen evaluations perturb (its coordinates, or for a flexible
+    /// body reduced through its interfaces its frame coordinates and interface
+    /// directions: `interface`).
+    probes: Vec<Vec<Probe>>,
+    /// Per body: its interface reduction, where one applies.
+    reductions: Vec<Option<InterfaceReduction>>,
     /// Per coordinate of y: the unit its difference step is relative to ([`unit`]).
     units: Vec<f64>,
     ws: Workspace,
@@ -62,24 +74,56 @@ pub struct StructuredJacobian {
     res_base: Vec<f64>,
     lambda0: Vec<f64>,
     step: Vec<f64>,
+    /// A column's held-solution partials: `da_lambda` (generalised velocities) and `dc`
+    /// (active rows).
     da: Vec<f64>,
+    dc: Vec<f64>,
+    /// Every column's `(da_lambda, dc)` of the last Jacobian (`held_partials`).
+    partials: Mat<f64>,
     near: Vec<bool>,
     /// Frozen evaluations over all Jacobians (the full ones are counted by the caller).
     pub frozen_evaluations: usize,
+    /// Evaluations of single flexible bodies' own terms over all Jacobians
+    /// (`interface`: an `O(n^2)` force evaluation and a mass factor each).
+    pub own_evaluations: usize,
 }
 
 impl StructuredJacobian {
+    /// The Jacobian with every flexible body's modal columns taken through its interfaces
+    /// where that takes fewer evaluations (`interface`).
     pub fn new(model: &Model) -> Self {
+        Self::with_interface_reduction(model, true)
+    }
+
+    /// `reduce = false`: every coordinate of every body differenced on its own (what
+    /// `new` did before the interface reduction; for comparisons).
+    pub fn with_interface_reduction(model: &Model, reduce: bool) -> Self {
         let ws = Workspace::new(model);
         let (n, rows, bodies) = (ws.layout.len(), ws.rows, model.bodies.len());
         let neighbours = neighbours(model);
         let columns: Vec<Vec<usize>> = (0..bodies).map(|b| body_columns(model, &ws, b)).collect();
-        let groups = colour(&neighbours, &columns);
+        let units = units(model, &ws);
+        let reductions: Vec<Option<InterfaceReduction>> = (0..bodies)
+            .map(|b| {
+                reduce
+                    .then(|| InterfaceReduction::new(model, ws.layout, b, &units, rows))
+                    .flatten()
+            })
+            .collect();
+        let probes: Vec<Vec<Probe>> = (0..bodies)
+            .map(|b| match &reductions[b] {
+                Some(r) => r.probes(ws.layout),
+                None => columns[b].iter().map(|&c| Probe::Coordinate(c)).collect(),
+            })
+            .collect();
+        let groups = colour(&neighbours, &probes);
         Self {
             neighbours,
             groups,
             columns,
-            units: units(model, &ws),
+            probes,
+            reductions,
+            units,
             ws,
             y: vec![0.0; n],
             dy: vec![0.0; n],
@@ -89,8 +133,11 @@ impl StructuredJacobian {
             lambda0: vec![0.0; rows],
             step: vec![0.0; bodies],
             da: vec![0.0; model.dofs()],
+            dc: vec![0.0; rows],
+            partials: Mat::zeros(model.dofs() + rows, n),
             near: vec![false; bodies],
             frozen_evaluations: 0,
+            own_evaluations: 0,
         }
     }
 
@@ -99,8 +146,24 @@ impl StructuredJacobian {
         1 + self
             .groups
             .iter()
-            .map(|g| g.iter().map(|&b| self.columns[b].len()).max().unwrap_or(0))
+            .map(|g| g.iter().map(|&b| self.probes[b].len()).max().unwrap_or(0))
             .sum::<usize>()
+    }
+
+    /// The last Jacobian's held-solution partials, column c for coordinate c of y: the
+    /// generalised velocities' `da_lambda`, then the active rows' `dc` (in solve order;
+    /// rows beyond `n_active` zero). Columns of the energy quadrature are zero.
+    pub fn held_partials(&self) -> &Mat<f64> {
+        &self.partials
+    }
+
+    /// Evaluations of single flexible bodies' own terms per Jacobian (`interface`).
+    pub fn own_evaluations_per_jacobian(&self) -> usize {
+        self.reductions
+            .iter()
+            .flatten()
+            .map(|r| r.own_evaluations())
+            .sum()
     }
 
     /// The difference step of coordinate `c` at `y`: `DIFFERENCE_STEP max(|y_c|, unit_c)`.
@@ -140,15 +203,38 @@ impl StructuredJacobian {
             ws.failure = self.ws.failure.take();
             return false;
         }
+        let l = ws.layout;
+        for b in 0..self.reductions.len() {
+            let Some(r) = self.reductions[b].as_mut() else {
+                continue;
+            };
+            let units = &self.units;
+            let step = |c: usize| DIFFERENCE_STEP * y[c].abs().max(units[c]);
+            let ok = r.prepare(model, &self.ws, y, &mut self.y, step);
+            self.own_evaluations += r.own_evaluations();
+            if !ok {
+                ws.failure = Some(MASS_NOT_DEFINITE.into());
+                return false;
+            }
+        }
         jac.fill(0.0);
+        self.partials.fill(0.0);
         for g in 0..self.groups.len() {
-            let widest = self.groups[g].iter().map(|&b| self.columns[b].len()).max();
+            let widest = self.groups[g].iter().map(|&b| self.probes[b].len()).max();
             for k in 0..widest.unwrap_or(0) {
                 self.y.copy_from_slice(y);
                 for &b in &self.groups[g] {
-                    if let Some(&c) = self.columns[b].get(k) {
-                        self.step[b] = DIFFERENCE_STEP * y[c].abs().max(self.units[c]);
-                        self.y[c] += self.step[b];
+                    match self.probes[b].get(k) {
+                        Some(&Probe::Coordinate(c)) => {
+                            self.step[b] = self.step_of(y, c);
+                            self.y[c] += self.step[b];
+                        }
+                        Some(&Probe::Interface { rates, i }) => {
+                            let r = self.reductions[b].as_ref().expect("a reduced body");
+                            self.step[b] =
+                                r.perturb(model, l, rates, i, &mut self.y, DIFFERENCE_STEP);
+                        }
+                        None => {}
                     }
                 }
                 let ok = frozen_derivative(
@@ -169,33 +255,71 @@ impl StructuredJacobian {
                 }
                 for i in 0..self.groups[g].len() {
                     let b = self.groups[g][i];
-                    if let Some(&c) = self.columns[b].get(k) {
-                        self.column(model, st, (b, c), ws, jac);
+                    let Some(&probe) = self.probes[b].get(k) else {
+                        continue;
+                    };
+                    self.partials_from_differences(model, st, b, ws);
+                    match probe {
+                        Probe::Coordinate(c) => {
+                            // The position rates of body b depend on its own coordinates.
+                            let h = self.step[b];
+                            for &i in self.columns[b].iter().filter(|&&i| i < l.vel0()) {
+                                jac[(i, c)] = (self.dy[i] - self.dy_base[i]) / h;
+                            }
+                            self.project(model, st, (b, c), ws, jac);
+                        }
+                        Probe::Interface { rates, i } => {
+                            let r = self.reductions[b].as_mut().expect("a reduced body");
+                            let at = (&self.y[..], self.step[b]);
+                            if !r.store_probe(model, l, (rates, i), at, &self.da, &self.dc) {
+                                ws.failure = Some(MASS_NOT_DEFINITE.into());
+                                return false;
+                            }
+                        }
                     }
                 }
             }
         }
+        self.modal_columns(model, st, ws, jac);
         true
     }
 
-    /// Column c (a coordinate of body b) from the frozen evaluation in `dy`, `res`.
-    fn column(
-        &mut self,
-        model: &Model,
-        st: &State,
-        (b, c): (usize, usize),
-        ws: &mut Workspace,
-        jac: &mut Mat<f64>,
-    ) {
-        let (l, h, m) = (ws.layout, self.step[b], st.n_active);
-        let vel0 = l.vel0();
-        for &x in &self.neighbours[b] {
-            self.near[x] = true;
+    /// The modal columns of the reduced bodies from their probes (`interface`): the
+    /// position rates `eta' = eta_dot` exactly, the rest projected as any column.
+    fn modal_columns(&mut self, model: &Model, st: &State, ws: &mut Workspace, jac: &mut Mat<f64>) {
+        let l = ws.layout;
+        for b in 0..self.reductions.len() {
+            let Some(f) = model.bodies[b].flex else {
+                continue;
+            };
+            if self.reductions[b].is_none() {
+                continue;
+            }
+            let fb = &model.flexible[f];
+            for rates in [false, true] {
+                for a in 0..fb.modes() {
+                    self.da.iter_mut().for_each(|v| *v = 0.0);
+                    self.dc.iter_mut().for_each(|v| *v = 0.0);
+                    let r = self.reductions[b].as_ref().expect("a reduced body");
+                    r.modal_partials(model, rates, a, &mut self.da, &mut self.dc);
+                    let c = if rates {
+                        l.eta_dot(fb) + a
+                    } else {
+                        l.eta(fb) + a
+                    };
+                    if rates {
+                        jac[(l.eta(fb) + a, c)] = 1.0;
+                    }
+                    self.project(model, st, (b, c), ws, jac);
+                }
+            }
         }
-        // The position rates of body b, and da_lambda on its neighbourhood.
-        for &i in self.columns[b].iter().filter(|&&i| i < vel0) {
-            jac[(i, c)] = (self.dy[i] - self.dy_base[i]) / h;
-        }
+    }
+
+    /// `da_lambda` on body b's neighbourhood and `dc` on its rows from the frozen
+    /// evaluation in `dy`, `res` (step `self.step[b]`) into `self.da`, `self.dc`.
+    fn partials_from_differences(&mut self, model: &Model, st: &State, b: usize, ws: &Workspace) {
+        let (vel0, h, m) = (ws.layout.vel0(), self.step[b], st.n_active);
         self.da.iter_mut().for_each(|v| *v = 0.0);
         for &x in &self.neighbours[b] {
             let (rigid, modal) = model.body_dofs(x);
@@ -203,7 +327,34 @@ impl StructuredJacobian {
                 self.da[d] = (self.dy[vel0 + d] - self.dy_base[vel0 + d]) / h;
             }
         }
-        // S dlambda = Phi_q da_lambda + dc.
+        for (r, &row) in st.active[..m].iter().enumerate() {
+            self.dc[r] = if ws.row_bodies[row].contains(&b) {
+                (self.res[r] - self.res_base[r]) / h
+            } else {
+                0.0
+            };
+        }
+    }
+
+    /// Column c (a coordinate of body b, or a modal one of a reduced body) of the
+    /// velocity rows from its held-solution partials `self.da`, `self.dc`:
+    /// `S dlambda = Phi_q da_lambda + dc`, `da = da_lambda - M^-1 Phi_q^T dlambda`.
+    fn project(
+        &mut self,
+        model: &Model,
+        st: &State,
+        (b, c): (usize, usize),
+        ws: &mut Workspace,
+        jac: &mut Mat<f64>,
+    ) {
+        let (vel0, m) = (ws.layout.vel0(), st.n_active);
+        let nv = self.da.len();
+        let kept = self.partials.col_as_slice_mut(c);
+        kept[..nv].copy_from_slice(&self.da);
+        kept[nv..nv + m].copy_from_slice(&self.dc[..m]);
+        for &x in &self.neighbours[b] {
+            self.near[x] = true;
+        }
         for (r, &row) in st.active[..m].iter().enumerate() {
             let bodies = ws.row_bodies[row];
             let mut s = 0.0;
@@ -215,16 +366,13 @@ impl StructuredJacobian {
                         s += pr[d] * self.da[d];
                     }
                 }
-                if bodies.contains(&b) {
-                    s += (self.res[r] - self.res_base[r]) / h;
-                }
+                s += self.dc[r];
             }
             ws.rhs_small[r] = s;
         }
         if m > 0 {
             solve_with_schur_factor(ws, m);
         }
-        // da = da_lambda - M^-1 Phi_q^T dlambda.
         for (r, &row) in st.active[..m].iter().enumerate() {
             let dl = ws.rhs_small[r];
             let xr = ws.minv_phit.col_as_slice(r);
@@ -309,9 +457,9 @@ fn units(model: &Model, ws: &Workspace) -> Vec<f64> {
 
 /// Greedy colouring, widest bodies first: a body joins the first group none of whose
 /// members shares a neighbour with it (distance 3 or more in the body graph).
-fn colour(neighbours: &[Vec<usize>], columns: &[Vec<usize>]) -> Vec<Vec<usize>> {
+fn colour<T>(neighbours: &[Vec<usize>], probes: &[Vec<T>]) -> Vec<Vec<usize>> {
     let mut order: Vec<usize> = (0..neighbours.len()).collect();
-    order.sort_by_key(|&b| std::cmp::Reverse(columns[b].len()));
+    order.sort_by_key(|&b| std::cmp::Reverse(probes[b].len()));
     let apart = |a: usize, b: usize| !neighbours[a].iter().any(|x| neighbours[b].contains(x));
     let mut groups: Vec<Vec<usize>> = Vec::new();
     for b in order {
