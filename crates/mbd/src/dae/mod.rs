@@ -336,12 +336,27 @@ pub(crate) fn add_flexible_body_forces(
     frame: &mut [f64],
     q_eta: &mut [f64],
 ) -> f64 {
+    let (eta, eta_dot) = l.modal(y, fb);
+    fw.prepare(fb, eta, Some(eta_dot));
+    add_prepared_body_forces(model, fb, l, y, fw, frame, q_eta)
+}
+
+/// [`add_flexible_body_forces`] with `fw` already prepared at y (its contractions, `S`,
+/// `J`).
+pub(crate) fn add_prepared_body_forces(
+    model: &Model,
+    fb: &crate::flexible::FlexibleBody,
+    l: Layout,
+    y: &[f64],
+    fw: &mut inertia::FlexWork,
+    frame: &mut [f64],
+    q_eta: &mut [f64],
+) -> f64 {
     let b = fb.body;
     let (eta, eta_dot) = l.modal(y, fb);
     let a = rotation(&quat(y, l.p(b)).normalize());
     let w = Vector3::new(y[l.w(b)], y[l.w(b) + 1], y[l.w(b) + 2]);
     let (mut q_r, mut q_w) = (Vector3::zeros(), Vector3::zeros());
-    fw.prepare(fb, eta, Some(eta_dot));
     fw.rotation = a;
     inertia::add_quadratic_velocity_forces(
         fb,

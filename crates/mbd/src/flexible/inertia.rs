@@ -77,6 +77,31 @@ impl ModalContractions {
         }
     }
 
+    /// The contractions after `eta_c += h` (`rates`: `eta_dot_c += h`) from those
+    /// before: one column of each invariant, `O(n)` instead of the `O(n^2)` of
+    /// [`ModalContractions::update`] (the Jacobian's differences of a body's own terms).
+    pub fn step_coordinate(&mut self, fb: &FlexibleBody, c: usize, h: f64, rates: bool) {
+        let n = fb.modes();
+        let target = if rates { &mut self.v } else { &mut self.u };
+        for (r, x) in target.iter_mut().enumerate() {
+            *x += h * fb.mode_cross.cross_k[r * n + c];
+        }
+        if let (false, Some(so), Some(t)) = (rates, &fb.second_order, self.t.as_mut()) {
+            for (r, x) in t.iter_mut().enumerate() {
+                *x += h * so.s_kl[r * n + c];
+            }
+        }
+    }
+
+    /// Takes `other`'s contractions (same body).
+    pub fn copy_from(&mut self, other: &Self) {
+        self.u.copy_from_slice(&other.u);
+        self.v.copy_from_slice(&other.v);
+        if let (Some(t), Some(o)) = (self.t.as_mut(), other.t.as_ref()) {
+            t.copy_from_slice(o);
+        }
+    }
+
     /// `sum_ab x_a eta_b s_ab` (with `x = eta`: the quadratic part of J's integrand);
     /// zero without second-order coupling.
     fn s_contracted(&self, x: &[f64]) -> Matrix3<f64> {
@@ -200,8 +225,13 @@ impl FlexWork {
     /// `S(eta)`, the mode-mode contractions (`eta_dot`'s too if given) and `J(eta)` at
     /// the current state: what [`FlexWork::factor`] and the forces share.
     pub fn prepare(&mut self, fb: &FlexibleBody, eta: &[f64], eta_dot: Option<&[f64]>) {
-        self.s = first_moment(fb, eta);
         self.terms.update(fb, eta, eta_dot);
+        self.prepare_from_terms(fb, eta);
+    }
+
+    /// [`FlexWork::prepare`] with `self.terms` already at the state: `S(eta)`, `J(eta)`.
+    pub fn prepare_from_terms(&mut self, fb: &FlexibleBody, eta: &[f64]) {
+        self.s = first_moment(fb, eta);
         self.j = inertia_first_order(fb, eta);
         if self.terms.t.is_some() {
             let s2 = self.terms.s_contracted(eta);

@@ -18,16 +18,19 @@
 //! an orthonormal basis (`n x rho`) of the row space of `P U`: then `W P = Wq Q^T U^-1`
 //! with `Wq = (partials - B) U Q`, the frozen evaluations along the rho directions
 //! `U Q[:, i]`, less their own-term share. B itself comes from differences of the body's
-//! own terms alone (a mass-matrix factor and an `O(n^2)` force evaluation per column,
-//! with everything else held), not of the whole scene. The same holds for `eta_dot`.
+//! own terms alone, with everything else held, not of the whole scene: per column the
+//! mode-mode contractions step by one column of the invariants (`O(n)`), the forces and
+//! (for a modal coordinate, not a rate) the mass factor follow in `O(n)`. The same holds
+//! for `eta_dot`.
 //! A body whose geometric stiffening takes its loads from the solution (acceleration or
 //! interface states) is not reduced (those loads tie the body's own terms to the
 //! solution), nor one with `rho >= n` (nothing to gain).
 
 use crate::dae::{
-    add_flexible_body_forces, add_flexible_gravity, from_body_axes, to_body_axes, Layout, Workspace,
+    add_flexible_body_forces, add_flexible_gravity, add_prepared_body_forces, from_body_axes,
+    to_body_axes, Layout, Workspace,
 };
-use crate::flexible::inertia::FlexWork;
+use crate::flexible::inertia::{FlexWork, ModalContractions};
 use crate::flexible::FlexibleBody;
 use crate::model::{BodyRef, ForceElement, Marker, Model};
 use faer::Mat;
@@ -53,6 +56,9 @@ pub(super) struct InterfaceReduction {
     held: Vec<f64>,
     terms: Vec<f64>,
     fw: FlexWork,
+    /// The mode-mode contractions at the base state (each own-term difference steps
+    /// them by one column).
+    base_terms: ModalContractions,
     base: Vec<f64>,
     /// B: the own accelerations' partials, `(6 + n) x 2n` (eta, then eta_dot).
     own: Mat<f64>,
@@ -129,6 +135,7 @@ impl InterfaceReduction {
             held: vec![0.0; 6 + n],
             terms: vec![0.0; 6 + n],
             fw: FlexWork::new(fb),
+            base_terms: ModalContractions::new(fb),
             base: vec![0.0; 6 + n],
             own: Mat::zeros(6 + n, 2 * n),
             probe_da: Mat::zeros(model.dofs(), 2 * rho),
@@ -162,22 +169,49 @@ impl InterfaceReduction {
     }
 
     /// The body's own terms `g(y)` into `self.terms`, its `M(eta)` factored; false if
-    /// that is not positive definite.
-    fn own_terms(&mut self, model: &Model, l: Layout, y: &[f64]) -> bool {
+    /// that is not positive definite. `step`: y is the base state with modal coordinate
+    /// c (`rates`: its rate) stepped by h, so the contractions follow from the base's in
+    /// `O(n)`, and a rate leaves `M` (and its factor) as it was.
+    fn own_terms(
+        &mut self,
+        model: &Model,
+        l: Layout,
+        y: &[f64],
+        step: Option<(usize, f64, bool)>,
+    ) -> bool {
         let fb = &model.flexible[self.flex];
         self.terms.iter_mut().for_each(|v| *v = 0.0);
         let (frame, modal) = self.terms.split_at_mut(6);
         if let Some(g) = model.gravity {
             add_flexible_gravity(fb, l, &g, y, frame, modal);
         }
-        add_flexible_body_forces(model, fb, l, y, &mut self.fw, frame, modal);
+        match step {
+            None => {
+                add_flexible_body_forces(model, fb, l, y, &mut self.fw, frame, modal);
+            }
+            Some((c, h, rates)) => {
+                self.fw.terms.copy_from(&self.base_terms);
+                self.fw.terms.step_coordinate(fb, c, h, rates);
+                self.fw.prepare_from_terms(fb, l.modal(y, fb).0);
+                add_prepared_body_forces(model, fb, l, y, &mut self.fw, frame, modal);
+                if rates {
+                    return true;
+                }
+            }
+        }
         self.fw.factor(fb)
     }
 
     /// `a = M(eta)^-1 (held + g(y))` of the body into `self.fw.rhs` (v in W, w in B,
-    /// modal); false if `M` is not positive definite.
-    fn own_accelerations(&mut self, model: &Model, l: Layout, y: &[f64]) -> bool {
-        if !self.own_terms(model, l, y) {
+    /// modal); false if `M` is not positive definite. `step` as for `own_terms`.
+    fn own_accelerations(
+        &mut self,
+        model: &Model,
+        l: Layout,
+        y: &[f64],
+        step: Option<(usize, f64, bool)>,
+    ) -> bool {
+        if !self.own_terms(model, l, y, step) {
             return false;
         }
         for (r, (h, t)) in self
@@ -217,25 +251,28 @@ impl InterfaceReduction {
             self.held[i] = s;
         }
         // The own terms at y, taken out of the held forces.
-        if !self.own_terms(model, l, y) {
+        if !self.own_terms(model, l, y, None) {
             return false;
         }
         self.held
             .iter_mut()
             .zip(&self.terms)
             .for_each(|(h, g)| *h -= g);
-        if !self.own_accelerations(model, l, y) {
+        if !self.own_accelerations(model, l, y, None) {
             return false;
         }
         self.base.copy_from_slice(&self.fw.rhs);
+        self.base_terms.copy_from(&self.fw.terms);
         let fb = self.fb(model);
         let (n, e, ed) = (fb.modes(), l.eta(fb), l.eta_dot(fb));
         yp.copy_from_slice(y);
-        for col in 0..2 * n {
-            let c = if col < n { e + col } else { ed + col - n };
+        // The rates first: they keep the base state's factor of M.
+        for col in (n..2 * n).chain(0..n) {
+            let (a, rates) = (col % n, col >= n);
+            let c = if rates { ed + a } else { e + a };
             let h = step(c);
             yp[c] = y[c] + h;
-            let ok = self.own_accelerations(model, l, yp);
+            let ok = self.own_accelerations(model, l, yp, Some((a, h, rates)));
             yp[c] = y[c];
             if !ok {
                 return false;
@@ -287,7 +324,7 @@ impl InterfaceReduction {
         dc: &[f64],
     ) -> bool {
         let p = if rates { self.rho() + i } else { i };
-        if !self.own_accelerations(model, l, y) {
+        if !self.own_accelerations(model, l, y, None) {
             return false;
         }
         for (d, v) in da.iter().enumerate() {
