@@ -219,7 +219,10 @@ pub struct PipelineSettings {
     #[serde(default = "default_window")]
     pub convergence_window: f64,
     pub frequency_cutoff: f64,
-    /// The runs with static modes (stages 6 and 7): sdirk2 with error control.
+    /// The runs with static modes (stages 6 and 7): `static_integrator` (esdirk4 or
+    /// sdirk2) with error control.
+    #[serde(default = "default_static_integrator")]
+    pub static_integrator: String,
     #[serde(default = "default_static_rtol")]
     pub static_rtol: f64,
     #[serde(default = "default_static_atol")]
@@ -234,6 +237,9 @@ fn default_criterion() -> String {
 fn default_window() -> f64 {
     procedure::file::DEFAULT_CONVERGENCE_WINDOW
 }
+fn default_static_integrator() -> String {
+    procedure::ImplicitMethod::DEFAULT.name().into()
+}
 fn default_static_rtol() -> f64 {
     1e-4
 }
@@ -247,6 +253,18 @@ fn default_static_max_step() -> f64 {
 pub use procedure::Implicit;
 
 impl PipelineSettings {
+    /// The settings of the runs with static modes (`static_*`).
+    pub fn implicit(&self) -> Implicit {
+        Implicit {
+            rtol: self.static_rtol,
+            atol: self.static_atol,
+            max_step: self.static_max_step,
+            // Checked by `Config::load`.
+            integrator: procedure::ImplicitMethod::parse(&self.static_integrator)
+                .unwrap_or(procedure::ImplicitMethod::DEFAULT),
+        }
+    }
+
     /// The convergence criterion (checked by `Config::load`).
     pub fn criterion(&self) -> procedure::Criterion {
         procedure::Criterion::parse(&self.convergence_criterion)
@@ -318,6 +336,9 @@ impl Config {
         }
         if !(c.pipeline.convergence_window > 0.0) {
             return bad("pipeline.convergence_window", "positive seconds");
+        }
+        if procedure::ImplicitMethod::parse(&c.pipeline.static_integrator).is_none() {
+            return bad("pipeline.static_integrator", "\"esdirk4\" or \"sdirk2\"");
         }
         c.check_ground_test()
             .map_err(|m| format!("{}: {m}", path.display()))?;
@@ -455,7 +476,7 @@ pub fn scene(c: &Config, kind: Kind, p: &PanelUse, end_time: f64) -> mbd::scene:
     let mut sim = SimulationSpec::new(end_time, c.simulation.output_step);
     sim = match p.implicit {
         Some(i) => sim
-            .integrator("sdirk2")
+            .integrator(i.integrator.name())
             .adaptive(true)
             .tolerances(i.rtol, i.atol)
             .max_step(i.max_step),
@@ -796,11 +817,7 @@ pub fn procedure(
             convergence_criterion: c.pipeline.criterion(),
             convergence_window: c.pipeline.convergence_window,
             frequency_cutoff: c.pipeline.frequency_cutoff,
-            implicit: Implicit {
-                rtol: c.pipeline.static_rtol,
-                atol: c.pipeline.static_atol,
-                max_step: c.pipeline.static_max_step,
-            },
+            implicit: c.pipeline.implicit(),
         },
         final_cases,
     }

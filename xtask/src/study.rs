@@ -553,7 +553,7 @@ fn coupling(dir: &Path, quick: bool) -> AnyResult<String> {
 /// largest set with the full static set, and the run time.
 fn modes_study(dir: &Path, quick: bool) -> AnyResult<String> {
     use crate::pipeline::{modes_below, pair_on_panel, rel_diff, yaw};
-    use crate::satellite::{self, Config, Implicit, Kind, PanelUse};
+    use crate::satellite::{self, Config, Kind, PanelUse};
     let mut cfg = Config::load(
         &Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/satellite/satellite.toml"),
     )?;
@@ -587,11 +587,7 @@ fn modes_study(dir: &Path, quick: bool) -> AnyResult<String> {
     let work = std::env::temp_dir().join(format!("flexmb-study-modes-{}", std::process::id()));
     std::fs::create_dir_all(&work)?;
     let model = std::path::absolute(cfg.dir.join(&cfg.panel.model))?;
-    let implicit = Implicit {
-        rtol: cfg.pipeline.static_rtol,
-        atol: cfg.pipeline.static_atol,
-        max_step: cfg.pipeline.static_max_step,
-    };
+    let implicit = cfg.pipeline.implicit();
     let label = |c: &[usize]| -> String {
         if c.is_empty() {
             "none".into()
@@ -649,7 +645,7 @@ fn modes_study(dir: &Path, quick: bool) -> AnyResult<String> {
     }
     let reference = &runs.last().unwrap().3;
     let (ref_yaw, ref_pair) = (yaw(reference), pair_on_panel(reference, "a", 1));
-    let mut table = format!("Satellite orbit deployment (fixtures/satellite, {end_time} s). Reference: {} normal modes with static modes on {} (the largest set). Normal modes alone: dopri5, modes above {} Hz left out (the pipeline's stage 4); with static modes: sdirk2 with error control (rtol {:e}), every mode. Reaction error: largest over X, Z, RX, RZ of the first hinge pair's total reaction on panel1_a, max difference over the run relative to the reference's peak; yaw error likewise for the main body's yaw.\n\n| normal modes | static modes on | simulated | reaction error | yaw error | steps | wall s |\n|---:|---|---:|---:|---:|---:|---:|\n", runs.last().unwrap().0, runs.last().unwrap().1, cfg.pipeline.frequency_cutoff, implicit.rtol);
+    let mut table = format!("Satellite orbit deployment (fixtures/satellite, {end_time} s). Reference: {} normal modes with static modes on {} (the largest set). Normal modes alone: dopri5, modes above {} Hz left out (the pipeline's stage 4); with static modes: {} with error control (rtol {:e}), every mode. Reaction error: largest over X, Z, RX, RZ of the first hinge pair's total reaction on panel1_a, max difference over the run relative to the reference's peak; yaw error likewise for the main body's yaw.\n\n| normal modes | static modes on | simulated | reaction error | yaw error | steps | wall s |\n|---:|---|---:|---:|---:|---:|---:|\n", runs.last().unwrap().0, runs.last().unwrap().1, cfg.pipeline.frequency_cutoff, implicit.integrator.name(), implicit.rtol);
     let mut rows = Vec::new();
     // Per family: (label, (wall, reaction error) points, (wall, yaw error) points).
     type Family = (String, Vec<(f64, f64)>, Vec<(f64, f64)>);

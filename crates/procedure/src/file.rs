@@ -5,8 +5,8 @@
 //! file and the key.
 
 use crate::spec::{
-    Case, Edge, FinalCase, FlexUse, FlexibleModel, Implicit, Interface, Monitor, Procedure,
-    ReactionGroup, Scenes, Thresholds,
+    Case, Edge, FinalCase, FlexUse, FlexibleModel, Implicit, ImplicitMethod, Interface, Monitor,
+    Procedure, ReactionGroup, Scenes, Thresholds,
 };
 use crate::{Criterion, Result};
 use mbd::scene::{ModesSpec, Scene};
@@ -99,6 +99,12 @@ struct ImplicitSpec {
     atol: f64,
     #[serde(default = "default_max_step")]
     max_step: f64,
+    #[serde(default = "default_implicit_integrator")]
+    integrator: String,
+}
+
+fn default_implicit_integrator() -> String {
+    ImplicitMethod::DEFAULT.name().into()
 }
 
 fn default_rtol() -> f64 {
@@ -117,6 +123,7 @@ impl Default for ImplicitSpec {
             rtol: default_rtol(),
             atol: default_atol(),
             max_step: default_max_step(),
+            integrator: default_implicit_integrator(),
         }
     }
 }
@@ -399,6 +406,15 @@ fn check_thresholds(cx: &Ctx, th: &ThresholdSpec, normal_modes: usize) -> Result
     if !(th.convergence_tolerance > 0.0) {
         return Err(cx.bad("thresholds.convergence_tolerance", "positive".into()));
     }
+    if ImplicitMethod::parse(&th.implicit.integrator).is_none() {
+        return Err(cx.bad(
+            "thresholds.implicit.integrator",
+            format!(
+                "\"esdirk4\" or \"sdirk2\", not \"{}\"",
+                th.implicit.integrator
+            ),
+        ));
+    }
     if Criterion::parse(&th.convergence_criterion).is_none() {
         return Err(cx.bad(
             "thresholds.convergence_criterion",
@@ -492,6 +508,9 @@ fn thresholds(th: &ThresholdSpec) -> Thresholds {
             rtol: th.implicit.rtol,
             atol: th.implicit.atol,
             max_step: th.implicit.max_step,
+            // Checked in `check_thresholds`.
+            integrator: ImplicitMethod::parse(&th.implicit.integrator)
+                .unwrap_or(ImplicitMethod::DEFAULT),
         },
     }
 }
@@ -519,7 +538,7 @@ impl FileScenes {
         let mut s = self.scenes[k].clone();
         s.simulation.end_time = self.end_time;
         if let Some(i) = implicit {
-            s.simulation.integrator = "sdirk2".into();
+            s.simulation.integrator = i.integrator.name().into();
             s.simulation.adaptive = true;
             s.simulation.rtol = i.rtol;
             s.simulation.atol = i.atol;
@@ -640,5 +659,27 @@ mod tests {
             Criterion::Smooth
         );
         assert_eq!(p.procedure.thresholds.convergence_window, 0.5);
+        // The implicit method: sdirk2 unless named; a name it does not know is an error.
+        let implicit =
+            |extra: &str| text.replace("max_step = 0.01", &format!("max_step = 0.01\n{extra}"));
+        let e = err(&implicit("integrator = \"radau5\""));
+        assert!(
+            e.contains("thresholds.implicit.integrator") && e.contains("radau5"),
+            "{e}"
+        );
+        let p = from_toml(&implicit("integrator = \"esdirk4\""), &boom()).unwrap();
+        let i = p.procedure.thresholds.implicit;
+        assert_eq!(i.integrator, crate::ImplicitMethod::Esdirk4);
+        let all = ModesSpec::Named("all".into());
+        let scene = p
+            .scenes
+            .with(Case::Primary, "boom.modal", &all, true, Some(i));
+        assert_eq!(scene.simulation.integrator, "esdirk4");
+        assert!(scene.simulation.adaptive);
+        let p = from_toml(&text, &boom()).unwrap();
+        assert_eq!(
+            p.procedure.thresholds.implicit.integrator,
+            crate::ImplicitMethod::Sdirk2
+        );
     }
 }

@@ -34,8 +34,8 @@ pub use criteria::Criterion;
 pub use file::{FileScenes, ProcedureFile};
 pub use run::Run;
 pub use spec::{
-    Case, Edge, FinalCase, FlexUse, FlexibleModel, Implicit, Interface, Monitor, Procedure,
-    ReactionGroup, Scenes, Thresholds,
+    Case, Edge, FinalCase, FlexUse, FlexibleModel, Implicit, ImplicitMethod, Interface, Monitor,
+    Procedure, ReactionGroup, Scenes, Thresholds,
 };
 pub use steps::{
     Convergence, ConvergenceRow, Errors, FinalRuns, GroundPair, NormalRun, PanelModes, Ranking,

@@ -59,13 +59,45 @@ pub struct Monitor {
     pub yaw_body: String,
 }
 
-/// Integrator settings of a run with stiff (static) modes: `integrator = "sdirk2"`,
-/// `adaptive = true`.
+/// Integrator settings of a run with stiff (static) modes: `integrator` (sdirk2 or
+/// esdirk4), `adaptive = true`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Implicit {
     pub rtol: f64,
     pub atol: f64,
     pub max_step: f64,
+    pub integrator: ImplicitMethod,
+}
+
+/// The L-stable implicit method of the runs with static modes (`mbd::integrate::sdirk`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ImplicitMethod {
+    Sdirk2,
+    Esdirk4,
+}
+
+impl ImplicitMethod {
+    /// The runs' default: sdirk2, with which the satellite's convergence study and the
+    /// paper's comparisons were checked. esdirk4 needs a 10x tighter rtol for the same
+    /// reaction accuracy and is then 1.1x to 1.9x faster on the satellite
+    /// (docs/performance.md, "Static modes").
+    pub const DEFAULT: Self = Self::Sdirk2;
+
+    /// The scene file's name of the method.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Sdirk2 => "sdirk2",
+            Self::Esdirk4 => "esdirk4",
+        }
+    }
+
+    pub fn parse(name: &str) -> Option<Self> {
+        match name {
+            "sdirk2" => Some(Self::Sdirk2),
+            "esdirk4" => Some(Self::Esdirk4),
+            _ => None,
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq)]

@@ -123,6 +123,7 @@ fn boom(model_file: &Path) -> Procedure {
                 rtol: 1e-4,
                 atol: 1e-5,
                 max_step: 0.01,
+                integrator: procedure::ImplicitMethod::DEFAULT,
             },
         },
         final_cases: vec![],
