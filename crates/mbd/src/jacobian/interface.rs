@@ -66,6 +66,8 @@ pub(super) struct InterfaceReduction {
     /// `da` over the generalised velocities, `dc` over the active rows.
     probe_da: Mat<f64>,
     probe_dc: Mat<f64>,
+    /// Why the last call that returned false failed (the mass matrix at the state).
+    pub failure: Option<String>,
 }
 
 /// Marker-carrying interfaces of body b: every marker of a joint or force element.
@@ -140,6 +142,7 @@ impl InterfaceReduction {
             own: Mat::zeros(6 + n, 2 * n),
             probe_da: Mat::zeros(model.dofs(), 2 * rho),
             probe_dc: Mat::zeros(rows, 2 * rho),
+            failure: None,
         })
     }
 
@@ -212,6 +215,8 @@ impl InterfaceReduction {
         step: Option<(usize, f64, bool)>,
     ) -> bool {
         if !self.own_terms(model, l, y, step) {
+            let fb = &model.flexible[self.flex];
+            self.failure = Some(fb.indefinite_mass_reason(l.modal(y, fb).0));
             return false;
         }
         for (r, (h, t)) in self
@@ -252,6 +257,8 @@ impl InterfaceReduction {
         }
         // The own terms at y, taken out of the held forces.
         if !self.own_terms(model, l, y, None) {
+            let fb = &model.flexible[self.flex];
+            self.failure = Some(fb.indefinite_mass_reason(l.modal(y, fb).0));
             return false;
         }
         self.held

@@ -47,9 +47,6 @@ use interface::{InterfaceReduction, Probe};
 /// `h f''/2` at `sqrt(eps)` of the scale on which the equations are nonlinear.
 const DIFFERENCE_STEP: f64 = 1.49e-8;
 
-const MASS_NOT_DEFINITE: &str =
-    "a flexible body's mass matrix is not positive definite at a Jacobian's difference step";
-
 /// The body graph's colouring and the frozen evaluations' scratch (allocated once).
 pub struct StructuredJacobian {
     /// Per body: itself and the bodies it shares a joint or a force element with, sorted.
@@ -187,23 +184,12 @@ impl StructuredJacobian {
             return false;
         }
         self.lambda0.copy_from_slice(&ws.lambda);
-        let ok = frozen_derivative(
-            model,
-            st,
-            t,
-            y,
-            f0,
-            &self.lambda0,
-            &mut self.dy_base,
-            &mut self.res_base,
-            &mut self.ws,
-        );
-        self.frozen_evaluations += 1;
-        if !ok {
-            ws.failure = self.ws.failure.take();
+        self.y.copy_from_slice(y);
+        if !self.frozen_at_probes(model, st, t, f0, ws) {
             return false;
         }
-        let l = ws.layout;
+        std::mem::swap(&mut self.dy, &mut self.dy_base);
+        std::mem::swap(&mut self.res, &mut self.res_base);
         for b in 0..self.reductions.len() {
             let Some(r) = self.reductions[b].as_mut() else {
                 continue;
@@ -213,7 +199,7 @@ impl StructuredJacobian {
             let ok = r.prepare(model, &self.ws, y, &mut self.y, step);
             self.own_evaluations += r.own_evaluations();
             if !ok {
-                ws.failure = Some(MASS_NOT_DEFINITE.into());
+                ws.failure = r.failure.take();
                 return false;
             }
         }
@@ -222,65 +208,105 @@ impl StructuredJacobian {
         for g in 0..self.groups.len() {
             let widest = self.groups[g].iter().map(|&b| self.probes[b].len()).max();
             for k in 0..widest.unwrap_or(0) {
-                self.y.copy_from_slice(y);
-                for &b in &self.groups[g] {
-                    match self.probes[b].get(k) {
-                        Some(&Probe::Coordinate(c)) => {
-                            self.step[b] = self.step_of(y, c);
-                            self.y[c] += self.step[b];
-                        }
-                        Some(&Probe::Interface { rates, i }) => {
-                            let r = self.reductions[b].as_ref().expect("a reduced body");
-                            self.step[b] =
-                                r.perturb(model, l, rates, i, &mut self.y, DIFFERENCE_STEP);
-                        }
-                        None => {}
-                    }
-                }
-                let ok = frozen_derivative(
-                    model,
-                    st,
-                    t,
-                    &self.y,
-                    f0,
-                    &self.lambda0,
-                    &mut self.dy,
-                    &mut self.res,
-                    &mut self.ws,
-                );
-                self.frozen_evaluations += 1;
-                if !ok {
-                    ws.failure = self.ws.failure.take();
+                self.perturb_group(model, ws.layout, (g, k), y);
+                if !self.frozen_at_probes(model, st, t, f0, ws) {
                     return false;
                 }
                 for i in 0..self.groups[g].len() {
-                    let b = self.groups[g][i];
-                    let Some(&probe) = self.probes[b].get(k) else {
-                        continue;
-                    };
-                    self.partials_from_differences(model, st, b, ws);
-                    match probe {
-                        Probe::Coordinate(c) => {
-                            // The position rates of body b depend on its own coordinates.
-                            let h = self.step[b];
-                            for &i in self.columns[b].iter().filter(|&&i| i < l.vel0()) {
-                                jac[(i, c)] = (self.dy[i] - self.dy_base[i]) / h;
-                            }
-                            self.project(model, st, (b, c), ws, jac);
-                        }
-                        Probe::Interface { rates, i } => {
-                            let r = self.reductions[b].as_mut().expect("a reduced body");
-                            let at = (&self.y[..], self.step[b]);
-                            if !r.store_probe(model, l, (rates, i), at, &self.da, &self.dc) {
-                                ws.failure = Some(MASS_NOT_DEFINITE.into());
-                                return false;
-                            }
-                        }
+                    if !self.probe_columns(model, st, (self.groups[g][i], k), ws, jac) {
+                        return false;
                     }
                 }
             }
         }
         self.modal_columns(model, st, ws, jac);
+        true
+    }
+
+    /// `self.y` = y with probe k of every body of group g applied (steps in `self.step`).
+    fn perturb_group(
+        &mut self,
+        model: &Model,
+        l: crate::dae::Layout,
+        (g, k): (usize, usize),
+        y: &[f64],
+    ) {
+        self.y.copy_from_slice(y);
+        for &b in &self.groups[g] {
+            match self.probes[b].get(k) {
+                Some(&Probe::Coordinate(c)) => {
+                    self.step[b] = self.step_of(y, c);
+                    self.y[c] += self.step[b];
+                }
+                Some(&Probe::Interface { rates, i }) => {
+                    let r = self.reductions[b].as_ref().expect("a reduced body");
+                    self.step[b] = r.perturb(model, l, rates, i, &mut self.y, DIFFERENCE_STEP);
+                }
+                None => {}
+            }
+        }
+    }
+
+    /// The frozen evaluation at `self.y` into `dy`, `res`; false (with `ws.failure`) if
+    /// it broke down.
+    fn frozen_at_probes(
+        &mut self,
+        model: &Model,
+        st: &State,
+        t: f64,
+        f0: &[f64],
+        ws: &mut Workspace,
+    ) -> bool {
+        let ok = frozen_derivative(
+            model,
+            st,
+            t,
+            &self.y,
+            f0,
+            &self.lambda0,
+            &mut self.dy,
+            &mut self.res,
+            &mut self.ws,
+        );
+        self.frozen_evaluations += 1;
+        if !ok {
+            ws.failure = self.ws.failure.take();
+        }
+        ok
+    }
+
+    /// What the frozen evaluation of probe k says about body b: its column (a
+    /// coordinate), or an interface direction's partials kept for `modal_columns`.
+    fn probe_columns(
+        &mut self,
+        model: &Model,
+        st: &State,
+        (b, k): (usize, usize),
+        ws: &mut Workspace,
+        jac: &mut Mat<f64>,
+    ) -> bool {
+        let Some(&probe) = self.probes[b].get(k) else {
+            return true;
+        };
+        self.partials_from_differences(model, st, b, ws);
+        match probe {
+            Probe::Coordinate(c) => {
+                // The position rates of body b depend on its own coordinates.
+                let h = self.step[b];
+                for &i in self.columns[b].iter().filter(|&&i| i < ws.layout.vel0()) {
+                    jac[(i, c)] = (self.dy[i] - self.dy_base[i]) / h;
+                }
+                self.project(model, st, (b, c), ws, jac);
+            }
+            Probe::Interface { rates, i } => {
+                let r = self.reductions[b].as_mut().expect("a reduced body");
+                let at = (&self.y[..], self.step[b]);
+                if !r.store_probe(model, ws.layout, (rates, i), at, &self.da, &self.dc) {
+                    ws.failure = r.failure.take();
+                    return false;
+                }
+            }
+        }
         true
     }
 
