@@ -441,6 +441,18 @@ fn modal_columns_through_the_interfaces_equal_the_differences_of_the_derivative(
         let (model, init) = scene.build("scene.toml").unwrap();
         let settings = Settings::from_spec(&scene.simulation);
         let t = if second.is_empty() { 0.05 } else { 1e-3 };
+        if !second.is_empty() {
+            // Past it the run stops with the body's own reason, also when a reduced
+            // body's own-term difference is where it shows first (fuzz-scenes seed 2212
+            // scene 32 got a bare "not positive definite at a difference step").
+            let e = state_at(&model, &init, &settings, 0.05)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("\"tail\"") && e.contains("second_order_coupling"),
+                "{e}"
+            );
+        }
         let (st, y) = state_at(&model, &init, &settings, t).unwrap();
         let mut reduced = StructuredJacobian::new(&model);
         let mut full = StructuredJacobian::with_interface_reduction(&model, false);
