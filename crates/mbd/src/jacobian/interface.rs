@@ -98,6 +98,9 @@ fn interfaces_in_use(model: &Model, b: usize) -> Vec<usize> {
 /// largest singular value.
 fn interface_basis(fb: &FlexibleBody, interfaces: &[usize], units: &[f64]) -> Mat<f64> {
     let n = fb.modes();
+    if interfaces.is_empty() {
+        return Mat::zeros(n, 0);
+    }
     let pt = Mat::from_fn(n, 6 * interfaces.len(), |a, r| {
         let ifc = &fb.interfaces[interfaces[r / 6]];
         let map = if r % 6 < 3 { &ifc.phi_t } else { &ifc.phi_r };
@@ -219,6 +222,12 @@ impl InterfaceReduction {
             self.failure = Some(fb.indefinite_mass_reason(l.modal(y, fb).0));
             return false;
         }
+        self.solve_own();
+        true
+    }
+
+    /// `M^-1 (held + terms)` with the factor in `fw` into `fw.rhs`.
+    fn solve_own(&mut self) {
         for (r, (h, t)) in self
             .fw
             .rhs
@@ -231,7 +240,6 @@ impl InterfaceReduction {
         to_body_axes(&a, &mut self.fw.rhs);
         self.fw.solve_rhs();
         from_body_axes(&a, &mut self.fw.rhs);
-        true
     }
 
     /// At the base state y, with `ws` holding its frozen evaluation: the held forces and
@@ -265,9 +273,7 @@ impl InterfaceReduction {
             .iter_mut()
             .zip(&self.terms)
             .for_each(|(h, g)| *h -= g);
-        if !self.own_accelerations(model, l, y, None) {
-            return false;
-        }
+        self.solve_own();
         self.base.copy_from_slice(&self.fw.rhs);
         self.base_terms.copy_from(&self.fw.terms);
         let fb = self.fb(model);

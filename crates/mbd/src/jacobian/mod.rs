@@ -80,8 +80,10 @@ pub struct StructuredJacobian {
     near: Vec<bool>,
     /// Frozen evaluations over all Jacobians (the full ones are counted by the caller).
     pub frozen_evaluations: usize,
-    /// Evaluations of single flexible bodies' own terms over all Jacobians
-    /// (`interface`: an `O(n^2)` force evaluation and a mass factor each).
+    /// Evaluations of single flexible bodies' own terms over all Jacobians (`interface`:
+    /// per reduced body and Jacobian one at the base state and one per probe, each an
+    /// `O(n^2)` force evaluation and a mass factor, and one per modal coordinate and
+    /// rate, `O(n)` each).
     pub own_evaluations: usize,
 }
 
@@ -360,6 +362,7 @@ impl StructuredJacobian {
                 0.0
             };
         }
+        self.dc[m..].iter_mut().for_each(|v| *v = 0.0);
     }
 
     /// Column c (a coordinate of body b, or a modal one of a reduced body) of the

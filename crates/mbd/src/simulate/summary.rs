@@ -65,9 +65,10 @@ pub struct Summary {
     #[serde(default)]
     pub jacobian_colours: usize,
     /// Per structured Jacobian, evaluations of a single flexible body's own terms (its
-    /// inertia, elastic and gravity forces and mass factor, `O(n^2)` each), which take
-    /// its modal columns through its interfaces (`mbd::jacobian`); not counted in
-    /// `evaluations`. 0 when no body is reduced.
+    /// inertia, elastic and gravity forces and mass factor), which take its modal
+    /// columns through its interfaces (`mbd::jacobian`): one at the base state and one
+    /// per interface direction, `O(n^2)` each, and one per modal coordinate and rate,
+    /// `O(n)` each; not counted in `evaluations`. 0 when no body is reduced.
     #[serde(default)]
     pub jacobian_own_evaluations: usize,
     /// dopri5: the step bound the scene's highest elastic frequency sets (s), when it is
