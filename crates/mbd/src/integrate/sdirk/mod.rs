@@ -44,6 +44,7 @@
 //! it has decayed.
 
 mod iteration_lu;
+mod kinematic;
 mod tableau;
 
 pub use tableau::{Tableau, ESDIRK4, SDIRK2};
@@ -455,29 +456,7 @@ impl Sdirk {
             None => self.differenced_jacobian(sys, t, y)?,
         }
         self.stats.jacobians += 1;
-        // G = dq'/dv is the kinematic map: the identity on translations and modes, the
-        // Euler-parameter map on rotations. Its finite differences are exactly zero where
-        // q' does not depend on v, so its non-zeros (a few per velocity) replace the
-        // dense nq x nv product in every Newton solve.
-        self.g_nonzeros.clear();
-        for c in 0..nv {
-            for r in 0..nq {
-                let g = self.jac[(r, nq + c)];
-                if g != 0.0 {
-                    self.g_nonzeros.push((r as u32, c as u32, g));
-                }
-            }
-        }
-        // A_q G, kept with the Jacobian: the iteration matrix for any h follows. From
-        // G's non-zeros: nv x nnz(G) multiply-adds instead of the dense product's
-        // nv x nq x nv (2 ms per Jacobian on the satellite's 214 velocities).
-        self.aq_g.fill(0.0);
-        for &(r, c, g) in &self.g_nonzeros {
-            let (r, c) = (r as usize, c as usize);
-            for i in 0..nv {
-                self.aq_g[(i, c)] += self.jac[(nq + i, r)] * g;
-            }
-        }
+        kinematic::kinematic_block(&self.jac, (nq, nv), &mut self.g_nonzeros, &mut self.aq_g);
         self.jac_fresh = true;
         self.have_jacobian = true;
         self.lu_h = 0.0;
